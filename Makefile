@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-EXTRAS ?= dev,train
+EXTRAS ?= dev,train,viz
 
 .PHONY: demo test test-slow bench lint venv clean
 
