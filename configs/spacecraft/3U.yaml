@@ -36,8 +36,11 @@ sensors:
   magnetometer:
     period_s: 0.1
     noise_std_t: 1.0e-7
-  star_tracker:             # boresight along body -z (zenith when +z points to nadir)
-    period_s: 0.2
-    dcm_sb: [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]
+  star_tracker:             # two heads (a list; one mapping for a single head)
+    - period_s: 0.2         # head 0: boresight body -z (zenith when +z points to nadir)
+      dcm_sb: [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]
+    - period_s: 0.2         # head 1: boresight (0, -0.866, 0.5), 60 deg from +z toward -y:
+      dcm_sb: [[1.0, 0.0, 0.0], [0.0, 0.5, 0.8660254037844386], [0.0, -0.8660254037844386, 0.5]]
+      # clear of the Earth when +z points to zenith, of the Sun when +z points to the Sun
   fine_sun:                 # boresight along body +z (the Sun-pointing axis)
     period_s: 0.1

@@ -10,6 +10,7 @@ initial_wheel_fraction: 0.1
 success_error_deg: 0.1
 success_dwell_s: 30.0
 failure_rate_deg_s: 10.0
+failure_wheel_saturated_s: 10.0  # failure: a wheel at its speed limit this long without a break
 effort_weight: 0.01
 rate_scale_deg_s: 1.0
 randomize_inertia_fraction: 0.0       # principal moments x U(1-f, 1+f) per episode

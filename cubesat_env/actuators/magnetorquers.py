@@ -108,6 +108,7 @@ def magnetorquer_k(cmd, mode, axes_b, dipole_per_amp_am2_a, resistance_ohm, max_
     dipole_b[1] = 0.0
     dipole_b[2] = 0.0
     power = 0.0
+    tau_prev, e1, f1, f2 = -1.0, 0.0, 0.0, 0.0
     for k in range(cmd.shape[0]):
         gain = dipole_per_amp_am2_a[k]
         m_lim = min(max_dipole_am2[k], gain * max_current_a[k])
@@ -117,11 +118,14 @@ def magnetorquer_k(cmd, mode, axes_b, dipole_per_amp_am2_a, resistance_ohm, max_
         target = min(max(c, -m_lim), m_lim)
         m0 = m_coil_am2[k]
         if tau_s[k] > 0.0 and dt_s > 0.0:
-            x = dt_s / tau_s[k]
+            if tau_s[k] != tau_prev:  # coils usually share one time constant
+                tau_prev = tau_s[k]
+                x = dt_s / tau_prev
+                e1 = math.exp(-x)
+                f1 = -math.expm1(-x) / x
+                f2 = -math.expm1(-2.0 * x) / (2.0 * x)
             d = m0 - target
-            f1 = -math.expm1(-x) / x
-            f2 = -math.expm1(-2.0 * x) / (2.0 * x)
-            m1 = target + d * math.exp(-x)
+            m1 = target + d * e1
             m_mean = target + d * f1
             m2_mean = target * target + 2.0 * target * d * f1 + d * d * f2
         else:

@@ -93,14 +93,14 @@ class CubeSatVectorEnv(gym.vector.VectorEnv):
         self._started = False
 
     def _infos(self) -> dict[str, Any]:
-        c = self.core
+        inf = self.core.inf
         ones = np.ones(self.num_envs, dtype=np.bool_)
-        info = {"t_s": c.state.t_s.copy(), "_t_s": ones,
-                "rate_deg_s": np.degrees(np.linalg.norm(c.state.omega_bi_b, axis=1)),
-                "_rate_deg_s": ones,
-                "success": c.task[:, K.T_DONE_OK] > 0.5, "_success": ones}
-        if c.is_pointing:
-            info["att_err_deg"], info["_att_err_deg"] = np.degrees(c.err_rad), ones
+        info = {"t_s": inf[:, K.I_T].copy(), "_t_s": ones,
+                "rate_deg_s": inf[:, K.I_RATE].copy(), "_rate_deg_s": ones,
+                "success": inf[:, K.I_SUCCESS] > 0.5, "_success": ones,
+                "power_w": inf[:, K.I_POWER].copy(), "_power_w": ones}
+        if self.core.is_pointing:
+            info["att_err_deg"], info["_att_err_deg"] = inf[:, K.I_ATT_ERR].copy(), ones
         return info
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):

@@ -40,7 +40,9 @@ from ..sensors import (
 from . import kernels as K
 from .spec import TARGET_KINDS, EnvSpec
 
-N_STREAMS = 4  # per-lane noise streams: gyro, magnetometer, star tracker, spare
+#: per-lane noise streams: gyro, magnetometer, star tracker head 0, fine sun sensor, then one
+#: per further star-tracker head
+N_STREAMS = 4
 
 
 def _random_unit(gen: np.random.Generator, shape=()) -> np.ndarray:
@@ -77,36 +79,40 @@ class BatchCore:
                                 np.tile([1.0, 0, 0, 0], (n, 1)), z((n, 3)), z((n, n_w)),
                                 z((n, 3)), z((n, 3)), np.full(n, -np.inf))
         self.out = S.make_env_outputs(n)
-        self.rng = np.zeros((n, N_STREAMS, 4), dtype=np.uint64)
         self.np_random: list[np.random.Generator | None] = [None] * n
         self.gyro_p = gyro_params(sc.sensors.get("gyro", GyroConfig(enabled=False)), n)
         self.gyro_s = gyro_state(self.gyro_p, seed_states(0, n))
         self.gyro_out, self.gyro_valid = z((n, 3)), np.zeros(n, dtype=np.bool_)
+        # MEKF (observation_source "estimate")
+        self.q_hat, self.beta_hat = np.tile([1.0, 0, 0, 0], (n, 1)), z((n, 3))
+        self.p_hat = np.tile(np.eye(6), (n, 1, 1))
+        self.est_work = z((n, WORK_ROWS, 6))
+        n_heads = 1
         if self.is_pointing:
             self.rw = wheels.params(n, inertia_b=sc.inertia_b, dt_max_s=spec.physics_dt_s)
             self.wheel_u_net, self.wheel_u_motor = z((n, n_w)), z((n, n_w))
             self.tsat = np.zeros((n, n_w), dtype=np.bool_)
             self.ssat = np.zeros((n, n_w), dtype=np.bool_)
-            self.st_p = star_tracker_params(
-                sc.sensors.get("star_tracker", StarTrackerConfig(enabled=False)), n)
-            self.st_s = star_tracker_state(n)
-            self.st_out, self.st_valid = z((n, 4)), np.zeros(n, dtype=np.bool_)
+            # star tracker heads: row k H + h of the head arrays is head h of lane k
+            heads = sc.sensors.get("star_tracker", StarTrackerConfig(enabled=False))
+            heads = tuple(heads) if isinstance(heads, (tuple, list)) else (heads,)
+            n_heads = len(heads)
+            self.n_heads = n_heads
+            self.st_p = star_tracker_params([h for _ in range(n) for h in heads])
+            self.st_s = star_tracker_state(n * n_heads)
+            self.st_out = z((n * n_heads, 4))
+            self.st_valid = np.zeros(n * n_heads, dtype=np.bool_)
             self.err_rad = z(n)
-            self.act_dim, self.obs_dim = n_w, 7 + n_w
-            # MEKF (observation_source "estimate"): gyro + star tracker
-            self.q_hat, self.beta_hat = np.tile([1.0, 0, 0, 0], (n, 1)), z((n, 3))
-            self.p_hat = np.tile(np.eye(6), (n, 1, 1))
-            self.est_work = z((n, WORK_ROWS, 6))
-            st_cfg = sc.sensors.get("star_tracker")
+            self.act_dim, self.obs_dim = n_w, 10 + n_w
             self.vec = K.VectorSensors(
                 *magnetometer_params(sc.sensors.get("magnetometer",
                                                     MagnetometerConfig(enabled=False)), n),
                 *magnetometer_state(n), z((n, 3)), np.zeros(n, dtype=np.bool_),
                 *fine_sun_params(sc.sensors.get("fine_sun", FineSunConfig(enabled=False)), n),
                 *fine_sun_state(n), z((n, 5)), np.zeros(n, dtype=np.bool_))
-            self.st_cov = np.tile(star_tracker_covariance_b(
-                st_cfg.dcm_sb, st_cfg.sigma_cross_rad, st_cfg.sigma_roll_rad) if st_cfg else
-                np.eye(3) * 1e-8, (n, 1, 1))
+            self.st_cov = np.array([star_tracker_covariance_b(h.dcm_sb, h.sigma_cross_rad,
+                                                              h.sigma_roll_rad)
+                                    for _ in range(n) for h in heads])
         else:
             self.mtq = sc.magnetorquers.params(n)
             k = sc.magnetorquers.n_coils
@@ -117,18 +123,19 @@ class BatchCore:
             self.mtm_s = magnetometer_state(n)
             self.mtm_out, self.mtm_valid = z((n, 3)), np.zeros(n, dtype=np.bool_)
             self.act_dim, self.obs_dim = k, 9
+        self.rng = np.zeros((n, N_STREAMS + n_heads - 1, 4), dtype=np.uint64)
         self.power_w = z(n)
         self.task = z((n, K.TASK_SIZE))
         self.tp = self._task_params()
         self.obs = z((n, self.obs_dim), dtype=np.float32)
-        self.obs64 = z((n, self.obs_dim))
         self.reward = z(n)
         self.terminated = np.zeros(n, dtype=np.bool_)
         self.truncated = np.zeros(n, dtype=np.bool_)
         self.terms = z((n, 3))
         self.ok = np.ones(n, dtype=np.bool_)
-        self.episode_return = z(n)
-        self.episode_steps = np.zeros(n, dtype=np.int64)
+        self.stats = z((n, 2))  # episode return, episode steps (written by the kernels)
+        self.episode_return, self.episode_steps = self.stats[:, 0], self.stats[:, 1]
+        self.inf = z((n, K.info_size(spec.task, n_w)))  # info rows (kernels.I_*)
         self._entry = None
 
     # ---------------------------------------------------------------------------- set-up
@@ -145,6 +152,7 @@ class BatchCore:
         tp[K.TP_FAIL_RATE] = np.radians(p["failure_rate_deg_s"])
         tp[K.TP_EFFORT] = p["effort_weight"]
         tp[K.TP_RATE_SCALE] = np.radians(p["rate_scale_deg_s"])
+        tp[K.TP_SAT_FAIL] = p.get("failure_wheel_saturated_s", np.inf)
         tp[K.TP_SOURCE] = {"sensors": K.SRC_SENSORS, "truth": K.SRC_TRUTH,
                            "estimate": K.SRC_ESTIMATE}[s.observation_source]
         return tp
@@ -170,7 +178,7 @@ class BatchCore:
             raise ValueError(f"reset options: unknown key(s) {sorted(unknown)}; allowed: "
                              f"{sorted(allowed)}")
         st = self.state
-        self.rng[k] = seed_states(int(gen.integers(2**63)), N_STREAMS)
+        self.rng[k] = seed_states(int(gen.integers(2**63)), self.rng.shape[1])
         raan = gen.uniform(0, 360) if o.randomize_raan else o.raan_deg
         nu = gen.uniform(0, 360) if o.randomize_anomaly else o.true_anom_deg
         r, v = orbit.elements_to_state(WGS84_A_M + o.alt_km * 1e3, o.ecc, np.radians(o.inc_deg),
@@ -207,8 +215,7 @@ class BatchCore:
         st.q_bi[k] = quat_normalize(_checked(options, "q_bi", q0, (4,)))
         st.omega_bi_b[k] = _checked(options, "omega_bi_b", w0, (3,))
         st.wheel_rate[k] = _checked(options, "wheel_rate_rad_s", wheel0, (self.n_wheels,))
-        self.episode_return[k] = 0.0
-        self.episode_steps[k] = 0
+        self.stats[k] = 0.0
         self.ok[k] = True
 
     def _randomize_lane(self, k: int, gen: np.random.Generator) -> None:
@@ -231,20 +238,22 @@ class BatchCore:
             self.params.inertia_b[k] = (vecs * m) @ vecs.T
         f_n = p["randomize_sensor_noise_fraction"]
         if f_n > 0:
-            nominal = self._nominal_noise()
-            for arr, value in nominal:
-                arr[k] = value[k] * gen.uniform(1 - f_n, 1 + f_n)
+            for arr, value, rows in self._nominal_noise():
+                sl = slice(k * rows, (k + 1) * rows)
+                arr[sl] = value[sl] * gen.uniform(1 - f_n, 1 + f_n)
 
-    def _nominal_noise(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """(array, nominal copy) of every sensor noise parameter of the batch."""
+    def _nominal_noise(self) -> list[tuple[np.ndarray, np.ndarray, int]]:
+        """(array, nominal copy, rows per lane) of every sensor noise parameter."""
         if not hasattr(self, "_noise0"):
-            arrays = [self.gyro_p.sigma_v_rad_per_sqrt_s, self.gyro_p.sigma_u_rad_per_s_sqrt_s]
+            arrays = [(self.gyro_p.sigma_v_rad_per_sqrt_s, 1),
+                      (self.gyro_p.sigma_u_rad_per_s_sqrt_s, 1)]
             if self.is_pointing:
-                arrays += [self.st_p.sigma_cross_rad, self.st_p.sigma_roll_rad,
-                           self.vec.mtm_noise_std_t, self.vec.fs_noise_std_rad]
+                h = self.n_heads
+                arrays += [(self.st_p.sigma_cross_rad, h), (self.st_p.sigma_roll_rad, h),
+                           (self.vec.mtm_noise_std_t, 1), (self.vec.fs_noise_std_rad, 1)]
             else:
-                arrays += [self.mtm_p.noise_std_t]
-            self._noise0 = [(a, a.copy()) for a in arrays]
+                arrays += [(self.mtm_p.noise_std_t, 1)]
+            self._noise0 = [(a, a.copy(), rows) for a, rows in arrays]
         return self._noise0
 
     def _first_samples(self, lanes: np.ndarray) -> None:
@@ -256,51 +265,52 @@ class BatchCore:
             for dst, src in zip(self.gyro_s, gs):
                 dst[sl] = src
             if self.is_pointing:
-                fresh = star_tracker_state(1)
+                h = self.n_heads
+                for dst, src in zip(self.st_s, star_tracker_state(h)):
+                    dst[int(k) * h:(int(k) + 1) * h] = src
                 v = self.vec
                 for dst, src in zip((v.mtm_clock, v.mtm_held, v.fs_clock, v.fs_held),
                                     (*magnetometer_state(1), *fine_sun_state(1))):
                     dst[sl] = src
             else:
-                fresh = magnetometer_state(1)
-            for dst, src in zip(self.st_s if self.is_pointing else self.mtm_s, fresh):
-                dst[sl] = src
+                for dst, src in zip(self.mtm_s, magnetometer_state(1)):
+                    dst[sl] = src
         if self.is_pointing:
             K.pointing_first_samples(lanes, self.state, self.out, self.gyro_p, self.gyro_s,
                                      self.st_p, self.st_s, self.rng, self.gyro_out,
                                      self.gyro_valid, self.st_out, self.st_valid, self.vec,
-                                     self.q_hat, self.beta_hat, self.p_hat,
-                                     self.rw.max_speed_rad_s, self.task, self.tp, self.obs64,
-                                     self.err_rad)
+                                     self.q_hat, self.beta_hat, self.p_hat, self.rw, self.tsat,
+                                     self.ssat, self.terms, self.power_w, self.task, self.tp,
+                                     self.obs, self.err_rad, self.inf)
         else:
             K.detumble_first_samples(lanes, self.state, self.out, self.gyro_p, self.gyro_s,
                                      self.mtm_p, self.mtm_s, self.rng, self.gyro_out,
-                                     self.gyro_valid, self.mtm_out, self.mtm_valid, self.task,
-                                     self.tp, self.obs64)
-        self.obs[lanes] = self.obs64[lanes]
+                                     self.gyro_valid, self.mtm_out, self.mtm_valid, self.q_hat,
+                                     self.beta_hat, self.p_hat, self.dipole_b, self.terms,
+                                     self.power_w, self.task, self.tp, self.obs, self.inf)
 
     # ---------------------------------------------------------------------------- step
     def _step_args(self) -> tuple:
-        """The step kernel's arguments (fixed arrays; the action goes through self._action)."""
+        """The step kernel's arguments after the action (fixed arrays, updated in place)."""
         if self.is_pointing:
-            return (self._action, self.state, self.params, self.models, self.out, self.rw,
-                    self.wheel_u_net, self.wheel_u_motor, self.tsat, self.ssat, self.power_w,
-                    self.gyro_p, self.gyro_s, self.st_p, self.st_s, self.rng, self.gyro_out,
-                    self.gyro_valid, self.st_out, self.st_valid, self.q_hat, self.beta_hat,
-                    self.p_hat, self.est_work, self.st_cov, self.vec, self.task, self.tp,
-                    self.obs64,
+            return (self.state, self.params, self.models, self.out, self.rw, self.wheel_u_net,
+                    self.wheel_u_motor, self.tsat, self.ssat, self.power_w, self.gyro_p,
+                    self.gyro_s, self.st_p, self.st_s, self.rng, self.gyro_out, self.gyro_valid,
+                    self.st_out, self.st_valid, self.q_hat, self.beta_hat, self.p_hat,
+                    self.est_work, self.st_cov, self.vec, self.task, self.tp, self.obs,
                     self.reward, self.terminated, self.truncated, self.terms, self.err_rad,
-                    self.ok)
-        return (self._action, self.state, self.params, self.models, self.out, self.mtq,
-                self.m_coil, self.dipole_b, self.torque_b, self.current_a, self.power_w,
-                self.gyro_p, self.gyro_s, self.mtm_p, self.mtm_s, self.rng, self.gyro_out,
-                self.gyro_valid, self.mtm_out, self.mtm_valid, self.task, self.tp, self.obs64,
-                self.reward, self.terminated, self.truncated, self.terms, self.ok)
+                    self.ok, self.stats, self.inf)
+        return (self.state, self.params, self.models, self.out, self.mtq, self.m_coil,
+                self.dipole_b, self.torque_b, self.current_a, self.power_w, self.gyro_p,
+                self.gyro_s, self.mtm_p, self.mtm_s, self.rng, self.gyro_out, self.gyro_valid,
+                self.mtm_out, self.mtm_valid, self.q_hat, self.beta_hat, self.p_hat,
+                self.est_work, self.task, self.tp, self.obs, self.reward, self.terminated,
+                self.truncated, self.terms, self.ok, self.stats, self.inf)
 
     def _compiled_step(self):
         """The step kernel's compiled entry point for these argument types.
 
-        Calling it directly skips numba's per-call type dispatch over ~90 arrays (about half
+        Calling it directly skips numba's per-call type dispatch over ~100 arrays (about half
         the cost of a step at N = 1); the arrays never change type, so this is exact.
         """
         if self.is_pointing:
@@ -308,63 +318,64 @@ class BatchCore:
         else:
             kernel = K.detumble_step_parallel if self.parallel else K.detumble_step
         args = self._step_args()
-        sig = tuple(kernel.typeof_pyval(a) for a in args)
+        action = np.zeros((self.n, self.act_dim))
+        sig = tuple(kernel.typeof_pyval(a) for a in (action, *args))
         if sig not in kernel.overloads:
             kernel.compile(sig)
         return kernel.overloads[sig].entry_point, args
 
     def step(self, action: np.ndarray) -> None:
-        """One control period for every lane; fills obs, reward, terminated, truncated.
+        """One control period for every lane; fills obs, reward, terminated, truncated, the
+        episode statistics and the info rows.
 
-        action (N, A) float64 (validated by the front end)."""
+        action (N, A) C-contiguous float64 (validated by the front end)."""
         if self._entry is None:
-            self._action = np.zeros((self.n, self.act_dim))
             self._entry, self._args = self._compiled_step()
-        self._action[...] = action
-        self.ok[:] = True
-        self._entry(*self._args)
-        if not self.ok.all():
+        if self._entry(action, *self._args):
             bad = np.flatnonzero(~self.ok)
             raise FloatingPointError(f"lanes {bad.tolist()}: the physics produced a non-finite "
                                      "state; it was kept at its last finite value")
-        self.obs[:] = self.obs64
-        self.episode_return += self.reward
-        self.episode_steps += 1
 
     def info(self, k: int) -> dict[str, Any]:
-        """The true state and diagnostics of lane k (what `info` carries)."""
-        st = self.state
+        """The true state and diagnostics of lane k (what `info` carries); built from the
+        lane's info row (kernels.I_*), one copy."""
+        row = self.inf[k].copy()
+        nw = self.n_wheels
         d = {
-            "t_s": float(st.t_s[k]),
-            "q_bi": st.q_bi[k].copy(),
-            "omega_bi_b": st.omega_bi_b[k].copy(),
-            "rate_deg_s": math.degrees(math.sqrt(float(st.omega_bi_b[k] @ st.omega_bi_b[k]))),
-            "wheel_rate_rad_s": st.wheel_rate[k].copy(),
-            "r_i": st.r_i[k].copy(),
-            "mag_b_t": self.out.mag_b[k].copy(),
-            "sun_fraction": float(self.out.nu[k]),
-            "reward_terms": {"state": float(self.terms[k, 0]), "effort": float(self.terms[k, 1]),
-                             "terminal": float(self.terms[k, 2])},
-            "success": bool(self.task[k, K.T_DONE_OK] > 0.5),
-            "power_w": float(self.power_w[k]),
+            "t_s": float(row[K.I_T]),
+            "q_bi": row[K.I_Q:K.I_Q + 4],
+            "omega_bi_b": row[K.I_W:K.I_W + 3],
+            "rate_deg_s": float(row[K.I_RATE]),
+            "r_i": row[K.I_R:K.I_R + 3],
+            "mag_b_t": row[K.I_MAG_B:K.I_MAG_B + 3],
+            "sun_hat_b": row[K.I_SUN_B:K.I_SUN_B + 3],
+            "sun_fraction": float(row[K.I_SUN_FRACTION]),
+            "reward_terms": {"state": float(row[K.I_TERMS]),
+                             "effort": float(row[K.I_TERMS + 1]),
+                             "terminal": float(row[K.I_TERMS + 2])},
+            "success": bool(row[K.I_SUCCESS] > 0.5),
+            "power_w": float(row[K.I_POWER]),
         }
         if self.is_pointing:
-            d["att_err_deg"] = float(np.degrees(self.err_rad[k]))
+            w0 = K.I_P_WHEEL
+            d["wheel_rate_rad_s"] = row[w0:w0 + nw]
+            d["att_err_deg"] = float(row[K.I_ATT_ERR])
             d["target"] = TARGET_KINDS[int(self.task[k, K.T_KIND])]
-            d["q_ri"] = self.task[k, K.T_Q_REF:K.T_Q_REF + 4].copy()
-            d["wheel_torque_saturated"] = self.tsat[k].copy()
-            d["wheel_speed_saturated"] = self.ssat[k].copy()
-            d["star_tracker_valid"] = bool(self.st_valid[k])
+            d["q_ri"] = row[K.I_Q_RI:K.I_Q_RI + 4]
+            d["wheel_torque_saturated"] = row[w0 + nw:w0 + 2 * nw] > 0.5
+            d["wheel_speed_saturated"] = row[w0 + 2 * nw:w0 + 3 * nw] > 0.5
+            d["star_tracker_valid"] = bool(row[K.I_ST_VALID] > 0.5)
+            d["star_tracker_fixes"] = int(row[K.I_ST_VALID])
             if self.spec.observation_source == "estimate":
-                from ..rotations import quat_angle, quat_error
-
-                d["est_att_err_deg"] = float(np.degrees(quat_angle(quat_error(self.q_hat[k],
-                                                                              st.q_bi[k]))))
-                d["est_att_3sigma_deg"] = np.degrees(3 * np.sqrt(np.diag(self.p_hat[k])[:3]))
-                d["est_bias_rad_s"] = self.beta_hat[k].copy()
+                d["est_att_err_deg"] = float(row[K.I_EST_ERR])
+                d["est_att_3sigma_deg"] = row[K.I_EST_3SIG:K.I_EST_3SIG + 3]
+                d["est_bias_rad_s"] = row[K.I_EST_BIAS:K.I_EST_BIAS + 3]
         else:
-            d["dipole_b_am2"] = self.dipole_b[k].copy()
-            d["magnetometer_valid"] = bool(self.mtm_valid[k])
+            d["wheel_rate_rad_s"] = row[K.I_D_WHEEL:K.I_D_WHEEL + nw]
+            d["dipole_b_am2"] = row[K.I_DIPOLE:K.I_DIPOLE + 3]
+            d["magnetometer_valid"] = bool(row[K.I_MTM_VALID] > 0.5)
+            if self.spec.observation_source == "estimate":
+                d["est_rate_err_deg_s"] = float(row[K.I_EST_RATE_ERR])
         return d
 
 

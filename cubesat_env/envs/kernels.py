@@ -51,7 +51,8 @@ T_Q_REF = 8  # 8..11 target attitude q_ri
 T_KIND = 12  # target kind (0 inertial, 1 nadir, 2 sun)
 T_W_REF = 13  # 13..15 target rate omega_ri, ECI axes [rad/s]
 T_DONE_OK = 16  # 1 once success was reached this episode
-TASK_SIZE = 17
+T_SAT_TIMER = 17  # time a wheel has been speed-saturated without a break [s] (pointing)
+TASK_SIZE = 18
 
 # task parameters
 TP_DT = 0  # physics step [s]
@@ -64,8 +65,42 @@ TP_FAIL_RATE = 6  # failure: |omega| above [rad/s]
 TP_EFFORT = 7  # effort weight
 TP_RATE_SCALE = 8  # observation scale of rates [rad/s]
 TP_SOURCE = 9  # observation source: SRC_SENSORS, SRC_TRUTH or SRC_ESTIMATE
-TP_SIZE = 10
+TP_SAT_FAIL = 10  # failure: a wheel speed-saturated for this long [s] (pointing)
+TP_SIZE = 11
 SRC_SENSORS, SRC_TRUTH, SRC_ESTIMATE = 0.0, 1.0, 2.0
+
+# per-lane info rows (N, info_size(task, W)): what ``info`` carries, written by the kernels
+I_T = 0  # time since reset [s]
+I_Q = 1  # 1..4 true q_bi
+I_W = 5  # 5..7 true omega_bi_b [rad/s]
+I_RATE = 8  # |omega_bi_b| [deg/s]
+I_R = 9  # 9..11 r_i [m]
+I_MAG_B = 12  # 12..14 true field in body axes [T]
+I_SUN_FRACTION = 15  # illuminated fraction of the Sun disc
+I_TERMS = 16  # 16..18 reward terms [state, effort, terminal]
+I_SUCCESS = 19  # 1 once success was reached this episode
+I_POWER = 20  # actuator electrical power [W]
+I_SUN_B = 21  # 21..23 unit Sun vector (from the spacecraft) in body axes
+I_TASK = 24  # task-specific columns from here
+# detumble
+I_DIPOLE = 24  # 24..26 period-mean dipole [A m^2]
+I_MTM_VALID = 27  # magnetometer reading valid
+I_EST_RATE_ERR = 28  # |omega_hat - omega| [deg/s] (estimate source; else NaN)
+I_D_WHEEL = 29  # wheel rates (W) [rad/s]
+# pointing
+I_ATT_ERR = 24  # true attitude error to the target [deg]
+I_Q_RI = 25  # 25..28 target attitude q_ri
+I_ST_VALID = 29  # number of star-tracker heads with a fix
+I_EST_ERR = 30  # estimate error angle [deg] (estimate source; else NaN)
+I_EST_3SIG = 31  # 31..33 MEKF 3-sigma attitude bounds per body axis [deg]
+I_EST_BIAS = 34  # 34..36 estimated gyro bias [rad/s]
+I_P_WHEEL = 37  # wheel rates (W) [rad/s], then torque-saturated (W), speed-saturated (W)
+
+
+def info_size(task: str, n_wheels: int) -> int:
+    """Columns of the info rows of a task with n_wheels wheels."""
+    return I_D_WHEEL + n_wheels if task == "detumble" else I_P_WHEEL + 3 * n_wheels
+
 
 MAG_SCALE_T = 5.0e-5  # observation scale of the field (LEO field magnitude)
 KIND_INERTIAL, KIND_NADIR, KIND_SUN = 0, 1, 2
@@ -74,6 +109,25 @@ KIND_INERTIAL, KIND_NADIR, KIND_SUN = 0, 1, 2
 @njit(cache=True)
 def _norm3(v):
     return np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
+@njit(cache=True)
+def _common_info_lane(n, state, out, terms, task, power_w, inf):
+    """The task-independent columns of lane n's info row."""
+    row = inf[n]
+    row[I_T] = state.t_s[n]
+    for j in range(4):
+        row[I_Q + j] = state.q_bi[n, j]
+    for j in range(3):
+        row[I_W + j] = state.omega_bi_b[n, j]
+        row[I_R + j] = state.r_i[n, j]
+        row[I_MAG_B + j] = out.mag_b[n, j]
+        row[I_TERMS + j] = terms[n, j]
+        row[I_SUN_B + j] = out.sun_hat_b[n, j]
+    row[I_RATE] = np.degrees(_norm3(state.omega_bi_b[n]))
+    row[I_SUN_FRACTION] = out.nu[n]
+    row[I_SUCCESS] = task[n, T_DONE_OK]
+    row[I_POWER] = power_w[n]
 
 
 @njit(cache=True)
@@ -96,24 +150,44 @@ def _magnetometer_lane(n, mag_b, dipole_b, mtm_p, mtm_s, rng, t, mtm_out):
 
 
 @njit(cache=True)
-def _star_tracker_lane(n, state, st_p, st_s, rng, t, st_out):
-    """Sample lane n's star tracker (noise stream 2) at time t; returns valid."""
+def _star_tracker_lane(n, h, state, st_p, st_s, rng, t, st_out):
+    """Sample head h of lane n's star trackers (row n H + h of the head arrays; noise stream 2
+    for head 0, 3 + h for the others) at time t; returns valid."""
+    n_heads = st_out.shape[0] // state.q_bi.shape[0]
+    r = n * n_heads + h
+    stream = 2 if h == 0 else 3 + h
     return star_tracker_sample_k(
         state.q_bi[n], state.omega_bi_b[n], state.r_i[n], state.sun_i[n], state.moon_i[n],
-        st_p.enabled[n], st_p.period_s[n], st_p.dcm_sb[n], st_p.fov_half_angle_rad[n],
-        st_p.sigma_cross_rad[n], st_p.sigma_roll_rad[n], st_p.misalignment_rad[n],
-        st_p.sun_exclusion_rad[n], st_p.moon_exclusion_rad[n], st_p.earth_exclusion_rad[n],
-        st_p.max_rate_rad_s[n], st_s.clock[n], st_s.held[n], rng[n, 2], t, st_out[n])
+        st_p.enabled[r], st_p.period_s[r], st_p.dcm_sb[r], st_p.fov_half_angle_rad[r],
+        st_p.sigma_cross_rad[r], st_p.sigma_roll_rad[r], st_p.misalignment_rad[r],
+        st_p.sun_exclusion_rad[r], st_p.moon_exclusion_rad[r], st_p.earth_exclusion_rad[r],
+        st_p.max_rate_rad_s[r], st_s.clock[r], st_s.held[r], rng[n, stream], t, st_out[r])
 
 
 @njit(cache=True)
-def _detumble_obs_lane(n, state, out, mtm_out, gyro_out, task, tp, obs):
-    """Observation of lane n: [B_meas/5e-5 T, omega/scale, dB/dt/(5e-5 T scale)]."""
+def _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid):
+    """Sample every head of lane n; returns the first head with a fix (-1: none)."""
+    n_heads = st_out.shape[0] // state.q_bi.shape[0]
+    first = -1
+    for h in range(n_heads):
+        r = n * n_heads + h
+        st_valid[r] = _star_tracker_lane(n, h, state, st_p, st_s, rng, t, st_out)
+        if st_valid[r] and first < 0:
+            first = h
+    return first
+
+
+@njit(cache=True)
+def _detumble_obs_lane(n, state, out, mtm_out, gyro_out, beta_hat, task, tp, obs):
+    """Observation of lane n: [B_meas/5e-5 T, omega/scale, dB/dt/(5e-5 T scale)] (omega: the
+    gyro, the gyro less the MEKF's bias estimate, or the truth, by the source)."""
     period = tp[TP_PERIOD]
     scale = tp[TP_RATE_SCALE]
     for j in range(3):
         if tp[TP_SOURCE] == SRC_TRUTH:
             b, w = out.mag_b[n, j], state.omega_bi_b[n, j]
+        elif tp[TP_SOURCE] == SRC_ESTIMATE:
+            b, w = mtm_out[n, j], gyro_out[n, j] - beta_hat[n, j]
         else:
             b, w = mtm_out[n, j], gyro_out[n, j]
         obs[n, j] = b / MAG_SCALE_T
@@ -123,27 +197,67 @@ def _detumble_obs_lane(n, state, out, mtm_out, gyro_out, task, tp, obs):
 
 
 @njit(cache=True)
+def _detumble_info_lane(n, state, out, gyro_out, dipole_b, mtm_valid, beta_hat, terms, task,
+                        tp, power_w, inf):
+    _common_info_lane(n, state, out, terms, task, power_w, inf)
+    row = inf[n]
+    for j in range(3):
+        row[I_DIPOLE + j] = dipole_b[n, j]
+    row[I_MTM_VALID] = 1.0 if mtm_valid[n] else 0.0
+    if tp[TP_SOURCE] == SRC_ESTIMATE:
+        e = np.empty(3)
+        for j in range(3):
+            e[j] = gyro_out[n, j] - beta_hat[n, j] - state.omega_bi_b[n, j]
+        row[I_EST_RATE_ERR] = np.degrees(_norm3(e))
+    else:
+        row[I_EST_RATE_ERR] = np.nan
+    for j in range(state.wheel_rate.shape[1]):
+        row[I_D_WHEEL + j] = state.wheel_rate[n, j]
+
+
+@njit(cache=True)
+def _start_mekf_lane(n, q0, gyro_p, q_hat, beta_hat, p_hat):
+    """MEKF start of lane n at q0 with P0 = (1 deg)^2 per attitude axis and the gyro's
+    turn-on bias spread, beta_hat = the configured mean bias."""
+    att_var = np.radians(1.0) ** 2
+    q_hat[n] = q0
+    p_hat[n] = 0.0
+    for j in range(3):
+        beta_hat[n, j] = gyro_p.bias_rad_s[n, j]
+        p_hat[n, j, j] = att_var
+        p_hat[n, 3 + j, 3 + j] = max(gyro_p.bias_std_rad_s[n, j], 1e-6) ** 2
+
+
+@njit(cache=True)
 def detumble_first_samples(lanes, state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                           gyro_valid, mtm_out, mtm_valid, task, tp, obs):
-    """First sensor readings and observation of freshly reset lanes (no previous field yet:
-    the field finite difference starts at zero)."""
+                           gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, dipole_b,
+                           terms, power_w, task, tp, obs, inf):
+    """First sensor readings, estimator start and observation of freshly reset lanes (no
+    previous field yet: the field finite difference starts at zero). The MEKF starts at the
+    attitude handed over at separation (the deployer's, known to ~1 deg)."""
     zero = np.zeros(3)
     for k in range(lanes.shape[0]):
         n = lanes[k]
         t = state.t_s[n]
         gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
         mtm_valid[n] = _magnetometer_lane(n, out.mag_b[n], zero, mtm_p, mtm_s, rng, t, mtm_out)
+        _start_mekf_lane(n, state.q_bi[n], gyro_p, q_hat, beta_hat, p_hat)
         for j in range(3):
             b = out.mag_b[n, j] if tp[TP_SOURCE] == SRC_TRUTH else mtm_out[n, j]
             task[n, T_PREV_MAG + j] = b
-        _detumble_obs_lane(n, state, out, mtm_out, gyro_out, task, tp, obs)
+            dipole_b[n, j] = 0.0
+            terms[n, j] = 0.0
+        power_w[n] = 0.0
+        _detumble_obs_lane(n, state, out, mtm_out, gyro_out, beta_hat, task, tp, obs)
+        _detumble_info_lane(n, state, out, gyro_out, dipole_b, mtm_valid, beta_hat, terms, task,
+                            tp, power_w, inf)
 
 
 @njit(cache=True)
 def _detumble_lane(n, action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
                    current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                   gyro_valid, mtm_out, mtm_valid, task, tp, obs, reward, terminated, truncated,
-                   terms, ok):
+                   gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task, tp,
+                   obs, reward, terminated, truncated, terms, ok, stats, inf):
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
@@ -158,6 +272,8 @@ def _detumble_lane(n, action, state, params, models, out, mtq, m_coil, dipole_b,
     work = np.empty((5, 7 + nw))
     wheel_u = np.zeros(nw)
     tau = np.empty(3)
+    mag_b = np.empty(3)
+    dipole_sum = np.zeros(3)
     # the orbit over the period with the force held from its start (rotated by the attitude
     # at the start), committed after the attitude substeps
     r_new, v_new, m_new = np.empty((1, 3)), np.empty((1, 3)), np.empty(1)
@@ -165,16 +281,22 @@ def _detumble_lane(n, action, state, params, models, out, mtq, m_coil, dipole_b,
                       m_new)
     energy = 0.0
     for _ in range(n_sub):
+        # the field in ECI changes on orbital time scales (held over the period); in body
+        # axes it turns with the tumble, so it is rotated with the attitude of each substep
+        quat_rotate_k(state.q_bi[n], out.mag_i[n], mag_b)
         energy += dt * magnetorquer_k(cmd, MTQ_CMD_NORMALIZED, mtq.axes_b[n],
                                       mtq.dipole_per_amp_am2_a[n], mtq.resistance_ohm[n],
                                       mtq.max_current_a[n], mtq.max_dipole_am2[n], mtq.tau_s[n],
-                                      dt, out.mag_b[n], m_coil[n], dipole_b[n], torque_b[n],
+                                      dt, mag_b, m_coil[n], dipole_b[n], torque_b[n],
                                       current_a[n])
         for j in range(3):
             tau[j] = torque_b[n, j] + out.torque_dist_b[n, j]
+            dipole_sum[j] += dipole_b[n, j]
         if good:
             good = attitude_lane_step(n, state, params, tau, wheel_u, dt, 0, x, y, work)
     power_w[n] = energy / period
+    for j in range(3):
+        dipole_b[n, j] = dipole_sum[j] / n_sub  # period mean (what the magnetometer sees)
     if good:
         commit_orbit_env(n, state, params, models, out, period, r_new, v_new, m_new,
                          np.empty((10, 3)))
@@ -183,7 +305,17 @@ def _detumble_lane(n, action, state, params, models, out, mtq, m_coil, dipole_b,
     gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
     mtm_valid[n] = _magnetometer_lane(n, out.mag_b[n], dipole_b[n], mtm_p, mtm_s, rng, t,
                                       mtm_out)
-    _detumble_obs_lane(n, state, out, mtm_out, gyro_out, task, tp, obs)
+    if tp[TP_SOURCE] == SRC_ESTIMATE:
+        # MEKF at the control rate: propagate with the gyro, update with the magnetometer
+        # against the onboard field model (the simulator's); the coils' own field is in the
+        # reading as measurement error, as in flight without duty cycling
+        w = est_work[n]
+        mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], gyro_out[n], period,
+                         gyro_p.sigma_v_rad_per_sqrt_s[n], gyro_p.sigma_u_rad_per_s_sqrt_s[n], w)
+        if mtm_valid[n]:
+            mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], mtm_out[n], out.mag_i[n],
+                                 mtm_p.noise_std_t[n], np.inf, w)
+    _detumble_obs_lane(n, state, out, mtm_out, gyro_out, beta_hat, task, tp, obs)
     w = _norm3(state.omega_bi_b[n])
     terms[n, 0] = -w / tp[TP_RATE_SCALE] * period / 100.0
     terms[n, 1] = -tp[TP_EFFORT] * effort * period / 100.0
@@ -202,31 +334,43 @@ def _detumble_lane(n, action, state, params, models, out, mtq, m_coil, dipole_b,
         terms[n, 2] = -1.0
     truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
     reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
+    stats[n, 0] += reward[n]
+    stats[n, 1] += 1.0
+    _detumble_info_lane(n, state, out, gyro_out, dipole_b, mtm_valid, beta_hat, terms, task, tp,
+                        power_w, inf)
 
 
 @njit(cache=True)
 def detumble_step(action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
                   current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out, gyro_valid,
-                  mtm_out, mtm_valid, task, tp, obs, reward, terminated, truncated, terms, ok):
-    """Advance all lanes by one control period with normalised dipole commands action (N, K)."""
+                  mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task, tp, obs, reward,
+                  terminated, truncated, terms, ok, stats, inf):
+    """Advance all lanes by one control period with normalised dipole commands action (N, K);
+    returns the number of lanes whose physics went non-finite (kept at their last state)."""
+    bad = 0
     for n in range(action.shape[0]):
         _detumble_lane(n, action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
                        current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                       gyro_valid, mtm_out, mtm_valid, task, tp, obs, reward, terminated,
-                       truncated, terms, ok)
+                       gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task,
+                       tp, obs, reward, terminated, truncated, terms, ok, stats, inf)
+        bad += 0 if ok[n] else 1
+    return bad
 
 
 @njit(cache=True, parallel=True)
 def detumble_step_parallel(action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
                            current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                           gyro_valid, mtm_out, mtm_valid, task, tp, obs, reward, terminated,
-                           truncated, terms, ok):
+                           gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work,
+                           task, tp, obs, reward, terminated, truncated, terms, ok, stats, inf):
     """:func:`detumble_step` with the lanes spread over the cores."""
+    bad = 0
     for n in prange(action.shape[0]):
         _detumble_lane(n, action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
                        current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                       gyro_valid, mtm_out, mtm_valid, task, tp, obs, reward, terminated,
-                       truncated, terms, ok)
+                       gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task,
+                       tp, obs, reward, terminated, truncated, terms, ok, stats, inf)
+        bad += 0 if ok[n] else 1
+    return bad
 
 
 @njit(cache=True)
@@ -268,7 +412,8 @@ def update_targets(lanes, state, task):
 
 @njit(cache=True)
 def _pointing_obs_lane(n, state, gyro_out, wheel_max, task, tp, q_hat, beta_hat, obs, err_rad):
-    """Observation of lane n: [q_err (4, q0 >= 0), (omega - omega_ref)/scale (3), wheel/max]."""
+    """Observation of lane n: [q_err (4, q0 >= 0), (omega - omega_ref)/scale (3),
+    omega_ref/scale (3), wheel/max (W)], rates in body axes."""
     scale = tp[TP_RATE_SCALE]
     q_err = np.empty(4)
     w_ref_b = np.empty(3)
@@ -291,39 +436,71 @@ def _pointing_obs_lane(n, state, gyro_out, wheel_max, task, tp, q_hat, beta_hat,
         obs[n, j] = q_err[j]
     for j in range(3):
         obs[n, 4 + j] = (w_obs[j] - w_ref_b[j]) / scale
+        obs[n, 7 + j] = w_ref_b[j] / scale
     for j in range(state.wheel_rate.shape[1]):
-        obs[n, 7 + j] = state.wheel_rate[n, j] / wheel_max[n, j]
+        obs[n, 10 + j] = state.wheel_rate[n, j] / wheel_max[n, j]
     quat_error_k(state.q_bi[n], q_ref, q_err)
     err_rad[n] = quat_angle_k(q_err)  # true error, for reward and info
 
 
 @njit(cache=True)
+def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat, beta_hat,
+                        p_hat, terms, task, tp, err_rad, power_w, inf):
+    _common_info_lane(n, state, out, terms, task, power_w, inf)
+    row = inf[n]
+    row[I_ATT_ERR] = np.degrees(err_rad[n])
+    for j in range(4):
+        row[I_Q_RI + j] = task[n, T_Q_REF + j]
+    n_heads = st_valid.shape[0] // state.q_bi.shape[0]
+    n_fix = 0
+    for h in range(n_heads):
+        n_fix += 1 if st_valid[n * n_heads + h] else 0
+    row[I_ST_VALID] = n_fix
+    if tp[TP_SOURCE] == SRC_ESTIMATE:
+        q_err = np.empty(4)
+        quat_error_k(q_hat[n], state.q_bi[n], q_err)
+        row[I_EST_ERR] = np.degrees(quat_angle_k(q_err))
+    else:
+        row[I_EST_ERR] = np.nan
+    for j in range(3):
+        row[I_EST_3SIG + j] = np.degrees(3.0 * np.sqrt(p_hat[n, j, j]))
+        row[I_EST_BIAS + j] = beta_hat[n, j]
+    nw = state.wheel_rate.shape[1]
+    for j in range(nw):
+        row[I_P_WHEEL + j] = state.wheel_rate[n, j]
+        row[I_P_WHEEL + nw + j] = 1.0 if tsat[n, j] else 0.0
+        row[I_P_WHEEL + 2 * nw + j] = 1.0 if ssat[n, j] else 0.0
+
+
+@njit(cache=True)
 def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
-                           gyro_valid, st_out, st_valid, vec, q_hat, beta_hat, p_hat,
-                           wheel_max, task, tp, obs, err_rad):
+                           gyro_valid, st_out, st_valid, vec, q_hat, beta_hat, p_hat, rw, tsat,
+                           ssat, terms, power_w, task, tp, obs, err_rad, inf):
     """First sensor readings, estimator start and observation of freshly reset lanes.
 
-    The first attitude is the tracker's first fix; blinded at t = 0, the flight software is
-    handed the true attitude (a ground-supplied initial attitude). The MEKF starts there with
-    P0 = (1 deg)^2 per attitude axis and the gyro's turn-on bias spread, beta_hat = the
-    configured mean bias."""
-    att_var = np.radians(1.0) ** 2
+    The first attitude is the first tracker fix; with every head blinded at t = 0, the flight
+    software is handed the true attitude (a ground-supplied initial attitude). The MEKF starts
+    there (:func:`_start_mekf_lane`)."""
+    n_heads = st_out.shape[0] // state.q_bi.shape[0]
     for k in range(lanes.shape[0]):
         n = lanes[k]
         t = state.t_s[n]
         gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-        st_valid[n] = _star_tracker_lane(n, state, st_p, st_s, rng, t, st_out)
+        h = _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
         _vector_sensors_lane(n, state, out, vec, rng, t)
-        q0 = st_out[n] if st_valid[n] else state.q_bi[n]
+        q0 = st_out[n * n_heads + h] if h >= 0 else state.q_bi[n]
         task[n, T_Q_OBS:T_Q_OBS + 4] = q0
-        q_hat[n] = q0
-        p_hat[n] = 0.0
+        _start_mekf_lane(n, q0, gyro_p, q_hat, beta_hat, p_hat)
         for j in range(3):
-            beta_hat[n, j] = gyro_p.bias_rad_s[n, j]
-            p_hat[n, j, j] = att_var
-            p_hat[n, 3 + j, 3 + j] = max(gyro_p.bias_std_rad_s[n, j], 1e-6) ** 2
-        _pointing_obs_lane(n, state, gyro_out, wheel_max, task, tp, q_hat, beta_hat, obs,
-                           err_rad)
+            terms[n, j] = 0.0
+        power_w[n] = 0.0
+        for j in range(tsat.shape[1]):
+            tsat[n, j] = False
+            ssat[n, j] = False
+        _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
+                           obs, err_rad)
+        _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
+                            beta_hat, p_hat, terms, task, tp, err_rad, power_w, inf)
 
 
 class VectorSensors(NamedTuple):
@@ -376,11 +553,12 @@ def _vector_sensors_lane(n, state, out, vec, rng, t):
 def _pointing_lane(n, action, state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat,
                    ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, gyro_valid,
                    st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp,
-                   obs, reward, terminated, truncated, terms, err_rad, ok):
+                   obs, reward, terminated, truncated, terms, err_rad, ok, stats, inf):
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
     nw = action.shape[1]
+    n_heads = st_out.shape[0] // state.q_bi.shape[0]
     u_cmd = np.empty(nw)
     effort = 0.0
     for j in range(nw):
@@ -412,10 +590,11 @@ def _pointing_lane(n, action, state, params, models, out, rw, wheel_u_net, wheel
     ok[n] = good
     t = state.t_s[n]
     gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-    st_valid[n] = _star_tracker_lane(n, state, st_p, st_s, rng, t, st_out)
-    # measured attitude: the tracker when valid, else the last one dead-reckoned with the gyro
-    if st_valid[n]:
-        task[n, T_Q_OBS:T_Q_OBS + 4] = st_out[n]
+    first = _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
+    # measured attitude: the first head with a fix, else the last one dead-reckoned with the
+    # gyro
+    if first >= 0:
+        task[n, T_Q_OBS:T_Q_OBS + 4] = st_out[n * n_heads + first]
     else:
         q_tmp = np.empty(4)
         quat_propagate_exact_k(task[n, T_Q_OBS:T_Q_OBS + 4], gyro_out[n], period, q_tmp)
@@ -424,15 +603,17 @@ def _pointing_lane(n, action, state, params, models, out, rw, wheel_u_net, wheel
             task[n, T_Q_OBS + j] = q_tmp[j] / qn
     if tp[TP_SOURCE] == SRC_ESTIMATE:
         _vector_sensors_lane(n, state, out, vec, rng, t)
-        # MEKF at the control rate: propagate with the latest gyro sample, update with the
-        # tracker when it has a fix, then with the magnetometer and the fine sun sensor
+        # MEKF at the control rate: propagate with the latest gyro sample, update with every
+        # tracker head that has a fix, then with the magnetometer and the fine sun sensor
         # (onboard references: the field and Sun models of the simulator)
         w = est_work[n]
         mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], gyro_out[n], period,
                          gyro_p.sigma_v_rad_per_sqrt_s[n], gyro_p.sigma_u_rad_per_s_sqrt_s[n], w)
-        if st_valid[n]:
-            mekf_update_star_tracker_k(q_hat[n], beta_hat[n], p_hat[n], st_out[n], st_cov[n],
-                                       np.inf, w)
+        for h in range(n_heads):
+            r = n * n_heads + h
+            if st_valid[r]:
+                mekf_update_star_tracker_k(q_hat[n], beta_hat[n], p_hat[n], st_out[r],
+                                           st_cov[r], np.inf, w)
         if vec.mtm_valid[n]:
             mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], vec.mtm_out[n], out.mag_i[n],
                                  vec.mtm_noise_std_t[n], np.inf, w)
@@ -457,25 +638,41 @@ def _pointing_lane(n, action, state, params, models, out, rw, wheel_u_net, wheel
         task[n, T_TIMER] = 0.0
     if task[n, T_TIMER] >= tp[TP_DWELL] - 1e-9:
         task[n, T_DONE_OK] = 1.0
+    saturated = False
+    for j in range(nw):
+        saturated = saturated or ssat[n, j]
+    if saturated:
+        task[n, T_SAT_TIMER] += period
+    else:
+        task[n, T_SAT_TIMER] = 0.0
     terminated[n] = False
-    if w > tp[TP_FAIL_RATE] or not good:
+    if w > tp[TP_FAIL_RATE] or not good or task[n, T_SAT_TIMER] >= tp[TP_SAT_FAIL] - 1e-9:
         terminated[n] = True
         terms[n, 2] = -1.0
     truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
     reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
+    stats[n, 0] += reward[n]
+    stats[n, 1] += 1.0
+    _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
+                        beta_hat, p_hat, terms, task, tp, err_rad, power_w, inf)
 
 
 @njit(cache=True)
 def pointing_step(action, state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat,
                   ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, gyro_valid, st_out,
                   st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp, obs,
-                  reward, terminated, truncated, terms, err_rad, ok):
-    """Advance all lanes by one control period with normalised wheel torques action (N, W)."""
+                  reward, terminated, truncated, terms, err_rad, ok, stats, inf):
+    """Advance all lanes by one control period with normalised wheel torques action (N, W);
+    returns the number of lanes whose physics went non-finite (kept at their last state)."""
+    bad = 0
     for n in range(action.shape[0]):
         _pointing_lane(n, action, state, params, models, out, rw, wheel_u_net, wheel_u_motor,
                        tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
                        gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov,
-                       vec, task, tp, obs, reward, terminated, truncated, terms, err_rad, ok)
+                       vec, task, tp, obs, reward, terminated, truncated, terms, err_rad, ok,
+                       stats, inf)
+        bad += 0 if ok[n] else 1
+    return bad
 
 
 @njit(cache=True, parallel=True)
@@ -483,10 +680,14 @@ def pointing_step_parallel(action, state, params, models, out, rw, wheel_u_net, 
                            tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
                            gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work,
                            st_cov, vec, task, tp, obs, reward, terminated, truncated, terms,
-                           err_rad, ok):
+                           err_rad, ok, stats, inf):
     """:func:`pointing_step` with the lanes spread over the cores."""
+    bad = 0
     for n in prange(action.shape[0]):
         _pointing_lane(n, action, state, params, models, out, rw, wheel_u_net, wheel_u_motor,
                        tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
                        gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov,
-                       vec, task, tp, obs, reward, terminated, truncated, terms, err_rad, ok)
+                       vec, task, tp, obs, reward, terminated, truncated, terms, err_rad, ok,
+                       stats, inf)
+        bad += 0 if ok[n] else 1
+    return bad

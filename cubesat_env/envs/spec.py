@@ -34,7 +34,7 @@ class SpacecraftSpec:
     residual_dipole_am2: np.ndarray
     magnetorquers: MagnetorquerConfig | None
     wheels: ReactionWheelConfig | None
-    sensors: dict[str, Any]  # name -> sensor config dataclass
+    sensors: dict[str, Any]  # name -> sensor config dataclass (star_tracker: one or a tuple)
 
 
 @dataclass(frozen=True)
@@ -96,7 +96,18 @@ def _spacecraft(data: dict, source: str) -> SpacecraftSpec:
         if key not in SENSOR_CONFIGS:
             raise ConfigError(f"{source}: spacecraft.sensors: unknown sensor {key!r}; allowed: "
                               f"{sorted(SENSOR_CONFIGS)}")
-        sensors[key] = component(sens.sub(key), SENSOR_CONFIGS[key])
+        raw = sens.data[key]
+        if key == "star_tracker" and isinstance(raw, list):
+            # several heads: a list of star tracker sections
+            if not raw or len(raw) > 4:
+                raise sens.error(key, f"expected 1 to 4 heads, got {len(raw)}")
+            if not all(isinstance(h, dict) for h in raw):
+                raise sens.error(key, "each head must be a mapping of star tracker keys")
+            heads = tuple(component(Section(h, source, f"{sens.key(key)}[{i}]"),
+                                    SENSOR_CONFIGS[key]) for i, h in enumerate(raw))
+            sensors[key] = heads if len(heads) > 1 else heads[0]
+        else:
+            sensors[key] = component(sens.sub(key), SENSOR_CONFIGS[key])
         sens.used.add(key)
     s.finish()
     facets = box_facets(size, com, cd=cd, rho_s=rho_s, rho_d=rho_d)
@@ -166,6 +177,7 @@ TASK_NUMBERS: dict[str, dict[str, tuple[float, float, float]]] = {
         "success_error_deg": (0.1, 1e-4, 90.0),
         "success_dwell_s": (30.0, 0.0, 1e5),
         "failure_rate_deg_s": (10.0, 0.1, 360.0),
+        "failure_wheel_saturated_s": (10.0, 0.5, 1e7),
         "effort_weight": (0.01, 0.0, 100.0),
         "rate_scale_deg_s": (1.0, 1e-3, 360.0),
         "randomize_inertia_fraction": (0.0, 0.0, 0.3),
@@ -203,10 +215,6 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
     if src not in OBSERVATION_SOURCES:
         raise ConfigError(f"<kwargs>: observation_source: {src!r} is not one of "
                           f"{list(OBSERVATION_SOURCES)}")
-    if src == "estimate" and task == "detumble":
-        raise ConfigError(f"{tk_src}: task.observation_source: 'estimate' (the MEKF) is "
-                          "available for the pointing task; detumble observes 'sensors' or "
-                          "'truth'")
     t.used.add("observation_source")
     numbers = {k: t.number(k, d, lo=lo, hi=hi) for k, (d, lo, hi) in TASK_NUMBERS[task].items()}
     targets: tuple[str, ...] = ("inertial",)
