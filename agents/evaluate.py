@@ -4,74 +4,47 @@
     python -m agents.evaluate --env CubeSat/Pointing-v0 --agent pd --episodes 100
 
 Detumble: success rate, median / 95th-percentile time to |omega| < the success threshold (in
-orbits, the dwell excluded). Pointing: settle time (first time the true error stays below the
-threshold for the dwell), steady-state error (median of the true error over the last 20 % of
-the episode), success rate.
+orbits, the dwell excluded). Pointing: settle time (start of the first period in which the true
+error stayed below the threshold for the dwell), steady-state error (median of the true error
+over the last 20 % of each episode), success rate. The loop and the exact definitions are those
+of agents.benchmark (docs/benchmark.md), which also compares several agents.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-import time
 
 import numpy as np
 
-from cubesat_env.constants import MU_EARTH_M3_S2, WGS84_A_M
-from cubesat_env.envs import DetumbleVectorEnv, PointingVectorEnv
-
-from .baselines import BDotAgent, QuaternionPDAgent
-
-ENVS = {"CubeSat/Detumble-v0": (DetumbleVectorEnv, BDotAgent, "bdot"),
-        "CubeSat/Pointing-v0": (PointingVectorEnv, QuaternionPDAgent, "pd")}
+from .benchmark import DEFAULT_AGENT, ENVS, _stat, make_agent, run_episodes, task_of
 
 
 def evaluate(env_id: str, episodes: int, seed: int = 0, agent=None, **env_kwargs) -> dict:
-    """Run one episode per lane; returns per-episode arrays and summary figures."""
-    vec_cls, agent_cls, _ = ENVS[env_id]
-    venv = vec_cls(num_envs=episodes, **env_kwargs)
-    spec = venv.core.spec
-    agent = agent or agent_cls(spec)
-    period = 2 * np.pi / np.sqrt(MU_EARTH_M3_S2 / (WGS84_A_M + spec.orbit.alt_km * 1e3) ** 3)
-    obs, info = venv.reset(seed=seed)
-    done = np.zeros(episodes, dtype=bool)
-    t_end = np.full(episodes, np.nan)
-    success = np.zeros(episodes, dtype=bool)
-    settle = np.full(episodes, np.nan)
-    errs: list[np.ndarray] = []
-    timer_limit = spec.params["success_dwell_s"]
-    t0, steps = time.perf_counter(), 0
-    while not done.all():
-        action, _ = agent.predict(obs)
-        obs, r, te, tr, info = venv.step(action)
-        steps += 1
-        if "att_err_deg" in info:
-            err = np.where(done, np.nan, info["att_err_deg"])
-            errs.append(err)
-            thr = spec.params["success_error_deg"]
-            newly = (err < thr) & np.isnan(settle)
-            settle[newly] = info["t_s"][newly]
-            settle[(err >= thr) & ~done] = np.nan  # must stay inside
-        ended = (te | tr) & ~done
-        t_end[ended] = info["t_s"][ended]
-        success[ended] = info["success"][ended]
-        done |= ended
-    wall = time.perf_counter() - t0
-    out = {"episodes": episodes, "success_rate": float(success.mean()),
-           "env_steps_per_s": steps * episodes / wall, "orbit_period_s": period}
-    if spec.task == "detumble":
-        t = (t_end - timer_limit)[success] / period
-        out.update(detumble_orbits_median=float(np.median(t)) if t.size else np.nan,
-                   detumble_orbits_p95=float(np.percentile(t, 95)) if t.size else np.nan)
+    """Run one episode per lane (episode k: seed + k) with the shared benchmark loop
+    (:func:`agents.benchmark.run_episodes`); agent: an object with SB3 ``predict`` (default:
+    the task's classical controller). Returns summary figures: episodes, success_rate,
+    env_steps_per_s, orbit_period_s [s], and detumble_orbits_median / _p95 (successful
+    episodes) or settle_s_median / _p95 [s] (settled episodes) and
+    steady_state_err_deg_median / _p95 [deg]."""
+    task = task_of(env_id)
+    venv = ENVS[env_id][1](num_envs=episodes, **env_kwargs)
+    if agent is None:
+        agent = make_agent(DEFAULT_AGENT[task], env_id, venv.core.spec)[1]
+    res = run_episodes(env_id, agent, episodes, seed, venv=venv)
+    out = {"episodes": episodes, "success_rate": float(np.mean(res["success"])),
+           "env_steps_per_s": float(res["env_steps_per_s"]),
+           "orbit_period_s": float(res["orbit_period_s"])}
+
+    if task == "detumble":
+        t = res["detumble_orbits"]
+        out.update(detumble_orbits_median=_stat(t, "median"), detumble_orbits_p95=_stat(t, "p95"))
     else:
-        e = np.array(errs)
-        tail = e[int(0.8 * len(e)):]
-        ss = np.nanmedian(tail, axis=0)
-        ok = ~np.isnan(settle)
-        out.update(settle_s_median=float(np.median(settle[ok])) if ok.any() else np.nan,
-                   settle_s_p95=float(np.percentile(settle[ok], 95)) if ok.any() else np.nan,
-                   steady_state_err_deg_median=float(np.median(ss)),
-                   steady_state_err_deg_p95=float(np.percentile(ss, 95)))
+        ss = res["steady_state_err_deg"]
+        out.update(settle_s_median=_stat(res["settle_s"], "median"),
+                   settle_s_p95=_stat(res["settle_s"], "p95"),
+                   steady_state_err_deg_median=_stat(ss, "median"),
+                   steady_state_err_deg_p95=_stat(ss, "p95"))
     return out
 
 
@@ -84,9 +57,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--observation-source", default=None, choices=["estimate", "sensors", "truth"])
     args = ap.parse_args(argv)
-    if args.agent is not None and args.agent != ENVS[args.env][2]:
+    if args.agent is not None and args.agent != DEFAULT_AGENT[ENVS[args.env][0]]:
         sys.exit(f"agent {args.agent!r} does not act on {args.env}")
-    agent = args.agent or ENVS[args.env][2]
+    agent = args.agent or DEFAULT_AGENT[ENVS[args.env][0]]
     print(f"{args.env}: {agent} agent, {args.episodes} seeded episodes (seed {args.seed}), "
           f"observation source {args.observation_source or 'the task default'}")
     res = evaluate(args.env, args.episodes, args.seed,

@@ -1,0 +1,241 @@
+"""agents.benchmark: files, numbers against an independent vector-env run, determinism, agents."""
+
+import csv
+import sys
+import types
+
+import numpy as np
+import pytest
+
+from agents import benchmark as B
+from agents.baselines import BDotAgent, QuaternionPDAgent
+from cubesat_env.envs import DetumbleEnv, DetumbleVectorEnv, PointingVectorEnv
+
+DET = "CubeSat/Detumble-v0"
+PNT = "CubeSat/Pointing-v0"
+K = 4
+# short detumble episodes from low rates: seeds 0..3 give a mix of successes and truncations
+DET_KW = {"overrides": {"task": {"max_episode_s": 2000.0, "initial_rate_min_deg_s": 1.5,
+                                 "initial_rate_max_deg_s": 4.0}}}
+PNT_KW = {"observation_source": "truth", "overrides": {"task": {"max_episode_s": 200.0}}}
+
+
+@pytest.fixture(scope="module")
+def det(tmp_path_factory):
+    out = tmp_path_factory.mktemp("det")
+    return B.benchmark(DET, ["bdot"], K, seed=0, env_kwargs=DET_KW, out_dir=out, examples=2,
+                       progress=False)
+
+
+@pytest.fixture(scope="module")
+def pnt(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pnt")
+    return B.benchmark(PNT, ["pd"], K, seed=3, env_kwargs=PNT_KW, out_dir=out, examples=1,
+                       progress=False)
+
+
+def _independent_run(vec_cls, agent_cls, kw, seed):
+    """A separate rollout: per lane the end time, final success flag, the true histories."""
+    venv = vec_cls(num_envs=K, **kw)
+    agent = agent_cls(venv.task_spec)
+    obs, info = venv.reset(seed=seed)
+    done = np.zeros(K, bool)
+    t_end, success = np.full(K, np.nan), np.zeros(K, bool)
+    energy = np.zeros(K)
+    hist = {"t": [info["t_s"]], "err": [info.get("att_err_deg", np.zeros(K))], "h": []}
+    j_w = None
+    if venv.core.is_pointing:
+        w = venv.task_spec.spacecraft.wheels
+        j_w, axes = np.broadcast_to(w.inertia_kgm2, (len(w.axes_b),)), w.axes_b
+        hist["h"].append(np.linalg.norm((venv.core.state.wheel_rate * j_w) @ axes, axis=1))
+    while not done.all():
+        obs, r, te, tr, info = venv.step(agent.predict(obs)[0])
+        energy += np.where(done, 0.0, venv.core.power_w) * venv.task_spec.control_period_s
+        hist["t"].append(np.where(done, np.nan, info["t_s"]))
+        hist["err"].append(np.where(done, np.nan, info.get("att_err_deg", np.zeros(K))))
+        if j_w is not None:
+            hist["h"].append(np.where(done, np.nan, np.linalg.norm(
+                (venv.core.state.wheel_rate * j_w) @ axes, axis=1)))
+        ended = (te | tr) & ~done
+        t_end[ended], success[ended] = info["t_s"][ended], info["success"][ended]
+        done |= ended
+    return venv.task_spec, t_end, success, energy, {k: np.array(v) for k, v in hist.items()}
+
+
+def _read_csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def _same(a, b):
+    return np.array_equal(np.asarray(a, float), np.asarray(b, float), equal_nan=True)
+
+
+def test_files_are_written(det, pnt):
+    for res in (det, pnt):
+        for key in ("csv", "md", "episodes_csv", "distributions", "examples"):
+            p = res["paths"][key]
+            assert p.exists() and p.stat().st_size > 0, key
+        for key in ("distributions", "examples"):
+            assert res["paths"][key].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        md = res["paths"]["md"].read_text()
+        assert res["table"] in md and "| agent |" in md
+
+
+def test_detumble_numbers_equal_an_independent_run(det):
+    spec, t_end, success, energy, _ = _independent_run(DetumbleVectorEnv, BDotAgent, DET_KW, 0)
+    assert 0 < success.sum() < K  # the fixture exercises both outcomes
+    dwell = spec.params["success_dwell_s"]
+    t_det = np.where(success, t_end - dwell, np.nan)  # agents.evaluate's definition
+    res, row = det["results"]["bdot"], det["rows"]["bdot"]
+    assert _same(res["success"], success)
+    assert _same(res["detumble_s"], t_det)
+    assert _same(res["t_end_s"], t_end)
+    np.testing.assert_allclose(res["mtq_energy_j"], energy, rtol=1e-12)
+    assert row["success_rate"] == success.mean()
+    assert row["detumble_s_median"] == np.median(t_det[success])
+    np.testing.assert_allclose(row["detumble_orbits_p95"], np.percentile(
+        t_det[success], 95) / B.orbit_period_s(spec), rtol=1e-12)
+    # the CSV carries the same numbers (repr round trip), agents as rows
+    (csv_row,) = _read_csv(det["paths"]["csv"])
+    assert csv_row["agent"] == "bdot"
+    assert float(csv_row["success_rate"]) == row["success_rate"]
+    assert float(csv_row["detumble_s_median"]) == row["detumble_s_median"]
+    eps = _read_csv(det["paths"]["episodes_csv"])
+    assert [int(e["seed"]) for e in eps] == list(range(K))
+    assert _same([float(e["detumble_s"]) for e in eps], t_det)
+
+
+def test_pointing_numbers_equal_an_independent_run(pnt):
+    spec, t_end, success, _, h = _independent_run(PointingVectorEnv, QuaternionPDAgent, PNT_KW,
+                                                  3)
+    thr, dwell = spec.params["success_error_deg"], spec.params["success_dwell_s"]
+    period = spec.control_period_s
+    settle, ss, overshoot = np.full(K, np.nan), np.zeros(K), np.full(K, np.nan)
+    for k in range(K):
+        t, e = h["t"][:, k], h["err"][:, k]
+        m = np.isfinite(t)
+        t, e = t[m], e[m]
+        run = 0
+        for i in range(1, len(t)):  # the dwell counted step by step, as the task does
+            run = run + 1 if e[i] < thr else 0
+            if run * period >= dwell - 1e-9:
+                settle[k] = t[i] - dwell
+                break
+        ss[k] = np.median(e[t >= 0.8 * t[-1]])
+        inside = np.flatnonzero(e < thr)
+        if inside.size:
+            overshoot[k] = e[inside[0]:].max()
+    res, row = pnt["results"]["pd"], pnt["rows"]["pd"]
+    assert success.any()
+    assert _same(res["success"], success)
+    assert _same(res["settle_s"], settle)
+    np.testing.assert_allclose(res["steady_state_err_deg"], ss, rtol=1e-12)
+    assert _same(res["overshoot_deg"], overshoot)
+    np.testing.assert_allclose(res["peak_wheel_momentum_nms"], np.nanmax(h["h"], axis=0),
+                               rtol=1e-12)
+    assert row["success_rate"] == success.mean()
+    np.testing.assert_allclose(row["steady_state_err_deg_p95"], np.percentile(ss, 95),
+                               rtol=1e-12)
+    # physical sanity: a 3U's wheels (~1e-2 N m s capacity) and effort in [0, 1]
+    assert np.all(res["peak_wheel_momentum_nms"] < 0.1)
+    assert np.all((res["torque_effort"] >= 0) & (res["torque_effort"] <= 1))
+    assert np.all(res["torque_impulse_nms"] > 0)
+
+
+def test_same_seeds_give_identical_results(det):
+    again = B.benchmark(DET, ["bdot"], K, seed=0, env_kwargs=DET_KW, progress=False)
+    a, b = det["results"]["bdot"], again["results"]["bdot"]
+    for key in B.EPISODE_KEYS["detumble"] + ["success", "steps", "return"]:
+        assert _same(a[key], b[key]), key
+    assert again["table"] == det["table"]
+
+
+class StandIn:
+    """What agents.rl.load_agent returns: SB3 predict and env_id / algo / name; here B-dot
+    at a third of its gain (a different policy)."""
+
+    algo = "standin"
+
+    def __init__(self, env_id, name="standin-run"):
+        self.env_id, self.name = env_id, name
+        self._inner = None
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        if self._inner is None:
+            self._inner = BDotAgent(DetumbleVectorEnv(1, **DET_KW).task_spec, gain_scale=0.3)
+        return self._inner.predict(obs)
+
+
+def test_a_trained_run_path_loads_through_agents_rl_and_gives_other_numbers(
+        det, tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    run.mkdir()
+    fake = types.ModuleType("agents.rl")
+    fake.load_agent = lambda path: StandIn(DET)
+    monkeypatch.setitem(sys.modules, "agents.rl", fake)
+    res = B.benchmark(DET, ["bdot", str(run)], K, seed=0, env_kwargs=DET_KW, progress=False)
+    assert list(res["rows"]) == ["bdot", "standin-run"]
+    assert res["table"].count("| standin-run |") == 1
+    a, b = res["results"]["bdot"], res["results"]["standin-run"]
+    assert _same(a["detumble_s"], det["results"]["bdot"]["detumble_s"])  # same ICs as before
+    assert not _same(a["dipole_effort"], b["dipole_effort"])
+    assert not _same(a["detumble_s"], b["detumble_s"])
+    fake.load_agent = lambda path: StandIn(PNT)
+    with pytest.raises(ValueError, match="trained on CubeSat/Pointing-v0"):
+        B.benchmark(DET, [str(run)], K, env_kwargs=DET_KW, progress=False)
+
+
+def test_bad_agents_raise_clear_errors(capsys):
+    with pytest.raises(ValueError, match=r"unknown agent 'nope'.*valid choices: \['bdot'\]"):
+        B.benchmark(DET, ["nope"], 2, env_kwargs=DET_KW, progress=False)
+    with pytest.raises(ValueError, match=r"'pd' does not act on CubeSat/Detumble-v0.*'bdot'"):
+        B.benchmark(DET, ["pd"], 2, env_kwargs=DET_KW, progress=False)
+    with pytest.raises(ValueError, match="unknown env"):
+        B.benchmark("CubeSat/Nope-v0", ["bdot"], 2)
+    with pytest.raises(ValueError, match="episodes must be a positive integer"):
+        B.benchmark(DET, ["bdot"], 0)
+    with pytest.raises(SystemExit) as e:
+        B.main(["--env", PNT, "--agents", "bdot", "--episodes", "2", "--no-progress"])
+    assert "valid choices: ['pd']" in str(e.value)
+    with pytest.raises(SystemExit) as e:
+        B.main(["--env-kwargs", "[1, 2]", "--episodes", "2"])
+    assert "JSON object" in str(e.value)
+
+
+def test_help_documents_the_metrics(capsys):
+    with pytest.raises(SystemExit) as e:
+        B.main(["--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    assert "--agents" in out and "steady_state_err_deg" in out and "mtq_energy_j" in out
+
+
+def test_example_history_equals_a_single_env_rollout(det):
+    """The example histories come from the vector lanes; lane k = single env seeded k."""
+    rollout = pytest.importorskip("agents.rollout")
+    env = DetumbleEnv(**DET_KW)
+    ro = rollout.collect_episode(env, BDotAgent(env.task_spec), 1)
+    (_, h1) = B.example_histories(det["results"]["bdot"], 2)
+    assert h1["seed"] == 1
+    np.testing.assert_array_equal(ro["t_s"], h1["t_s"])
+    np.testing.assert_array_equal(ro["rate_deg_s"], h1["rate_deg_s"])
+
+
+def test_rerun_recording_of_the_example_seeds(tmp_path):
+    pytest.importorskip("rerun")
+    viz = pytest.importorskip("cubesat_env.viz")
+    if not hasattr(viz, "record"):
+        pytest.skip("cubesat_env.viz.record not there yet")
+    path = tmp_path / "bench.rrd"
+    kw = {"overrides": {"task": {"max_episode_s": 20.0}}}
+    res = B.benchmark(DET, ["bdot"], 2, env_kwargs=kw, examples=1, rerun=str(path),
+                      progress=False)
+    assert res["paths"]["rerun"] == path and path.stat().st_size > 0
+
+
+def test_rerun_without_the_viz_module_says_what_is_missing(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "cubesat_env.viz", None)  # import fails
+    with pytest.raises(RuntimeError, match="--rerun needs"):
+        B.benchmark(DET, ["bdot"], 1, env_kwargs={"overrides": {"task": {"max_episode_s": 5.0}}},
+                    rerun=str(tmp_path / "x.rrd"), progress=False)
