@@ -4,7 +4,7 @@ Propagates attitude (rigid body + wheels, RK4) and orbit (two-body + J2, RK4) to
 orbital period, then prints how well the invariants held and how fast the compiled core ran.
 (`make demo` follows it with B-dot on CubeSat/Detumble-v0: ``python -m agents.evaluate``.)
 
-    python -m cubesat_env.demo [--n-spacecraft N] [--dt-s DT] [--alt-km H]
+    python -m cubesat_env.demo [--n-spacecraft N] [--dt-s DT] [--alt-km H] [--rerun PATH] [--spawn]
 """
 
 from __future__ import annotations
@@ -62,7 +62,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--n-spacecraft", type=int, default=64, help="batch size N (default 64)")
     ap.add_argument("--dt-s", type=float, default=0.1, help="step [s] (default 0.1)")
     ap.add_argument("--alt-km", type=float, default=500.0, help="orbit altitude [km]")
+    ap.add_argument("--rerun", metavar="PATH", default=None,
+                    help="then record a B-dot detumble and a PD pointing episode (seed 0) to a "
+                    "rerun .rrd file (needs the viz extra; open it with `rerun PATH`)")
+    ap.add_argument("--spawn", action="store_true",
+                    help="then stream those episodes to a new rerun viewer")
     args = ap.parse_args(argv)
+    if args.rerun is not None and not args.rerun.endswith(".rrd"):
+        ap.error("--rerun PATH must end in .rrd")
     if args.n_spacecraft < 1 or not 0.0 < args.dt_s <= 10.0 or args.alt_km < 150.0:
         ap.error("need --n-spacecraft >= 1, 0 < --dt-s <= 10, --alt-km >= 150")
 
@@ -115,6 +122,29 @@ def main(argv: list[str] | None = None) -> None:
     print(f"  spacecraft 0 body z-axis in the Hill frame: {np.round(body_z_hill, 3)}")
     print(f"  speed: {n * n_steps / wall:,.0f} spacecraft-steps/s "
           f"(attitude + orbit, N = {n}, {wall:.2f} s wall)")
+    if args.rerun or args.spawn:
+        record_episodes(args.rerun, args.spawn)
+
+
+def record_episodes(path: str | None, spawn: bool = False) -> str | None:
+    """One B-dot episode of CubeSat/Detumble-v0 and one PD episode of CubeSat/Pointing-v0
+    (seed 0, run to their end) sent to rerun (cubesat_env.viz.rerun_log.record)."""
+    try:
+        from agents.rollout import collect_episodes  # the repository's agents package
+    except ImportError as e:
+        raise ImportError("--rerun needs the repository's agents package: run from the "
+                          "repository root") from e
+    from .viz.rerun_log import record
+
+    rollouts = (collect_episodes("CubeSat/Detumble-v0", "bdot", [0])
+                + collect_episodes("CubeSat/Pointing-v0", "pd", [0]))
+    out = record(rollouts, path=path, spawn=spawn)
+    for r in rollouts:
+        m = r["meta"]
+        print(f"  rerun: {m['env_id']} {m['agent']}, {r['t_s'][-1]:.0f} s, success {m['success']}")
+    if out:
+        print(f"  rerun recording written to {out} (open it with: rerun {out})")
+    return out
 
 
 if __name__ == "__main__":
