@@ -211,3 +211,76 @@ def test_domain_randomisation_of_inertia_and_sensor_noise():
     again = PointingVectorEnv(num_envs=64, overrides=over)
     again.reset(seed=0)
     assert np.array_equal(again.core.params.inertia_b, core.params.inertia_b)
+
+
+def test_info_rows_equal_the_state_arrays():
+    """info is built from the kernels' info rows: it must equal the state it describes."""
+    for env in (PointingEnv(), DetumbleEnv()):
+        env.reset(seed=3)
+        for _ in range(5):
+            _, _, _, _, info = env.step(env.action_space.sample() * 0.3)
+        c = env.core
+        assert info["t_s"] == c.state.t_s[0]
+        np.testing.assert_array_equal(info["q_bi"], c.state.q_bi[0])
+        np.testing.assert_array_equal(info["omega_bi_b"], c.state.omega_bi_b[0])
+        np.testing.assert_array_equal(info["wheel_rate_rad_s"], c.state.wheel_rate[0])
+        np.testing.assert_array_equal(info["r_i"], c.state.r_i[0])
+        np.testing.assert_array_equal(info["mag_b_t"], c.out.mag_b[0])
+        assert info["rate_deg_s"] == pytest.approx(np.degrees(np.linalg.norm(
+            c.state.omega_bi_b[0])), rel=1e-14)
+        assert abs(np.linalg.norm(info["sun_hat_b"]) - 1.0) < 1e-12
+        assert c.episode_steps[0] == 5
+        # the info dict owns its arrays (a later step does not change it)
+        q = info["q_bi"].copy()
+        env.step(env.action_space.sample())
+        np.testing.assert_array_equal(info["q_bi"], q)
+
+
+def test_star_tracker_heads_from_a_list_and_their_errors():
+    env = PointingEnv(observation_source="estimate")
+    assert env.core.n_heads == 2  # the 3U default carries two heads
+    env.reset(seed=0)
+    fixes = [env.step(np.zeros(3))[4]["star_tracker_fixes"] for _ in range(20)]
+    assert set(fixes) <= {0, 1, 2}
+    one = PointingEnv(overrides={"spacecraft": {"sensors": {"star_tracker": {"period_s": 0.2}}}})
+    assert one.core.n_heads == 1
+    with pytest.raises(ConfigError, match=r"3U.yaml: spacecraft.sensors.star_tracker\[1\].*"
+                                          "sigma_cross_rad"):
+        PointingEnv(overrides={"spacecraft": {"sensors": {"star_tracker": [
+            {"period_s": 0.2}, {"sigma_cross_rad": -1.0}]}}})
+    with pytest.raises(ConfigError, match="1 to 4 heads"):
+        PointingEnv(overrides={"spacecraft": {"sensors": {"star_tracker": []}}})
+
+
+def test_detumble_estimate_removes_the_gyro_bias():
+    """The detumble MEKF (gyro + magnetometer) estimates the gyro bias while tumbling: after
+    20 min its rate error is well below the raw gyro's (turn-on bias 1e-3 rad/s = 0.057 deg/s
+    per axis, 1 sigma)."""
+    venv = DetumbleVectorEnv(num_envs=16, observation_source="estimate")
+    venv.reset(seed=5)
+    for _ in range(1200):
+        venv.step(np.zeros((16, 3)))
+    c = venv.core
+    est = np.degrees(np.linalg.norm(c.gyro_out - c.beta_hat - c.state.omega_bi_b, axis=1))
+    raw = np.degrees(np.linalg.norm(c.gyro_out - c.state.omega_bi_b, axis=1))
+    np.testing.assert_allclose(c.inf[:, 28], est, rtol=1e-12)  # info column I_EST_RATE_ERR
+    assert np.median(raw) > 0.04
+    assert np.median(est) < 0.25 * np.median(raw), (np.median(est), np.median(raw))
+
+
+def test_wheel_momentum_saturation_ends_the_episode_as_a_failure():
+    """A wheel held within 1 % of its speed limit for failure_wheel_saturated_s ends the
+    episode with -1."""
+    env = PointingEnv(observation_source="truth",
+                      overrides={"task": {"failure_wheel_saturated_s": 5.0}})
+    w_max = float(np.max(env.task_spec.spacecraft.wheels.max_speed_rad_s))
+    env.reset(seed=1, options={"wheel_rate_rad_s": [w_max * 0.999, 0.0, 0.0],
+                               "omega_bi_b": [0.0, 0.0, 0.0]})
+    steps, terminated = 0, False
+    while not terminated and steps < 100:
+        _, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0, 0.0]))
+        steps += 1
+    assert terminated and info["reward_terms"]["terminal"] == -1.0
+    assert not info["success"]
+    # saturated from (about) the first step: 5 s at 0.5 s per step
+    assert 10 <= steps <= 14, steps

@@ -2,7 +2,7 @@
 control_period_s: 1.0        # one action per second (B-dot flies at 1-10 Hz)
 physics_dt_s: 0.25           # RK4 substeps per action: 4
 max_episode_s: 17000.0       # three orbits at 500 km
-observation_source: sensors  # sensors | truth
+observation_source: estimate  # estimate (MEKF: gyro + magnetometer) | sensors | truth
 initial_rate_min_deg_s: 5.0
 initial_rate_max_deg_s: 15.0
 success_rate_deg_s: 1.0

@@ -20,9 +20,14 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
     ## Observation Space
     ``Box(-1e4, 1e4, (9,), float32)``: measured field B_b / 5e-5 T (3), body rate / the rate
     scale (default 10 deg/s) (3), and the finite difference of the measured field over the
-    control period, (dB/dt) / (5e-5 T x rate scale) (3). ``observation_source="sensors"``
-    (default) reads the magnetometer and gyro; ``"truth"`` the true field and rate (the MEKF
-    source ``"estimate"`` is offered for the pointing task only).
+    control period, (dB/dt) / (5e-5 T x rate scale) (3). ``observation_source="estimate"``
+    (default): the magnetometer and the gyro rate less the MEKF's bias estimate (gyro
+    propagation and magnetometer updates against the onboard IGRF at the control rate; it
+    starts at separation from the deployer's attitude with P0 = (1 deg)^2 and the gyro's
+    turn-on bias spread; ``info["est_rate_err_deg_s"]`` is its rate error); ``"sensors"``:
+    the raw magnetometer and gyro; ``"truth"``: the true field and rate. Within a control
+    period the coils act in RK4 substeps on the field rotated into body axes with each
+    substep's attitude (the ECI field is held over the period).
 
     ## Rewards
     Per step: ``-|omega| / rate_scale x period / 100`` (rate term) ``- effort_weight x mean(a^2)
@@ -50,7 +55,8 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
     ``observation_source``. Invalid values raise ``ConfigError`` naming file, key and range.
     ``reset(options=...)`` accepts ``q_bi``, ``omega_bi_b``, ``wheel_rate_rad_s``, ``r_i``,
     ``v_i``, ``epoch_jd_utc``. ``info`` carries the true state (``q_bi``, ``omega_bi_b``,
-    ``wheel_rate_rad_s``, ``rate_deg_s``), the dipole, the field and the reward terms.
+    ``wheel_rate_rad_s``, ``rate_deg_s``, ``r_i``), the period-mean dipole, the field
+    (``mag_b_t``), the unit Sun vector (``sun_hat_b``), the power and the reward terms.
 """
 
 

@@ -639,8 +639,9 @@ def _pointing_lane(n, action, state, params, models, out, rw, wheel_u_net, wheel
     if task[n, T_TIMER] >= tp[TP_DWELL] - 1e-9:
         task[n, T_DONE_OK] = 1.0
     saturated = False
-    for j in range(nw):
-        saturated = saturated or ssat[n, j]
+    for j in range(nw):  # momentum saturation: within 1 % of the speed limit, or guarded
+        saturated = saturated or ssat[n, j] or (abs(state.wheel_rate[n, j])
+                                                >= 0.99 * rw.max_speed_rad_s[n, j])
     if saturated:
         task[n, T_SAT_TIMER] += period
     else:

@@ -7,8 +7,9 @@ from .base import CubeSatEnv, CubeSatVectorEnv
 _DOC = """Point a CubeSat at a target attitude with reaction wheels.
 
     The full simulator runs underneath (see DetumbleEnv) with the reaction wheels' torque
-    limit, torque-speed envelope, friction and speed guard, a gyro and a star tracker with
-    Sun/Moon/Earth exclusion.
+    limit, torque-speed envelope, friction and speed guard, a gyro, star-tracker heads with
+    Sun/Moon/Earth exclusion and a 1 deg/s tracking limit (the 3U carries two: body -z and 60
+    deg from +z toward -y), a magnetometer and a fine sun sensor on +z.
 
     ## Action Space
     ``Box(-1, 1, (W,), float32)``: motor torque of each wheel as a fraction of
@@ -17,17 +18,18 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
     ``physics_dt_s`` (0.1 s).
 
     ## Observation Space
-    ``Box(-1e4, 1e4, (7 + W,), float32)``: attitude error quaternion q_br = conj(q_ri) (x) q_bi
-    with q0 >= 0 (4), body rate minus the target rate in body axes / rate scale (1 deg/s) (3),
-    wheel speeds / their limit (W). ``observation_source="estimate"`` (default): the MEKF's
-    attitude and bias-corrected rate (gyro propagation, star-tracker, magnetometer and fine
-    sun sensor updates at the control rate, the simulator's field and Sun models as onboard
-    references; it starts from the tracker's first fix, or from the true attitude when the
-    tracker is blinded at t = 0, with P0 = (1 deg)^2 and the gyro's turn-on bias spread);
-    ``"sensors"``:
-    the star tracker's attitude, dead-reckoned with the gyro while the tracker is blinded, and
-    the gyro rate; ``"truth"``: the true attitude and rate. Wheel speeds come from tachometers
-    (exact). ``info`` adds the estimator's error, 3-sigma and bias with ``"estimate"``.
+    ``Box(-1e4, 1e4, (10 + W,), float32)``: attitude error quaternion q_br = conj(q_ri) (x)
+    q_bi with q0 >= 0 (4), body rate minus the target rate / rate scale (1 deg/s) (3), the
+    target rate / rate scale (3) (both in body axes of the observed attitude), wheel speeds /
+    their limit (W). ``observation_source="estimate"`` (default): the MEKF's attitude and
+    bias-corrected rate (gyro propagation, updates from every star-tracker head with a fix,
+    the magnetometer and the fine sun sensor at the control rate, the simulator's field and
+    Sun models as onboard references; it starts from the first fix, or from the true attitude
+    when every head is blinded at t = 0, with P0 = (1 deg)^2 and the gyro's turn-on bias
+    spread); ``"sensors"``: the first head's attitude with a fix, dead-reckoned with the gyro
+    while all are blinded, and the gyro rate; ``"truth"``: the true attitude and rate. Wheel
+    speeds come from tachometers (exact). ``info`` adds the estimator's error, 3-sigma and
+    bias with ``"estimate"``, and the number of heads with a fix.
 
     ## Rewards
     Per step: ``-err / pi x period / 10`` (true pointing error term) ``- effort_weight x
@@ -40,7 +42,10 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
     up to 10 % of their speed limit; orbit and epoch as in DetumbleEnv.
 
     ## Episode End
-    Terminated (failure, -1) when |omega| exceeds ``failure_rate_deg_s`` (10 deg/s); truncated
+    Terminated (failure, -1) when |omega| exceeds ``failure_rate_deg_s`` (10 deg/s) or a wheel
+    stays within 1 % of its speed limit (or its speed guard acts) for
+    ``failure_wheel_saturated_s`` (10 s: momentum saturation, the wheels need dumping);
+    truncated
     at ``max_episode_s`` (600 s). ``info["success"]`` becomes true once the true error has stayed
     below ``success_error_deg`` (0.1 deg) for ``success_dwell_s`` (30 s).
 
