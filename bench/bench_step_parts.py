@@ -1,0 +1,198 @@
+#!/usr/bin/env python
+"""What each part of an environment step costs, per spacecraft, measured side by side.
+
+Each part is the same compiled kernel the task step calls, timed in its own compiled loop over
+N lanes (one core, no Python in the loop), next to the whole compiled step
+(``BatchCore.step``, serial) on the same lanes:
+
+* attitude: one RK4 substep of the rigid body + wheels (x substeps per control period);
+* actuators: the magnetorquer (detumble) or reaction-wheel (pointing) model per substep;
+* orbit: one RK4 step of the period (J2 + held drag/SRP force);
+* environment: IGRF field, Sun/Moon (cached), shadow, density, disturbance torques/force;
+* sensors: gyro + magnetometer (detumble); gyro + star-tracker heads + magnetometer + fine sun
+  sensor (pointing);
+* MEKF: propagation + every measurement update (the "estimate" source);
+* rest: the remainder (task logic, observation, reward, info rows, call overhead).
+
+    python bench/bench_step_parts.py [--lanes 256] [--reps 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from numba import njit
+
+from cubesat_env import simulator as S
+from cubesat_env.actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
+from cubesat_env.actuators.wheels import reaction_wheel_k
+from cubesat_env.envs import kernels as K
+from cubesat_env.envs.core import BatchCore
+from cubesat_env.envs.spec import resolve
+from cubesat_env.estimation.mekf import (
+    mekf_propagate_k,
+    mekf_update_star_tracker_k,
+    mekf_update_vector_k,
+)
+
+
+@njit(cache=True)
+def _attitude(state, params, wheel_u, dt, reps):
+    nw = state.wheel_rate.shape[1]
+    x, y, work, tau = np.empty(7 + nw), np.empty(7 + nw), np.empty((5, 7 + nw)), np.zeros(3)
+    for _ in range(reps):
+        for n in range(state.q_bi.shape[0]):
+            S._attitude_lane(n, state, params, tau, wheel_u[n], dt, 0, x, y, work)
+
+
+@njit(cache=True)
+def _magnetorquers(out, mtq, m_coil, dipole_b, torque_b, current_a, dt, reps):
+    cmd = np.full(m_coil.shape[1], 0.5)
+    for _ in range(reps):
+        for n in range(out.mag_b.shape[0]):
+            magnetorquer_k(cmd, MTQ_CMD_NORMALIZED, mtq.axes_b[n], mtq.dipole_per_amp_am2_a[n],
+                           mtq.resistance_ohm[n], mtq.max_current_a[n], mtq.max_dipole_am2[n],
+                           mtq.tau_s[n], dt, out.mag_b[n], m_coil[n], dipole_b[n], torque_b[n],
+                           current_a[n])
+
+
+@njit(cache=True)
+def _wheels(state, rw, u_net, u_mot, tsat, ssat, dt, reps):
+    u = np.full(state.wheel_rate.shape[1], 1e-4)
+    for _ in range(reps):
+        for n in range(state.q_bi.shape[0]):
+            reaction_wheel_k(u, state.wheel_rate[n], rw.max_torque_nm[n], rw.max_speed_rad_s[n],
+                             rw.knee_speed_rad_s[n], rw.coulomb_nm[n], rw.viscous_nms[n],
+                             rw.omega_eps_rad_s[n], rw.efficiency[n], rw.winding_loss_w_nm2[n],
+                             rw.idle_power_w[n], rw.accel_gain_rad_s2_nm[n],
+                             rw.guard_band_rad_s2[n], dt, u_net[n], u_mot[n], tsat[n], ssat[n])
+
+
+@njit(cache=True)
+def _orbit(state, params, models, out, period, reps):
+    r_new, v_new, m_new, z3 = np.empty((1, 3)), np.empty((1, 3)), np.empty(1), np.zeros(3)
+    for _ in range(reps):
+        for n in range(state.q_bi.shape[0]):
+            S.orbit_lane(n, state, params, models, out, z3, 0.0, period, r_new, v_new, m_new)
+
+
+@njit(cache=True)
+def _environment(state, params, models, out, reps):
+    work = np.empty((10, 3))
+    for _ in range(reps):
+        for n in range(state.q_bi.shape[0]):
+            S._environment_one(n, state, params, models, out, work)
+
+
+@njit(cache=True)
+def _detumble_sensors(state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out, mtm_out, period,
+                      reps):
+    z3 = np.zeros(3)
+    for r in range(reps):
+        for n in range(state.q_bi.shape[0]):
+            t = state.t_s[n] + (r + 1) * period
+            K._gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
+            K._magnetometer_lane(n, out.mag_b[n], z3, mtm_p, mtm_s, rng, t, mtm_out)
+
+
+@njit(cache=True)
+def _pointing_sensors(state, out, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, st_out, st_valid,
+                      vec, period, reps):
+    for r in range(reps):
+        for n in range(state.q_bi.shape[0]):
+            t = state.t_s[n] + (r + 1) * period
+            K._gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
+            K._star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
+            K._vector_sensors_lane(n, state, out, vec, rng, t)
+
+
+@njit(cache=True)
+def _mekf(state, out, q_hat, beta_hat, p_hat, gyro_out, gyro_p, est_work, mtm_out, mtm_std,
+          st_out, st_cov, n_heads, period, reps):
+    for _ in range(reps):
+        for n in range(state.q_bi.shape[0]):
+            w = est_work[n]
+            mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], gyro_out[n], period,
+                             gyro_p.sigma_v_rad_per_sqrt_s[n], gyro_p.sigma_u_rad_per_s_sqrt_s[n],
+                             w)
+            for h in range(n_heads):
+                mekf_update_star_tracker_k(q_hat[n], beta_hat[n], p_hat[n],
+                                           st_out[n * n_heads + h], st_cov[n * n_heads + h],
+                                           np.inf, w)
+            mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], mtm_out[n], out.mag_i[n],
+                                 mtm_std[n], np.inf, w)
+
+
+def _per_lane_us(f, args, n: int, reps: int) -> float:
+    f(*args, 1)
+    t0 = time.perf_counter()
+    f(*args, reps)
+    return (time.perf_counter() - t0) / reps / n * 1e6
+
+
+def parts(task: str, n: int, reps: int) -> list[tuple[str, float]]:
+    c = BatchCore(resolve(task), n, parallel=False)
+    c.reset_lanes(np.arange(n), list(range(n)))
+    a = np.zeros((n, c.act_dim))
+    c.step(a)
+    spec = c.spec
+    dt, period, n_sub = spec.physics_dt_s, spec.control_period_s, spec.n_substeps
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        c.step(a)
+    whole = (time.perf_counter() - t0) / reps / n * 1e6
+    wheel_u = np.zeros((n, c.n_wheels))
+    rows = [("attitude RK4 substeps", n_sub * _per_lane_us(
+        _attitude, (c.state, c.params, wheel_u, dt), n, reps))]
+    if c.is_pointing:
+        rows.append(("reaction wheels (per substep)", n_sub * _per_lane_us(
+            _wheels, (c.state, c.rw, c.wheel_u_net, c.wheel_u_motor, c.tsat, c.ssat, dt), n,
+            reps)))
+    else:
+        rows.append(("magnetorquers (per substep)", n_sub * _per_lane_us(
+            _magnetorquers, (c.out, c.mtq, c.m_coil, c.dipole_b, c.torque_b, c.current_a, dt),
+            n, reps)))
+    rows.append(("orbit RK4 step", _per_lane_us(_orbit, (c.state, c.params, c.models, c.out,
+                                                         period), n, reps)))
+    rows.append(("environment", _per_lane_us(_environment, (c.state, c.params, c.models, c.out),
+                                             n, reps)))
+    if c.is_pointing:
+        rows.append(("sensors", _per_lane_us(_pointing_sensors, (
+            c.state, c.out, c.gyro_p, c.gyro_s, c.st_p, c.st_s, c.rng, c.gyro_out, c.st_out,
+            c.st_valid, c.vec, period), n, reps)))
+        mtm_out, mtm_std, n_heads = c.vec.mtm_out, c.vec.mtm_noise_std_t, c.n_heads
+        st_out, st_cov = c.st_out, c.st_cov
+    else:
+        rows.append(("sensors", _per_lane_us(_detumble_sensors, (
+            c.state, c.out, c.gyro_p, c.gyro_s, c.mtm_p, c.mtm_s, c.rng, c.gyro_out,
+            c.mtm_out, period), n, reps)))
+        mtm_out, mtm_std, n_heads = c.mtm_out, c.mtm_p.noise_std_t, 0
+        st_out, st_cov = np.zeros((n, 4)), np.zeros((n, 3, 3))
+    if spec.observation_source == "estimate":
+        q_hat, beta_hat, p_hat = c.q_hat.copy(), c.beta_hat.copy(), c.p_hat.copy()
+        rows.append(("MEKF", _per_lane_us(_mekf, (
+            c.state, c.out, q_hat, beta_hat, p_hat, c.gyro_out, c.gyro_p, c.est_work, mtm_out,
+            mtm_std, st_out, st_cov, n_heads, period), n, reps)))
+    rows.append(("rest (task logic, obs, reward, info rows, calls)",
+                 whole - sum(t for _, t in rows)))
+    rows.append(("whole compiled step", whole))
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--lanes", type=int, default=256, help="lanes per timing (one core)")
+    ap.add_argument("--reps", type=int, default=20, help="steps per timing")
+    args = ap.parse_args()
+    for task in ("detumble", "pointing"):
+        rows = parts(task, args.lanes, args.reps)
+        whole = rows[-1][1]
+        print(f"{task}: cost per spacecraft per control period (one core, N = {args.lanes})")
+        for name, us in rows:
+            print(f"  {name:<50s} {us:7.2f} us  {100 * us / whole:5.1f} %")
+
+
+if __name__ == "__main__":
+    main()
