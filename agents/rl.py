@@ -1,0 +1,437 @@
+"""Reinforcement-learning agents (stable-baselines3 PPO / SAC): the hyperparameter files and
+loading trained policies from run folders (written by ``train.py``).
+
+Hyperparameter files (``configs/hyperparams/<algo>.yaml``, rl-baselines3-zoo style) map an env
+id (``"CubeSat/Detumble-v0"``) or ``"default"`` to a dict of settings; the env entry is merged
+on top of ``default`` (``policy_kwargs`` and ``normalize`` merge key by key). Every key is
+checked: an unknown key or a bad value raises :class:`cubesat_env.config.ConfigError` naming
+the file, the entry and the key.
+
+``load_agent(path)`` returns an :class:`RLAgent` with SB3's ``predict`` that applies the saved
+VecNormalize observation statistics itself, so it acts on raw observations of any front end
+(single env, native vector env, SB3 adapter).
+"""
+
+from __future__ import annotations
+
+import copy
+import pickle
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from cubesat_env.config import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+HYPERPARAMS_DIR = ROOT / "configs" / "hyperparams"
+ALGOS = ("ppo", "sac")
+ENV_IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0")
+ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "gelu", "silu")
+_LIN = re.compile(r"^lin_([0-9.eE+-]+)$")
+
+# ---------------------------------------------------------------------------------------------
+# value checks: each returns the normalised value or raises ValueError(message)
+
+
+def _num(lo=None, hi=None, integer=False, lo_open=False):
+    def check(v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"expected a {'integer' if integer else 'number'}, got {v!r}")
+        if integer and (not float(v).is_integer()):
+            raise ValueError(f"expected an integer, got {v!r}")
+        v = int(v) if integer else float(v)
+        if not np.isfinite(v):
+            raise ValueError(f"must be finite, got {v!r}")
+        if lo is not None and (v <= lo if lo_open else v < lo):
+            raise ValueError(f"must be {'>' if lo_open else '>='} {lo}, got {v!r}")
+        if hi is not None and v > hi:
+            raise ValueError(f"must be <= {hi}, got {v!r}")
+        return v
+    return check
+
+
+def _bool(v):
+    if not isinstance(v, bool):
+        raise ValueError(f"expected true or false, got {v!r}")
+    return v
+
+
+def _optional(check):
+    return lambda v: None if v is None else check(v)
+
+
+def _schedule(lo: float, hi: float):
+    """A constant or "lin_<x>" (linear from x at the start to 0 at the end)."""
+    num = _num(lo, hi, lo_open=True)
+
+    def check(v):
+        if isinstance(v, str):
+            m = _LIN.match(v)
+            if not m:
+                raise ValueError(f"expected a number or 'lin_<x>', got {v!r}")
+            try:
+                num(float(m.group(1)))
+            except ValueError as e:
+                raise ValueError(f"{v!r}: {e}") from None
+            return v
+        return num(v)
+    return check
+
+
+def _choice(*allowed):
+    def check(v):
+        if v not in allowed:
+            raise ValueError(f"{v!r} is not one of {list(allowed)}")
+        return v
+    return check
+
+
+def _layers(v):
+    if (not isinstance(v, list) or not v or
+            not all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 4096 for x in v)):
+        raise ValueError(f"expected a non-empty list of layer widths (1-4096), got {v!r}")
+    return list(v)
+
+
+def _net_arch(v):
+    if isinstance(v, dict):
+        bad = set(v) - {"pi", "vf", "qf"}
+        if bad:
+            raise ValueError(f"unknown head(s) {sorted(bad)}; allowed: ['pi', 'qf', 'vf']")
+        return {k: _layers(x) for k, x in v.items()}
+    return _layers(v)
+
+
+def _ent_coef_sac(v):
+    if isinstance(v, str):
+        if v == "auto" or re.match(r"^auto_[0-9.eE+-]+$", v):
+            return v
+        raise ValueError(f"expected a number, 'auto' or 'auto_<init>', got {v!r}")
+    return _num(0.0, 10.0)(v)
+
+
+def _train_freq(v):
+    if isinstance(v, int) and not isinstance(v, bool) and v >= 1:
+        return v
+    if (isinstance(v, list) and len(v) == 2 and isinstance(v[0], int) and v[0] >= 1
+            and v[1] in ("step", "episode")):
+        return list(v)
+    raise ValueError(f"expected a positive integer or [n, 'step'|'episode'], got {v!r}")
+
+
+def _dict_of(schema: dict):
+    def check(v):
+        if v is None:
+            return {}
+        if not isinstance(v, dict):
+            raise ValueError(f"expected a mapping, got {v!r}")
+        out = {}
+        for k, x in v.items():
+            if k not in schema:
+                raise _KeyErr(k, f"unknown key; allowed: {sorted(schema)}")
+            try:
+                out[k] = schema[k](x)
+            except _KeyErr as e:
+                raise _KeyErr(f"{k}.{e.key}", e.msg) from None
+            except ValueError as e:
+                raise _KeyErr(k, str(e)) from None
+        return out
+    return check
+
+
+class _KeyErr(ValueError):
+    def __init__(self, key, msg):
+        super().__init__(msg)
+        self.key, self.msg = key, msg
+
+
+def _env_kwargs(v):
+    if v is None:
+        return {}
+    if not isinstance(v, dict):
+        raise ValueError(f"expected a mapping of env kwargs, got {v!r}")
+    allowed = {"spacecraft", "orbit", "task_config", "overrides", "observation_source"}
+    bad = set(v) - allowed
+    if bad:
+        raise ValueError(f"unknown env kwarg(s) {sorted(bad)}; allowed: {sorted(allowed)}")
+    return copy.deepcopy(v)
+
+
+_NORMALIZE = _dict_of({"obs": _bool, "reward": _bool, "clip_obs": _num(0.0, 1e6, lo_open=True),
+                       "clip_reward": _num(0.0, 1e6, lo_open=True)})
+
+
+def _normalize(v):
+    if isinstance(v, bool):
+        return {"obs": v, "reward": v}
+    return _NORMALIZE(v)
+
+
+_POLICY_COMMON = {"net_arch": _net_arch, "activation": _choice(*ACTIVATIONS),
+                  "log_std_init": _num(-20.0, 5.0)}
+_COMMON = {
+    "n_envs": _num(1, 65536, integer=True),
+    "n_timesteps": _num(1, 1e12, integer=True),
+    "policy": _choice("MlpPolicy"),
+    "learning_rate": _schedule(0.0, 1.0),
+    "gamma": _num(0.0, 1.0, lo_open=True),
+    "normalize": _normalize,
+    "env_kwargs": _env_kwargs,
+    "eval_freq_steps": _num(0, 1e12, integer=True),
+    "eval_episodes": _num(1, 100000, integer=True),
+    "eval_seed": _num(0, 2**31, integer=True),
+    "checkpoint_freq_steps": _num(0, 1e12, integer=True),
+    "torch_threads": _num(1, 256, integer=True),
+    "use_sde": _bool,
+    "sde_sample_freq": _num(-1, 1e9, integer=True),
+}
+SCHEMAS: dict[str, dict[str, Any]] = {
+    "ppo": {**_COMMON,
+            "policy_kwargs": _dict_of({**_POLICY_COMMON, "ortho_init": _bool}),
+            "n_steps": _num(1, 1e7, integer=True),
+            "batch_size": _num(1, 1e8, integer=True),
+            "n_epochs": _num(1, 1000, integer=True),
+            "gae_lambda": _num(0.0, 1.0),
+            "clip_range": _schedule(0.0, 10.0),
+            "clip_range_vf": _optional(_schedule(0.0, 1e6)),
+            "normalize_advantage": _bool,
+            "ent_coef": _num(0.0, 10.0),
+            "vf_coef": _num(0.0, 100.0),
+            "max_grad_norm": _num(0.0, 1e6, lo_open=True),
+            "target_kl": _optional(_num(0.0, 10.0, lo_open=True))},
+    "sac": {**_COMMON,
+            "policy_kwargs": _dict_of({**_POLICY_COMMON, "use_expln": _bool,
+                                       "n_critics": _num(1, 10, integer=True)}),
+            "buffer_size": _num(1, 1e8, integer=True),
+            "learning_starts": _num(0, 1e9, integer=True),
+            "batch_size": _num(1, 1e7, integer=True),
+            "tau": _num(0.0, 1.0, lo_open=True),
+            "train_freq": _train_freq,
+            "gradient_steps": _num(-1, 1e6, integer=True),
+            "ent_coef": _ent_coef_sac,
+            "target_update_interval": _num(1, 1e9, integer=True),
+            "target_entropy": lambda v: v if v == "auto" else _num(-1e6, 1e6)(v)},
+}
+#: keys handled by train.py, not passed to the SB3 constructor
+TRAIN_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "eval_freq_steps",
+              "eval_episodes", "eval_seed", "checkpoint_freq_steps", "torch_threads")
+_MERGED = ("policy_kwargs", "normalize", "env_kwargs")
+
+
+def check_entry(algo: str, entry: Any, source: str, env_key: str) -> dict:
+    """Validate one entry (a mapping of hyperparameters); ConfigError names source/entry/key."""
+    if algo not in SCHEMAS:
+        raise ConfigError(f"{source}: algo {algo!r} is not one of {list(ALGOS)}")
+    if not isinstance(entry, dict):
+        raise ConfigError(f"{source}: {env_key}: expected a mapping of hyperparameters, got "
+                          f"{type(entry).__name__}")
+    schema = SCHEMAS[algo]
+    out = {}
+    for k, v in entry.items():
+        if k not in schema:
+            raise ConfigError(f"{source}: {env_key}: {k}: unknown {algo} hyperparameter; "
+                              f"allowed: {sorted(schema)}")
+        try:
+            out[k] = schema[k](v)
+        except _KeyErr as e:
+            raise ConfigError(f"{source}: {env_key}: {k}.{e.key}: {e.msg}") from None
+        except ValueError as e:
+            raise ConfigError(f"{source}: {env_key}: {k}: {e}") from None
+    return out
+
+
+def load_hyperparams_file(algo: str, path: str | Path | None = None) -> tuple[dict, str]:
+    """The whole file {entry: validated dict} and its source name."""
+    path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yaml"
+    source = str(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{source}: no such hyperparameter file") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{source}: not valid YAML: {e}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: expected a mapping of env id -> hyperparameters")
+    out = {}
+    for key, entry in data.items():
+        if key != "default" and key not in ENV_IDS:
+            raise ConfigError(f"{source}: {key}: unknown entry; allowed: "
+                              f"{['default', *ENV_IDS]}")
+        out[key] = check_entry(algo, entry or {}, source, key)
+    return out, source
+
+
+def merge(base: dict, top: dict) -> dict:
+    """top over base; the mapping-valued keys (policy_kwargs, normalize, env_kwargs) merge."""
+    out = copy.deepcopy(base)
+    for k, v in top.items():
+        if k in _MERGED and isinstance(out.get(k), dict) and isinstance(v, dict):
+            out[k] = {**out[k], **copy.deepcopy(v)}
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def parse_overrides(pairs: list[str], source: str = "--hyperparams") -> dict:
+    """["key=value", "policy_kwargs.net_arch=[32,32]"] -> nested dict; values parsed as YAML."""
+    out: dict = {}
+    for p in pairs:
+        if "=" not in p:
+            raise ConfigError(f"{source}: {p!r}: expected key=value")
+        key, val = p.split("=", 1)
+        try:
+            value = yaml.safe_load(val)
+        except yaml.YAMLError:
+            value = val
+        parts = key.strip().split(".")
+        d = out
+        for part in parts[:-1]:
+            d = d.setdefault(part, {})
+            if not isinstance(d, dict):
+                raise ConfigError(f"{source}: {key}: {part} is not a mapping")
+        d[parts[-1]] = value
+    return out
+
+
+def resolve_hyperparams(algo: str, env_id: str, overrides: dict | None = None,
+                        path: str | Path | None = None) -> tuple[dict, dict]:
+    """default <- env entry <- overrides, validated. Returns (hyperparams, sources) where
+    sources says which file/entry supplied the result."""
+    if env_id not in ENV_IDS:
+        raise ConfigError(f"<args>: env: {env_id!r} is not one of {list(ENV_IDS)}")
+    table, source = load_hyperparams_file(algo, path)
+    hp = merge(table.get("default", {}), table.get(env_id, {}))
+    entries = [e for e in ("default", env_id) if e in table]
+    if overrides:
+        hp = merge(hp, check_entry(algo, overrides, "<--hyperparams>", env_id))
+    for k in ("n_envs", "n_timesteps"):
+        if k not in hp:
+            raise ConfigError(f"{source}: {env_id}: {k}: required (in the entry or default)")
+    return hp, {"file": source, "entries": entries, "overrides": overrides or {}}
+
+
+def lin_schedule(v: Any):
+    """A float or an SB3 schedule (progress_remaining 1 -> 0) from "lin_<x>"."""
+    if isinstance(v, str):
+        x = float(_LIN.match(v).group(1))
+        return lambda progress_remaining: progress_remaining * x
+    return v
+
+
+def activation_fn(name: str):
+    import torch.nn as nn
+    return {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU,
+            "gelu": nn.GELU, "silu": nn.SiLU}[name]
+
+
+def sb3_kwargs(algo: str, hp: dict) -> dict:
+    """Constructor kwargs for PPO/SAC from resolved hyperparameters."""
+    kw = {k: v for k, v in hp.items() if k not in TRAIN_KEYS}
+    pk = dict(kw.pop("policy_kwargs", {}) or {})
+    if "activation" in pk:
+        pk["activation_fn"] = activation_fn(pk.pop("activation"))
+    kw["policy_kwargs"] = pk
+    for k in ("learning_rate", "clip_range", "clip_range_vf"):
+        if k in kw and kw[k] is not None:
+            kw[k] = lin_schedule(kw[k])
+    if algo == "sac" and isinstance(kw.get("train_freq"), list):
+        kw["train_freq"] = tuple(kw["train_freq"])
+    kw.setdefault("policy", "MlpPolicy")
+    return kw
+
+
+def run_env_kwargs(cfg: dict) -> dict:
+    """The env kwargs of a run (config.yaml) with its resolved observation source pinned, so
+    that evaluation and resume use the observation the policy was trained on even if the
+    task's default changes later."""
+    kw = copy.deepcopy(cfg.get("env_kwargs") or {})
+    src = (cfg.get("env_spec") or {}).get("observation_source")
+    if src and "observation_source" not in kw:
+        kw["observation_source"] = src
+    return kw
+
+
+# ---------------------------------------------------------------------------------------------
+# trained agents
+
+
+class RLAgent:
+    """A trained SB3 policy acting on raw observations.
+
+    Attributes: ``env_id``, ``algo`` ("ppo"/"sac"), ``name`` (run folder name), ``model`` (the
+    SB3 model), ``env_kwargs`` (the run's env kwargs with its observation source pinned: build
+    evaluation envs with these), ``obs_mean`` / ``obs_var`` (VecNormalize statistics, or None),
+    ``clip_obs``.
+    """
+
+    def __init__(self, model, env_id: str, algo: str, name: str, obs_rms=None,
+                 clip_obs: float = 10.0, epsilon: float = 1e-8, env_kwargs: dict | None = None):
+        self.model, self.env_id, self.algo, self.name = model, env_id, algo, name
+        self.env_kwargs = dict(env_kwargs or {})
+        self.obs_mean = None if obs_rms is None else np.asarray(obs_rms.mean, np.float64)
+        self.obs_var = None if obs_rms is None else np.asarray(obs_rms.var, np.float64)
+        self.clip_obs, self.epsilon = float(clip_obs), float(epsilon)
+        self.obs_dim = int(model.observation_space.shape[0])
+        self.act_dim = int(model.action_space.shape[0])
+
+    def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
+        """VecNormalize's transform: clip((obs - mean) / sqrt(var + eps), +-clip_obs)."""
+        obs = np.asarray(obs, dtype=np.float64)
+        if self.obs_mean is not None:
+            obs = np.clip((obs - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon),
+                          -self.clip_obs, self.clip_obs)
+        return obs.astype(np.float32)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        """obs: (obs_dim,) or (N, obs_dim) raw observations -> (action float32 of the same
+        leading shape x act_dim, state)."""
+        obs = np.asarray(obs)
+        if obs.shape[-1:] != (self.obs_dim,) or obs.ndim not in (1, 2):
+            raise ValueError(f"{self.name}: observation must have shape ({self.obs_dim},) or "
+                             f"(N, {self.obs_dim}), got {obs.shape}")
+        action, state = self.model.predict(self.normalize_obs(obs), state, episode_start,
+                                           deterministic)
+        return np.asarray(action, dtype=np.float32), state
+
+    def __repr__(self) -> str:
+        return f"RLAgent({self.name!r}, env_id={self.env_id!r}, algo={self.algo!r})"
+
+
+def _vecnormalize_for(model_path: Path) -> Path | None:
+    """vecnormalize.pkl beside model.zip; <ckpt>_vecnormalize.pkl beside a checkpoint."""
+    cands = [model_path.with_name(model_path.stem + "_vecnormalize.pkl")]
+    if model_path.name == "model.zip":
+        cands.insert(0, model_path.with_name("vecnormalize.pkl"))
+    return next((c for c in cands if c.exists()), None)
+
+
+def load_agent(path: str | Path, device: str = "cpu") -> RLAgent:
+    """Load a trained policy from a run folder (its model.zip) or a model/checkpoint .zip
+    inside one (config.yaml of the run says the env id and algo)."""
+    path = Path(path)
+    if path.is_dir():
+        run_dir, model_path = path, path / "model.zip"
+    else:
+        model_path = path
+        run_dir = path.parent.parent if path.parent.name == "checkpoints" else path.parent
+    if not model_path.exists():
+        raise FileNotFoundError(f"no model at {model_path}")
+    cfg_path = run_dir / "config.yaml"
+    if not cfg_path.exists():
+        raise FileNotFoundError(f"{model_path}: no config.yaml in the run folder {run_dir}")
+    cfg = yaml.safe_load(cfg_path.read_text())
+    algo, env_id = cfg["algo"], cfg["env_id"]
+    from stable_baselines3 import PPO, SAC
+    model = {"ppo": PPO, "sac": SAC}[algo].load(str(model_path), device=device)
+    vn_path = _vecnormalize_for(model_path)
+    obs_rms, clip_obs, eps = None, 10.0, 1e-8
+    if vn_path is not None:
+        with open(vn_path, "rb") as f:
+            vn = pickle.load(f)
+        if vn.norm_obs:
+            obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
+    return RLAgent(model, env_id, algo, run_dir.name, obs_rms, clip_obs, eps,
+                   run_env_kwargs(cfg))
