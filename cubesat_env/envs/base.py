@@ -6,6 +6,7 @@ translate its arrays. All physics lives in the compiled kernels.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -31,9 +32,11 @@ def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
         raise ValueError(f"action must be numbers of shape {shape}, got {action!r}") from None
     if a.shape != shape:
         raise ValueError(f"action must have shape {shape}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    # a finite sum means every element is finite (NaN and inf propagate); only a non-finite
+    # sum (possibly an overflow of finite values) needs the element-wise check
+    if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
         raise ValueError(f"action must be finite (values in [-1, 1]; larger are clipped), got {a}")
-    return np.ascontiguousarray(a)
+    return a if a.flags.c_contiguous else np.ascontiguousarray(a)
 
 
 class CubeSatEnv(gym.Env):
@@ -50,6 +53,7 @@ class CubeSatEnv(gym.Env):
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.core.obs_dim,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (self.core.act_dim,), np.float32)
         self._action_shape = (1, self.core.act_dim)
+        self._single_shape = (self.core.act_dim,)
         self._needs_reset = True
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -61,9 +65,8 @@ class CubeSatEnv(gym.Env):
     def step(self, action):
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after an episode ends)")
-        a = check_action(action, (self.core.act_dim,)).reshape(self._action_shape)
         core = self.core
-        core.step(a)
+        core.step(check_action(action, self._single_shape).reshape(self._action_shape))
         terminated, truncated = bool(core.terminated[0]), bool(core.truncated[0])
         self._needs_reset = terminated or truncated
         return (core.obs[0].copy(), float(core.reward[0]), terminated, truncated, core.info(0))

@@ -11,7 +11,6 @@ single env reset with seed s + k reproduces lane k of a vector env reset with se
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np

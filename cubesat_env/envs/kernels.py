@@ -7,6 +7,8 @@ Layouts (shared with :mod:`cubesat_env.envs.core`):
 * ``tp`` (P,) task parameters, indices ``TP_*``;
 * ``terms`` (N, 3) reward terms: [rate or pointing error term, effort term, terminal term].
 
+Lanes run stage by stage (orbit, actuator + attitude substeps, environment, sensors, estimator,
+episode logic) over chunks of lanes, so each stage's code stays hot in the instruction cache.
 Within a control period the actuators and the attitude advance in ``physics_dt_s`` substeps;
 the environment (field, Sun, shadow, density, disturbance torque and force) is evaluated once
 at the end of the period and held over the next one (it changes on orbital time scales), and
@@ -254,90 +256,122 @@ def detumble_first_samples(lanes, state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng,
 
 
 @njit(cache=True)
-def _detumble_lane(n, action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
-                   current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                   gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task, tp,
-                   obs, reward, terminated, truncated, terms, ok, stats, inf):
+def _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
+                    current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
+                    gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task, tp,
+                    obs, reward, terminated, truncated, terms, ok, stats, inf):
+    """Lanes lo..hi-1 of one control period, stage by stage (each stage's code stays hot in
+    the instruction cache across the lanes); returns the number of non-finite lanes."""
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
     k = action.shape[1]
     nw = state.wheel_rate.shape[1]
+    m = hi - lo
+    r_new, v_new, m_new = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
+    effort = np.zeros(m)
     cmd = np.empty(k)
-    effort = 0.0
-    for j in range(k):
-        cmd[j] = min(1.0, max(-1.0, action[n, j]))
-        effort += cmd[j] * cmd[j] / k
     x, y = np.empty(7 + nw), np.empty(7 + nw)
     work = np.empty((5, 7 + nw))
     wheel_u = np.zeros(nw)
     tau = np.empty(3)
     mag_b = np.empty(3)
-    dipole_sum = np.zeros(3)
-    # the orbit over the period with the force held from its start (rotated by the attitude
-    # at the start), committed after the attitude substeps
-    r_new, v_new, m_new = np.empty((1, 3)), np.empty((1, 3)), np.empty(1)
-    good = orbit_lane(n, state, params, models, out, np.zeros(3), 0.0, period, r_new, v_new,
-                      m_new)
-    energy = 0.0
-    for _ in range(n_sub):
-        # the field in ECI changes on orbital time scales (held over the period); in body
-        # axes it turns with the tumble, so it is rotated with the attitude of each substep
-        quat_rotate_k(state.q_bi[n], out.mag_i[n], mag_b)
-        energy += dt * magnetorquer_k(cmd, MTQ_CMD_NORMALIZED, mtq.axes_b[n],
-                                      mtq.dipole_per_amp_am2_a[n], mtq.resistance_ohm[n],
-                                      mtq.max_current_a[n], mtq.max_dipole_am2[n], mtq.tau_s[n],
-                                      dt, mag_b, m_coil[n], dipole_b[n], torque_b[n],
-                                      current_a[n])
+    dipole_sum = np.empty(3)
+    zero3 = np.zeros(3)
+    env_work = np.empty((10, 3))
+    # 1. the orbit over the period, force held from its start (rotated by the attitude at
+    # the start), committed after the attitude substeps
+    for n in range(lo, hi):
+        i = n - lo
+        ok[n] = orbit_lane(n, state, params, models, out, zero3, 0.0, period, r_new[i:i + 1],
+                           v_new[i:i + 1], m_new[i:i + 1])
+    # 2. coils and attitude in substeps
+    for n in range(lo, hi):
+        i = n - lo
+        e = 0.0
+        for j in range(k):
+            cmd[j] = min(1.0, max(-1.0, action[n, j]))
+            e += cmd[j] * cmd[j] / k
+        effort[i] = e
+        energy = 0.0
+        dipole_sum[:] = 0.0
+        good = ok[n]
+        for _ in range(n_sub):
+            # the field in ECI changes on orbital time scales (held over the period); in body
+            # axes it turns with the tumble, so it is rotated with each substep's attitude
+            quat_rotate_k(state.q_bi[n], out.mag_i[n], mag_b)
+            energy += dt * magnetorquer_k(cmd, MTQ_CMD_NORMALIZED, mtq.axes_b[n],
+                                          mtq.dipole_per_amp_am2_a[n], mtq.resistance_ohm[n],
+                                          mtq.max_current_a[n], mtq.max_dipole_am2[n],
+                                          mtq.tau_s[n], dt, mag_b, m_coil[n], dipole_b[n],
+                                          torque_b[n], current_a[n])
+            for j in range(3):
+                tau[j] = torque_b[n, j] + out.torque_dist_b[n, j]
+                dipole_sum[j] += dipole_b[n, j]
+            if good:
+                good = attitude_lane_step(n, state, params, tau, wheel_u, dt, 0, x, y, work)
+        ok[n] = good
+        power_w[n] = energy / period
         for j in range(3):
-            tau[j] = torque_b[n, j] + out.torque_dist_b[n, j]
-            dipole_sum[j] += dipole_b[n, j]
-        if good:
-            good = attitude_lane_step(n, state, params, tau, wheel_u, dt, 0, x, y, work)
-    power_w[n] = energy / period
-    for j in range(3):
-        dipole_b[n, j] = dipole_sum[j] / n_sub  # period mean (what the magnetometer sees)
-    if good:
-        commit_orbit_env(n, state, params, models, out, period, r_new, v_new, m_new,
-                         np.empty((10, 3)))
-    ok[n] = good
-    t = state.t_s[n]
-    gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-    mtm_valid[n] = _magnetometer_lane(n, out.mag_b[n], dipole_b[n], mtm_p, mtm_s, rng, t,
-                                      mtm_out)
+            dipole_b[n, j] = dipole_sum[j] / n_sub  # period mean (what the magnetometer sees)
+    # 3. commit the orbit, advance the clock, evaluate the environment
+    for n in range(lo, hi):
+        i = n - lo
+        if ok[n]:
+            commit_orbit_env(n, state, params, models, out, period, r_new[i:i + 1],
+                             v_new[i:i + 1], m_new[i:i + 1], env_work)
+    # 4. sensors
+    for n in range(lo, hi):
+        t = state.t_s[n]
+        gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
+        mtm_valid[n] = _magnetometer_lane(n, out.mag_b[n], dipole_b[n], mtm_p, mtm_s, rng, t,
+                                          mtm_out)
+    # 5. MEKF at the control rate: propagate with the gyro, update with the magnetometer
+    # against the onboard field model (the simulator's); the coils' own field is in the
+    # reading as measurement error, as in flight without duty cycling
     if tp[TP_SOURCE] == SRC_ESTIMATE:
-        # MEKF at the control rate: propagate with the gyro, update with the magnetometer
-        # against the onboard field model (the simulator's); the coils' own field is in the
-        # reading as measurement error, as in flight without duty cycling
-        w = est_work[n]
-        mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], gyro_out[n], period,
-                         gyro_p.sigma_v_rad_per_sqrt_s[n], gyro_p.sigma_u_rad_per_s_sqrt_s[n], w)
-        if mtm_valid[n]:
-            mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], mtm_out[n], out.mag_i[n],
-                                 mtm_p.noise_std_t[n], np.inf, w)
-    _detumble_obs_lane(n, state, out, mtm_out, gyro_out, beta_hat, task, tp, obs)
-    w = _norm3(state.omega_bi_b[n])
-    terms[n, 0] = -w / tp[TP_RATE_SCALE] * period / 100.0
-    terms[n, 1] = -tp[TP_EFFORT] * effort * period / 100.0
-    terms[n, 2] = 0.0
-    if w < tp[TP_SUCCESS]:
-        task[n, T_TIMER] += period
-    else:
-        task[n, T_TIMER] = 0.0
-    terminated[n] = False
-    if task[n, T_TIMER] >= tp[TP_DWELL] - 1e-9:
-        terminated[n] = True
-        task[n, T_DONE_OK] = 1.0
-        terms[n, 2] = 1.0
-    elif w > tp[TP_FAIL_RATE] or not good:
-        terminated[n] = True
-        terms[n, 2] = -1.0
-    truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
-    reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
-    stats[n, 0] += reward[n]
-    stats[n, 1] += 1.0
-    _detumble_info_lane(n, state, out, gyro_out, dipole_b, mtm_valid, beta_hat, terms, task, tp,
-                        power_w, inf)
+        for n in range(lo, hi):
+            w = est_work[n]
+            mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], gyro_out[n], period,
+                             gyro_p.sigma_v_rad_per_sqrt_s[n],
+                             gyro_p.sigma_u_rad_per_s_sqrt_s[n], w)
+            if mtm_valid[n]:
+                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], mtm_out[n], out.mag_i[n],
+                                     mtm_p.noise_std_t[n], np.inf, w)
+    # 6. observation, reward, episode end, info
+    bad = 0
+    for n in range(lo, hi):
+        i = n - lo
+        good = ok[n]
+        bad += 0 if good else 1
+        _detumble_obs_lane(n, state, out, mtm_out, gyro_out, beta_hat, task, tp, obs)
+        w = _norm3(state.omega_bi_b[n])
+        terms[n, 0] = -w / tp[TP_RATE_SCALE] * period / 100.0
+        terms[n, 1] = -tp[TP_EFFORT] * effort[i] * period / 100.0
+        terms[n, 2] = 0.0
+        if w < tp[TP_SUCCESS]:
+            task[n, T_TIMER] += period
+        else:
+            task[n, T_TIMER] = 0.0
+        terminated[n] = False
+        if task[n, T_TIMER] >= tp[TP_DWELL] - 1e-9:
+            terminated[n] = True
+            task[n, T_DONE_OK] = 1.0
+            terms[n, 2] = 1.0
+        elif w > tp[TP_FAIL_RATE] or not good:
+            terminated[n] = True
+            terms[n, 2] = -1.0
+        truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
+        reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
+        stats[n, 0] += reward[n]
+        stats[n, 1] += 1.0
+        _detumble_info_lane(n, state, out, gyro_out, dipole_b, mtm_valid, beta_hat, terms, task,
+                            tp, power_w, inf)
+    return bad
+
+
+#: lanes per chunk of the parallel drivers (each chunk runs stage by stage)
+CHUNK_LANES = 32
 
 
 @njit(cache=True)
@@ -347,14 +381,11 @@ def detumble_step(action, state, params, models, out, mtq, m_coil, dipole_b, tor
                   terminated, truncated, terms, ok, stats, inf):
     """Advance all lanes by one control period with normalised dipole commands action (N, K);
     returns the number of lanes whose physics went non-finite (kept at their last state)."""
-    bad = 0
-    for n in range(action.shape[0]):
-        _detumble_lane(n, action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
-                       current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                       gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task,
-                       tp, obs, reward, terminated, truncated, terms, ok, stats, inf)
-        bad += 0 if ok[n] else 1
-    return bad
+    return _detumble_lanes(0, action.shape[0], action, state, params, models, out, mtq, m_coil,
+                           dipole_b, torque_b, current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s,
+                           rng, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat,
+                           est_work, task, tp, obs, reward, terminated, truncated, terms, ok,
+                           stats, inf)
 
 
 @njit(cache=True, parallel=True)
@@ -362,14 +393,18 @@ def detumble_step_parallel(action, state, params, models, out, mtq, m_coil, dipo
                            current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
                            gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work,
                            task, tp, obs, reward, terminated, truncated, terms, ok, stats, inf):
-    """:func:`detumble_step` with the lanes spread over the cores."""
+    """:func:`detumble_step` with chunks of CHUNK_LANES lanes spread over the cores."""
+    n = action.shape[0]
+    n_chunks = (n + CHUNK_LANES - 1) // CHUNK_LANES
     bad = 0
-    for n in prange(action.shape[0]):
-        _detumble_lane(n, action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
-                       current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                       gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task,
-                       tp, obs, reward, terminated, truncated, terms, ok, stats, inf)
-        bad += 0 if ok[n] else 1
+    for c in prange(n_chunks):
+        lo = c * CHUNK_LANES
+        hi = min(n, lo + CHUNK_LANES)
+        bad += _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil,
+                               dipole_b, torque_b, current_a, power_w, gyro_p, gyro_s, mtm_p,
+                               mtm_s, rng, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat,
+                               beta_hat, p_hat, est_work, task, tp, obs, reward, terminated,
+                               truncated, terms, ok, stats, inf)
     return bad
 
 
@@ -550,112 +585,143 @@ def _vector_sensors_lane(n, state, out, vec, rng, t):
 
 
 @njit(cache=True)
-def _pointing_lane(n, action, state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat,
-                   ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, gyro_valid,
-                   st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp,
-                   obs, reward, terminated, truncated, terms, err_rad, ok, stats, inf):
+def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net, wheel_u_motor,
+                    tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, gyro_valid,
+                    st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp,
+                    obs, reward, terminated, truncated, terms, err_rad, ok, stats, inf):
+    """Lanes lo..hi-1 of one control period, stage by stage (each stage's code stays hot in
+    the instruction cache across the lanes); returns the number of non-finite lanes."""
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
     nw = action.shape[1]
     n_heads = st_out.shape[0] // state.q_bi.shape[0]
+    m = hi - lo
+    r_new, v_new, m_new = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
+    effort = np.zeros(m)
     u_cmd = np.empty(nw)
-    effort = 0.0
-    for j in range(nw):
-        a = min(1.0, max(-1.0, action[n, j]))
-        u_cmd[j] = a * rw.max_torque_nm[n, j]
-        effort += a * a / nw
     x, y = np.empty(7 + nw), np.empty(7 + nw)
     work = np.empty((5, 7 + nw))
-    # the orbit over the period with the force held from its start (rotated by the attitude
-    # at the start), committed after the attitude substeps
-    r_new, v_new, m_new = np.empty((1, 3)), np.empty((1, 3)), np.empty(1)
-    good = orbit_lane(n, state, params, models, out, np.zeros(3), 0.0, period, r_new, v_new,
-                      m_new)
-    energy = 0.0
-    for _ in range(n_sub):
-        energy += dt * reaction_wheel_k(
-            u_cmd, state.wheel_rate[n], rw.max_torque_nm[n], rw.max_speed_rad_s[n],
-            rw.knee_speed_rad_s[n], rw.coulomb_nm[n], rw.viscous_nms[n], rw.omega_eps_rad_s[n],
-            rw.efficiency[n], rw.winding_loss_w_nm2[n], rw.idle_power_w[n],
-            rw.accel_gain_rad_s2_nm[n], rw.guard_band_rad_s2[n], dt, wheel_u_net[n],
-            wheel_u_motor[n], tsat[n], ssat[n])
-        if good:
-            good = attitude_lane_step(n, state, params, out.torque_dist_b[n], wheel_u_net[n], dt,
-                                      0, x, y, work)
-    power_w[n] = energy / period
-    if good:
-        commit_orbit_env(n, state, params, models, out, period, r_new, v_new, m_new,
-                         np.empty((10, 3)))
-    ok[n] = good
-    t = state.t_s[n]
-    gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-    first = _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
-    # measured attitude: the first head with a fix, else the last one dead-reckoned with the
-    # gyro
-    if first >= 0:
-        task[n, T_Q_OBS:T_Q_OBS + 4] = st_out[n * n_heads + first]
-    else:
-        q_tmp = np.empty(4)
-        quat_propagate_exact_k(task[n, T_Q_OBS:T_Q_OBS + 4], gyro_out[n], period, q_tmp)
-        qn = np.sqrt(q_tmp[0] ** 2 + q_tmp[1] ** 2 + q_tmp[2] ** 2 + q_tmp[3] ** 2)
-        for j in range(4):
-            task[n, T_Q_OBS + j] = q_tmp[j] / qn
+    zero3 = np.zeros(3)
+    env_work = np.empty((10, 3))
+    q_tmp = np.empty(4)
+    s_i = np.empty(3)
+    sig = np.empty(3)
+    dcm = np.empty((3, 3))
+    # 1. the orbit over the period, force held from its start (rotated by the attitude at
+    # the start), committed after the attitude substeps
+    for n in range(lo, hi):
+        i = n - lo
+        ok[n] = orbit_lane(n, state, params, models, out, zero3, 0.0, period, r_new[i:i + 1],
+                           v_new[i:i + 1], m_new[i:i + 1])
+    # 2. wheels and attitude in substeps
+    for n in range(lo, hi):
+        i = n - lo
+        e = 0.0
+        for j in range(nw):
+            a = min(1.0, max(-1.0, action[n, j]))
+            u_cmd[j] = a * rw.max_torque_nm[n, j]
+            e += a * a / nw
+        effort[i] = e
+        energy = 0.0
+        good = ok[n]
+        for _ in range(n_sub):
+            energy += dt * reaction_wheel_k(
+                u_cmd, state.wheel_rate[n], rw.max_torque_nm[n], rw.max_speed_rad_s[n],
+                rw.knee_speed_rad_s[n], rw.coulomb_nm[n], rw.viscous_nms[n],
+                rw.omega_eps_rad_s[n], rw.efficiency[n], rw.winding_loss_w_nm2[n],
+                rw.idle_power_w[n], rw.accel_gain_rad_s2_nm[n], rw.guard_band_rad_s2[n], dt,
+                wheel_u_net[n], wheel_u_motor[n], tsat[n], ssat[n])
+            if good:
+                good = attitude_lane_step(n, state, params, out.torque_dist_b[n],
+                                          wheel_u_net[n], dt, 0, x, y, work)
+        ok[n] = good
+        power_w[n] = energy / period
+    # 3. commit the orbit, advance the clock, evaluate the environment
+    for n in range(lo, hi):
+        i = n - lo
+        if ok[n]:
+            commit_orbit_env(n, state, params, models, out, period, r_new[i:i + 1],
+                             v_new[i:i + 1], m_new[i:i + 1], env_work)
+    # 4. gyro and star-tracker heads; the measured attitude of the "sensors" source: the first
+    # head with a fix, else the last one dead-reckoned with the gyro
+    for n in range(lo, hi):
+        t = state.t_s[n]
+        gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
+        first = _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
+        if first >= 0:
+            task[n, T_Q_OBS:T_Q_OBS + 4] = st_out[n * n_heads + first]
+        else:
+            quat_propagate_exact_k(task[n, T_Q_OBS:T_Q_OBS + 4], gyro_out[n], period, q_tmp)
+            qn = np.sqrt(q_tmp[0] ** 2 + q_tmp[1] ** 2 + q_tmp[2] ** 2 + q_tmp[3] ** 2)
+            for j in range(4):
+                task[n, T_Q_OBS + j] = q_tmp[j] / qn
+    # 5. MEKF at the control rate: propagate with the latest gyro sample, update with every
+    # head that has a fix, then with the magnetometer and the fine sun sensor (onboard
+    # references: the field and Sun models of the simulator)
     if tp[TP_SOURCE] == SRC_ESTIMATE:
-        _vector_sensors_lane(n, state, out, vec, rng, t)
-        # MEKF at the control rate: propagate with the latest gyro sample, update with every
-        # tracker head that has a fix, then with the magnetometer and the fine sun sensor
-        # (onboard references: the field and Sun models of the simulator)
-        w = est_work[n]
-        mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], gyro_out[n], period,
-                         gyro_p.sigma_v_rad_per_sqrt_s[n], gyro_p.sigma_u_rad_per_s_sqrt_s[n], w)
-        for h in range(n_heads):
-            r = n * n_heads + h
-            if st_valid[r]:
-                mekf_update_star_tracker_k(q_hat[n], beta_hat[n], p_hat[n], st_out[r],
-                                           st_cov[r], np.inf, w)
-        if vec.mtm_valid[n]:
-            mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], vec.mtm_out[n], out.mag_i[n],
-                                 vec.mtm_noise_std_t[n], np.inf, w)
-        if vec.fs_valid[n]:
-            s_i = np.empty(3)
-            for j in range(3):
-                s_i[j] = state.sun_i[n, j] - state.r_i[n, j]
-            s_i /= _norm3(s_i)
-            sig = np.full(3, max(vec.fs_noise_std_rad[n, 0], vec.fs_noise_std_rad[n, 1]))
-            mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], vec.fs_out[n, 2:5], s_i, sig,
-                                 np.inf, w)
-    _update_target_lane(n, state, task, np.empty((3, 3)))
-    _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat, obs,
-                       err_rad)
-    w = _norm3(state.omega_bi_b[n])
-    terms[n, 0] = -err_rad[n] / np.pi * period / 10.0
-    terms[n, 1] = -tp[TP_EFFORT] * effort * period / 10.0
-    terms[n, 2] = 0.0
-    if err_rad[n] < tp[TP_SUCCESS]:
-        task[n, T_TIMER] += period
-    else:
-        task[n, T_TIMER] = 0.0
-    if task[n, T_TIMER] >= tp[TP_DWELL] - 1e-9:
-        task[n, T_DONE_OK] = 1.0
-    saturated = False
-    for j in range(nw):  # momentum saturation: within 1 % of the speed limit, or guarded
-        saturated = saturated or ssat[n, j] or (abs(state.wheel_rate[n, j])
-                                                >= 0.99 * rw.max_speed_rad_s[n, j])
-    if saturated:
-        task[n, T_SAT_TIMER] += period
-    else:
-        task[n, T_SAT_TIMER] = 0.0
-    terminated[n] = False
-    if w > tp[TP_FAIL_RATE] or not good or task[n, T_SAT_TIMER] >= tp[TP_SAT_FAIL] - 1e-9:
-        terminated[n] = True
-        terms[n, 2] = -1.0
-    truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
-    reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
-    stats[n, 0] += reward[n]
-    stats[n, 1] += 1.0
-    _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
-                        beta_hat, p_hat, terms, task, tp, err_rad, power_w, inf)
+        for n in range(lo, hi):
+            t = state.t_s[n]
+            _vector_sensors_lane(n, state, out, vec, rng, t)
+            w = est_work[n]
+            mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], gyro_out[n], period,
+                             gyro_p.sigma_v_rad_per_sqrt_s[n],
+                             gyro_p.sigma_u_rad_per_s_sqrt_s[n], w)
+            for h in range(n_heads):
+                r = n * n_heads + h
+                if st_valid[r]:
+                    mekf_update_star_tracker_k(q_hat[n], beta_hat[n], p_hat[n], st_out[r],
+                                               st_cov[r], np.inf, w)
+            if vec.mtm_valid[n]:
+                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], vec.mtm_out[n],
+                                     out.mag_i[n], vec.mtm_noise_std_t[n], np.inf, w)
+            if vec.fs_valid[n]:
+                for j in range(3):
+                    s_i[j] = state.sun_i[n, j] - state.r_i[n, j]
+                s_norm = _norm3(s_i)
+                for j in range(3):
+                    s_i[j] /= s_norm
+                sig[:] = max(vec.fs_noise_std_rad[n, 0], vec.fs_noise_std_rad[n, 1])
+                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], vec.fs_out[n, 2:5], s_i,
+                                     sig, np.inf, w)
+    # 6. target, observation, reward, episode end, info
+    bad = 0
+    for n in range(lo, hi):
+        i = n - lo
+        good = ok[n]
+        bad += 0 if good else 1
+        _update_target_lane(n, state, task, dcm)
+        _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
+                           obs, err_rad)
+        w = _norm3(state.omega_bi_b[n])
+        terms[n, 0] = -err_rad[n] / np.pi * period / 10.0
+        terms[n, 1] = -tp[TP_EFFORT] * effort[i] * period / 10.0
+        terms[n, 2] = 0.0
+        if err_rad[n] < tp[TP_SUCCESS]:
+            task[n, T_TIMER] += period
+        else:
+            task[n, T_TIMER] = 0.0
+        if task[n, T_TIMER] >= tp[TP_DWELL] - 1e-9:
+            task[n, T_DONE_OK] = 1.0
+        saturated = False
+        for j in range(nw):  # momentum saturation: within 1 % of the speed limit, or guarded
+            saturated = saturated or ssat[n, j] or (abs(state.wheel_rate[n, j])
+                                                    >= 0.99 * rw.max_speed_rad_s[n, j])
+        if saturated:
+            task[n, T_SAT_TIMER] += period
+        else:
+            task[n, T_SAT_TIMER] = 0.0
+        terminated[n] = False
+        if w > tp[TP_FAIL_RATE] or not good or task[n, T_SAT_TIMER] >= tp[TP_SAT_FAIL] - 1e-9:
+            terminated[n] = True
+            terms[n, 2] = -1.0
+        truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
+        reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
+        stats[n, 0] += reward[n]
+        stats[n, 1] += 1.0
+        _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
+                            beta_hat, p_hat, terms, task, tp, err_rad, power_w, inf)
+    return bad
 
 
 @njit(cache=True)
@@ -665,15 +731,11 @@ def pointing_step(action, state, params, models, out, rw, wheel_u_net, wheel_u_m
                   reward, terminated, truncated, terms, err_rad, ok, stats, inf):
     """Advance all lanes by one control period with normalised wheel torques action (N, W);
     returns the number of lanes whose physics went non-finite (kept at their last state)."""
-    bad = 0
-    for n in range(action.shape[0]):
-        _pointing_lane(n, action, state, params, models, out, rw, wheel_u_net, wheel_u_motor,
-                       tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
-                       gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov,
-                       vec, task, tp, obs, reward, terminated, truncated, terms, err_rad, ok,
-                       stats, inf)
-        bad += 0 if ok[n] else 1
-    return bad
+    return _pointing_lanes(0, action.shape[0], action, state, params, models, out, rw,
+                           wheel_u_net, wheel_u_motor, tsat, ssat, power_w, gyro_p, gyro_s, st_p,
+                           st_s, rng, gyro_out, gyro_valid, st_out, st_valid, q_hat, beta_hat,
+                           p_hat, est_work, st_cov, vec, task, tp, obs, reward, terminated,
+                           truncated, terms, err_rad, ok, stats, inf)
 
 
 @njit(cache=True, parallel=True)
@@ -682,13 +744,16 @@ def pointing_step_parallel(action, state, params, models, out, rw, wheel_u_net, 
                            gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work,
                            st_cov, vec, task, tp, obs, reward, terminated, truncated, terms,
                            err_rad, ok, stats, inf):
-    """:func:`pointing_step` with the lanes spread over the cores."""
+    """:func:`pointing_step` with chunks of CHUNK_LANES lanes spread over the cores."""
+    n = action.shape[0]
+    n_chunks = (n + CHUNK_LANES - 1) // CHUNK_LANES
     bad = 0
-    for n in prange(action.shape[0]):
-        _pointing_lane(n, action, state, params, models, out, rw, wheel_u_net, wheel_u_motor,
-                       tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
-                       gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov,
-                       vec, task, tp, obs, reward, terminated, truncated, terms, err_rad, ok,
-                       stats, inf)
-        bad += 0 if ok[n] else 1
+    for c in prange(n_chunks):
+        lo = c * CHUNK_LANES
+        hi = min(n, lo + CHUNK_LANES)
+        bad += _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
+                               wheel_u_motor, tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s,
+                               rng, gyro_out, gyro_valid, st_out, st_valid, q_hat, beta_hat,
+                               p_hat, est_work, st_cov, vec, task, tp, obs, reward, terminated,
+                               truncated, terms, err_rad, ok, stats, inf)
     return bad
