@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 EXTRAS ?= dev,train,viz
 
-.PHONY: demo test test-slow bench lint venv clean
+.PHONY: demo test test-slow bench bench-basilisk lint venv clean
 
 $(STAMP): pyproject.toml constraints.txt Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -15,9 +15,21 @@ $(STAMP): pyproject.toml constraints.txt Makefile
 
 venv: $(STAMP)
 
+DEMO_RUN := runs/detumble_ppo_demo
+DEMO_OUT := runs/demo
+# numba's OpenMP threads must not spin-wait while torch trains on the same 2 cores
+TRAIN_ENV := OMP_WAIT_POLICY=PASSIVE
+
 demo: $(STAMP)
 	$(PY) -m cubesat_env.demo
-	$(PY) -m agents.evaluate --env CubeSat/Detumble-v0 --episodes 32
+	rm -rf $(DEMO_RUN)
+	$(TRAIN_ENV) $(PY) train.py --env CubeSat/Detumble-v0 --algo ppo --name demo --out runs
+	$(TRAIN_ENV) $(PY) -m agents.benchmark --env CubeSat/Detumble-v0 --agents bdot $(DEMO_RUN) \
+		--episodes 20 --seed 1000 --examples 2 --out $(DEMO_OUT) --rerun $(DEMO_OUT)/detumble.rrd
+	@echo ""
+	@echo "trained model:   $(DEMO_RUN)/model.zip (agents.rl.load_agent('$(DEMO_RUN)'))"
+	@echo "benchmark table: $(DEMO_OUT)/benchmark.md, plots: $(DEMO_OUT)/distributions.png, $(DEMO_OUT)/examples.png"
+	@echo "rerun recording: $(DEMO_OUT)/detumble.rrd (open: $(VENV)/bin/rerun $(DEMO_OUT)/detumble.rrd)"
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile -q
@@ -26,15 +38,15 @@ test-slow: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile -q -m slow
 
 bench: $(STAMP)
-	$(PY) bench/bench_dynamics.py
-	$(PY) bench/bench_simulator.py
-	$(PY) bench/bench_magnetic.py
-	$(PY) bench/bench_determination.py
-	$(PY) bench/bench_estimation.py
-	$(PY) bench/bench_envs.py
+	$(PY) bench/run_all.py --modules
+
+bench-basilisk: $(STAMP)
+	test -x .venv-bsk/bin/python || $(PYTHON) -m venv .venv-bsk
+	test -f .venv-bsk/.installed || { .venv-bsk/bin/python -m pip install --quiet -c constraints.txt -e '.[dev]' bsk && touch .venv-bsk/.installed; }
+	$(PY) bench/run_all.py --modules --bsk-python .venv-bsk/bin/python
 
 lint: $(STAMP)
-	$(PY) -m ruff check cubesat_env tests bench
+	$(PY) -m ruff check cubesat_env tests bench agents train.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

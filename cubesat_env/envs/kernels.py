@@ -396,15 +396,16 @@ def detumble_step_parallel(action, state, params, models, out, mtq, m_coil, dipo
     """:func:`detumble_step` with chunks of CHUNK_LANES lanes spread over the cores."""
     n = action.shape[0]
     n_chunks = (n + CHUNK_LANES - 1) // CHUNK_LANES
-    bad = 0
     for c in prange(n_chunks):
         lo = c * CHUNK_LANES
         hi = min(n, lo + CHUNK_LANES)
-        bad += _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil,
-                               dipole_b, torque_b, current_a, power_w, gyro_p, gyro_s, mtm_p,
-                               mtm_s, rng, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat,
-                               beta_hat, p_hat, est_work, task, tp, obs, reward, terminated,
-                               truncated, terms, ok, stats, inf)
+        _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil, dipole_b,
+                        torque_b, current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
+                        gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task,
+                        tp, obs, reward, terminated, truncated, terms, ok, stats, inf)
+    bad = 0  # counted after the loop: a prange reduction here costs ~8 ms per call
+    for k in range(n):
+        bad += 0 if ok[k] else 1
     return bad
 
 
@@ -747,13 +748,15 @@ def pointing_step_parallel(action, state, params, models, out, rw, wheel_u_net, 
     """:func:`pointing_step` with chunks of CHUNK_LANES lanes spread over the cores."""
     n = action.shape[0]
     n_chunks = (n + CHUNK_LANES - 1) // CHUNK_LANES
-    bad = 0
     for c in prange(n_chunks):
         lo = c * CHUNK_LANES
         hi = min(n, lo + CHUNK_LANES)
-        bad += _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
-                               wheel_u_motor, tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s,
-                               rng, gyro_out, gyro_valid, st_out, st_valid, q_hat, beta_hat,
-                               p_hat, est_work, st_cov, vec, task, tp, obs, reward, terminated,
-                               truncated, terms, err_rad, ok, stats, inf)
+        _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
+                        wheel_u_motor, tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng,
+                        gyro_out, gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work,
+                        st_cov, vec, task, tp, obs, reward, terminated, truncated, terms, err_rad,
+                        ok, stats, inf)
+    bad = 0  # counted after the loop: a prange reduction here costs ~8 ms per call
+    for k in range(n):
+        bad += 0 if ok[k] else 1
     return bad
