@@ -28,3 +28,23 @@ def test_pd_agent_settles_an_inertial_slew_on_truth():
         assert not te
     assert info["success"] and max(errs[-200:]) < 0.1
     assert np.all(np.abs(action) <= 1.0)
+
+
+def test_pd_agent_slews_at_its_rate_limit_and_tracks_nadir():
+    """The slew-rate limit holds the body rate near max_rate_deg_s (the star trackers track up
+    to 1 deg/s) during a large slew, and the gyroscopic/tracking feed-forward removes the
+    tracking offset on the rotating nadir target (without it ~0.2-0.4 deg remained)."""
+    env = PointingEnv(observation_source="truth")
+    agent = QuaternionPDAgent(env.task_spec, max_rate_deg_s=0.8)
+    obs, info = env.reset(seed=4, options={"target": "nadir", "omega_bi_b": [0.0, 0.0, 0.0]})
+    assert info["att_err_deg"] > 45
+    rates, errs = [], []
+    for _ in range(1200):
+        action, _ = agent.predict(obs)
+        obs, r, te, tr, info = env.step(action)
+        rates.append(info["rate_deg_s"])
+        errs.append(info["att_err_deg"])
+    # body rate = slew rate + orbit rate (0.064 deg/s) + a small overshoot of the command
+    assert max(rates) < 0.8 + 0.064 + 0.1, max(rates)
+    assert max(rates) > 0.6  # it does slew at about the limit
+    assert info["success"] and max(errs[-400:]) < 0.1, max(errs[-400:])
