@@ -48,6 +48,8 @@ class QuaternionPDAgent:
 
     def __init__(self, spec: EnvSpec, wn_rad_s: float = 0.08, zeta: float = 0.9,
                  max_rate_deg_s: float = 0.8):
+        if not max_rate_deg_s > 0:
+            raise ValueError(f"max_rate_deg_s must be > 0 (inf: no limit), got {max_rate_deg_s}")
         sc = spec.spacecraft
         self.kp, self.kd = quaternion_pd_gains(sc.inertia_b, wn_rad_s, zeta)
         self.kd_inv_kp = np.linalg.solve(self.kd, self.kp)

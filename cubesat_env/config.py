@@ -79,11 +79,17 @@ def load_section(kind: str, spec: Any) -> tuple[dict, str]:
 
 
 def deep_merge(base: dict, override: dict | None) -> dict:
-    """A copy of base with override merged in (dicts recursively, everything else replaced)."""
+    """A copy of base with override merged in (dicts recursively, everything else replaced).
+
+    A mapping merged onto a list of mappings (several star-tracker heads) is merged into every
+    element; a list replaces a list."""
     out = copy.deepcopy(base)
     for k, v in (override or {}).items():
         if isinstance(v, dict) and isinstance(out.get(k), dict):
             out[k] = deep_merge(out[k], v)
+        elif (isinstance(v, dict) and isinstance(out.get(k), list) and out[k]
+              and all(isinstance(e, dict) for e in out[k])):
+            out[k] = [deep_merge(e, v) for e in out[k]]
         else:
             out[k] = copy.deepcopy(v)
     return out

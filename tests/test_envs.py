@@ -242,7 +242,8 @@ def test_star_tracker_heads_from_a_list_and_their_errors():
     env.reset(seed=0)
     fixes = [env.step(np.zeros(3))[4]["star_tracker_fixes"] for _ in range(20)]
     assert set(fixes) <= {0, 1, 2}
-    one = PointingEnv(overrides={"spacecraft": {"sensors": {"star_tracker": {"period_s": 0.2}}}})
+    one = PointingEnv(overrides={"spacecraft": {"sensors": {"star_tracker": [
+        {"period_s": 0.2}]}}})  # a list replaces the list of heads
     assert one.core.n_heads == 1
     with pytest.raises(ConfigError, match=r"3U.yaml: spacecraft.sensors.star_tracker\[1\].*"
                                           "sigma_cross_rad"):
@@ -284,3 +285,26 @@ def test_wheel_momentum_saturation_ends_the_episode_as_a_failure():
     assert not info["success"]
     # saturated from (about) the first step: 5 s at 0.5 s per step
     assert 10 <= steps <= 14, steps
+
+
+def test_a_star_tracker_key_override_applies_to_every_head():
+    """A mapping override onto the 3U's list of heads merges into each head (boresights kept)."""
+    env = PointingEnv(overrides={"spacecraft": {"sensors": {"star_tracker": {
+        "sigma_cross_rad": 2e-5}}}})
+    base = PointingEnv()
+    assert env.core.n_heads == 2
+    np.testing.assert_array_equal(env.core.st_p.dcm_sb, base.core.st_p.dcm_sb)
+    np.testing.assert_array_equal(env.core.st_p.sigma_cross_rad, [2e-5, 2e-5])
+
+
+def test_initial_knowledge_is_one_degree_off_the_truth():
+    """The detumble MEKF starts at the deployer's attitude, 1 deg (1 sigma) per axis off the
+    truth: over 200 lanes the squared error angle averages 3 deg^2 (chi-square, 3 dof; the
+    mean of 200 draws is within +-20 % at > 99.5 %)."""
+    from cubesat_env.rotations import quat_angle, quat_error
+
+    venv = DetumbleVectorEnv(num_envs=200, observation_source="estimate")
+    venv.reset(seed=11)
+    c = venv.core
+    err = np.degrees(quat_angle(quat_error(c.q_hat, c.state.q_bi)))
+    assert 0.8 * 3.0 < np.mean(err ** 2) < 1.2 * 3.0, np.mean(err ** 2)

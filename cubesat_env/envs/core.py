@@ -123,6 +123,8 @@ class BatchCore:
             self.mtm_out, self.mtm_valid = z((n, 3)), np.zeros(n, dtype=np.bool_)
             self.act_dim, self.obs_dim = k, 9
         self.rng = np.zeros((n, N_STREAMS + n_heads - 1, 4), dtype=np.uint64)
+        # the attitude handed to the flight software at reset (true attitude x a 1-deg error)
+        self.q_start = np.tile([1.0, 0, 0, 0], (n, 1))
         self.power_w = z(n)
         self.task = z((n, K.TASK_SIZE))
         self.tp = self._task_params()
@@ -212,6 +214,9 @@ class BatchCore:
             self.m_coil[k] = 0.0
         self._randomize_lane(k, gen)
         st.q_bi[k] = quat_normalize(_checked(options, "q_bi", q0, (4,)))
+        # initial knowledge: the deployer's (detumble) or the ground's (pointing, every
+        # tracker head blinded at t = 0) attitude, 1 deg (1 sigma) per axis off the truth
+        self.q_start[k] = quat_mul(st.q_bi[k], prv_to_quat(gen.normal(size=3) * np.radians(1.0)))
         st.omega_bi_b[k] = _checked(options, "omega_bi_b", w0, (3,))
         st.wheel_rate[k] = _checked(options, "wheel_rate_rad_s", wheel0, (self.n_wheels,))
         self.stats[k] = 0.0
@@ -238,8 +243,9 @@ class BatchCore:
         f_n = p["randomize_sensor_noise_fraction"]
         if f_n > 0:
             for arr, value, rows in self._nominal_noise():
-                sl = slice(k * rows, (k + 1) * rows)
-                arr[sl] = value[sl] * gen.uniform(1 - f_n, 1 + f_n)
+                sl = slice(k * rows, (k + 1) * rows)  # one factor per sensor (per head)
+                f = gen.uniform(1 - f_n, 1 + f_n, rows)
+                arr[sl] = value[sl] * f.reshape((rows,) + (1,) * (value.ndim - 1))
 
     def _nominal_noise(self) -> list[tuple[np.ndarray, np.ndarray, int]]:
         """(array, nominal copy, rows per lane) of every sensor noise parameter."""
@@ -278,14 +284,15 @@ class BatchCore:
             K.pointing_first_samples(lanes, self.state, self.out, self.gyro_p, self.gyro_s,
                                      self.st_p, self.st_s, self.rng, self.gyro_out,
                                      self.gyro_valid, self.st_out, self.st_valid, self.vec,
-                                     self.q_hat, self.beta_hat, self.p_hat, self.rw, self.tsat,
-                                     self.ssat, self.terms, self.power_w, self.task, self.tp,
-                                     self.obs, self.err_rad, self.inf)
+                                     self.q_hat, self.beta_hat, self.p_hat, self.q_start,
+                                     self.rw, self.tsat, self.ssat, self.terms, self.power_w,
+                                     self.task, self.tp, self.obs, self.err_rad, self.inf)
         else:
             K.detumble_first_samples(lanes, self.state, self.out, self.gyro_p, self.gyro_s,
                                      self.mtm_p, self.mtm_s, self.rng, self.gyro_out,
                                      self.gyro_valid, self.mtm_out, self.mtm_valid, self.q_hat,
-                                     self.beta_hat, self.p_hat, self.dipole_b, self.terms,
+                                     self.beta_hat, self.p_hat, self.q_start, self.dipole_b,
+                                     self.terms,
                                      self.power_w, self.task, self.tp, self.obs, self.inf)
 
     # ---------------------------------------------------------------------------- step

@@ -23,7 +23,8 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
     control period, (dB/dt) / (5e-5 T x rate scale) (3). ``observation_source="estimate"``
     (default): the magnetometer and the gyro rate less the MEKF's bias estimate (gyro
     propagation and magnetometer updates against the onboard IGRF at the control rate; it
-    starts at separation from the deployer's attitude with P0 = (1 deg)^2 and the gyro's
+    starts at separation from the deployer's attitude, drawn 1 deg (1 sigma per axis) off the
+    truth, with P0 = (1 deg)^2 and the gyro's
     turn-on bias spread; ``info["est_rate_err_deg_s"]`` is its rate error); ``"sensors"``:
     the raw magnetometer and gyro; ``"truth"``: the true field and rate. Within a control
     period the coils act in RK4 substeps on the field rotated into body axes with each

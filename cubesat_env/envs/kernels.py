@@ -232,18 +232,18 @@ def _start_mekf_lane(n, q0, gyro_p, q_hat, beta_hat, p_hat):
 
 @njit(cache=True)
 def detumble_first_samples(lanes, state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                           gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, dipole_b,
-                           terms, power_w, task, tp, obs, inf):
+                           gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, q_start,
+                           dipole_b, terms, power_w, task, tp, obs, inf):
     """First sensor readings, estimator start and observation of freshly reset lanes (no
-    previous field yet: the field finite difference starts at zero). The MEKF starts at the
-    attitude handed over at separation (the deployer's, known to ~1 deg)."""
+    previous field yet: the field finite difference starts at zero). The MEKF starts at
+    q_start (N, 4): the attitude handed over at separation (the deployer's, 1 deg off)."""
     zero = np.zeros(3)
     for k in range(lanes.shape[0]):
         n = lanes[k]
         t = state.t_s[n]
         gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
         mtm_valid[n] = _magnetometer_lane(n, out.mag_b[n], zero, mtm_p, mtm_s, rng, t, mtm_out)
-        _start_mekf_lane(n, state.q_bi[n], gyro_p, q_hat, beta_hat, p_hat)
+        _start_mekf_lane(n, q_start[n], gyro_p, q_hat, beta_hat, p_hat)
         for j in range(3):
             b = out.mag_b[n, j] if tp[TP_SOURCE] == SRC_TRUTH else mtm_out[n, j]
             task[n, T_PREV_MAG + j] = b
@@ -510,13 +510,13 @@ def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat
 
 @njit(cache=True)
 def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
-                           gyro_valid, st_out, st_valid, vec, q_hat, beta_hat, p_hat, rw, tsat,
-                           ssat, terms, power_w, task, tp, obs, err_rad, inf):
+                           gyro_valid, st_out, st_valid, vec, q_hat, beta_hat, p_hat, q_start,
+                           rw, tsat, ssat, terms, power_w, task, tp, obs, err_rad, inf):
     """First sensor readings, estimator start and observation of freshly reset lanes.
 
     The first attitude is the first tracker fix; with every head blinded at t = 0, the flight
-    software is handed the true attitude (a ground-supplied initial attitude). The MEKF starts
-    there (:func:`_start_mekf_lane`)."""
+    software is handed q_start (N, 4), a ground-supplied attitude 1 deg off the truth. The
+    MEKF starts there (:func:`_start_mekf_lane`)."""
     n_heads = st_out.shape[0] // state.q_bi.shape[0]
     for k in range(lanes.shape[0]):
         n = lanes[k]
@@ -524,7 +524,7 @@ def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, g
         gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
         h = _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
         _vector_sensors_lane(n, state, out, vec, rng, t)
-        q0 = st_out[n * n_heads + h] if h >= 0 else state.q_bi[n]
+        q0 = st_out[n * n_heads + h] if h >= 0 else q_start[n]
         task[n, T_Q_OBS:T_Q_OBS + 4] = q0
         _start_mekf_lane(n, q0, gyro_p, q_hat, beta_hat, p_hat)
         for j in range(3):
