@@ -10,7 +10,17 @@ import numpy as np
 
 from cubesat_env.actuators import wheel_torque_from_body_torque
 from cubesat_env.constants import MU_EARTH_M3_S2, WGS84_A_M
-from cubesat_env.control import bdot_gain_optimal, bdot_rate, quaternion_pd_gains
+from cubesat_env.control import (
+    MODE_DETUMBLE,
+    MODE_SUN_ACQUISITION,
+    bdot_gain_optimal,
+    bdot_rate,
+    make_mode_state,
+    mode_manager_step,
+    momentum_dump,
+    quaternion_pd_gains,
+    sun_acquisition_torque,
+)
 from cubesat_env.envs.kernels import MAG_SCALE_T
 from cubesat_env.envs.spec import EnvSpec
 
@@ -90,3 +100,77 @@ class QuaternionPDAgent:
         u = wheel_torque_from_body_torque(tau, self.axes) + friction
         scale = np.maximum(1.0, np.max(np.abs(u) / self.u_max, axis=-1, keepdims=True))
         return (u / scale / self.u_max).astype(np.float32), state
+
+
+class ModeManagerAgent:
+    """The classical flight software on CubeSat/Mission-v0: the mode manager of
+    ``cubesat_env.control.modes`` (detumble -> sun acquisition -> pointing, thresholds with
+    hysteresis and dwell) choosing, per spacecraft, between
+      detumble: rate-form B-dot on the coils (the BDotAgent law), wheels idle;
+      sun acquisition: sun-pointing PD of body +z on the wheels from the observed Sun vector
+        (rate damping only in eclipse), coils dumping wheel momentum;
+      pointing: the QuaternionPDAgent law on the wheels, coils dumping wheel momentum.
+    The mode state lives in this agent, one row per batch row, and restarts at detumble where
+    ``episode_start`` is true (SB3's predict signature). ``modes`` holds the last modes."""
+
+    def __init__(self, spec: EnvSpec, dump_gain_1_s: float = 0.01,
+                 omega_detumbled_deg_s: float = 0.5, omega_tumbling_deg_s: float = 2.0,
+                 sun_acquired_deg: float = 10.0, dwell_s: float = 60.0):
+        if spec.task != "mission":
+            raise ValueError(f"ModeManagerAgent acts on the mission task, not {spec.task!r}")
+        sc, o = spec.spacecraft, spec.orbit
+        self.pd = QuaternionPDAgent(spec)
+        n = np.sqrt(MU_EARTH_M3_S2 / (WGS84_A_M + o.alt_km * 1e3) ** 3)
+        j_min = float(np.linalg.eigvalsh(sc.inertia_b)[0])
+        self.bdot_gain = float(bdot_gain_optimal(n, np.radians(o.inc_deg), j_min))
+        self.m_max = np.asarray(sc.magnetorquers.dipole_limit_am2, dtype=np.float64)
+        self.n_w = self.pd.axes.shape[0]
+        self.rate_scale = np.radians(spec.params["rate_scale_deg_s"])
+        self.dt = spec.control_period_s
+        self.dump_gain = float(dump_gain_1_s)
+        self.thresholds = dict(omega_detumbled_rad_s=np.radians(omega_detumbled_deg_s),
+                               omega_tumbling_rad_s=np.radians(omega_tumbling_deg_s),
+                               sun_acquired_rad=np.radians(sun_acquired_deg), dwell_s=dwell_s)
+        self._mode_state: np.ndarray | None = None
+        self.modes = np.zeros(0, dtype=np.int64)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True
+                ) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(obs, dtype=np.float64)
+        batch = obs.reshape(-1, obs.shape[-1])
+        rows = batch.shape[0]
+        if self._mode_state is None or self._mode_state.shape[0] != rows:
+            self._mode_state = make_mode_state(rows)
+        if episode_start is not None:
+            restart = np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (rows,))
+            self._mode_state[restart] = make_mode_state(int(restart.sum()))
+        nw = self.n_w
+        base = 10 + nw
+        omega = (batch[:, 4:7] + batch[:, 7:10]) * self.rate_scale
+        mag_b = batch[:, base:base + 3] * MAG_SCALE_T
+        sun_b = batch[:, base + 6:base + 9]
+        sun_b = sun_b / np.linalg.norm(sun_b, axis=1, keepdims=True)  # float32 obs -> unit
+        sun_visible = batch[:, base + 9] > 0.5
+        sun_err = np.arccos(np.clip(sun_b[:, 2], -1.0, 1.0))
+        self.modes = mode_manager_step(self._mode_state, self.dt, np.linalg.norm(omega, axis=1),
+                                       sun_err, sun_visible, np.ones(rows, dtype=bool),
+                                       **self.thresholds)
+        # pointing wheels (the PD law on the pointing part of the observation)
+        wheels, _ = self.pd.predict(batch[:, :base])
+        wheels = np.asarray(wheels, dtype=np.float64)
+        # sun acquisition wheels
+        tau, _ = sun_acquisition_torque(sun_b, omega, self.pd.kp, self.pd.kd, (0.0, 0.0, 1.0),
+                                        sun_visible, self.pd.max_rate)
+        u = wheel_torque_from_body_torque(tau, self.pd.axes)
+        u = u / np.maximum(1.0, np.max(np.abs(u) / self.pd.u_max, axis=-1, keepdims=True))
+        sun_wheels = u / self.pd.u_max
+        # coils: B-dot while detumbling, momentum dumping otherwise
+        dipole = bdot_rate(omega, mag_b, self.bdot_gain, max_dipole_am2=self.m_max)
+        h_w = (batch[:, 10:base] * self.pd.w_max * self.pd.js) @ self.pd.axes
+        dump = momentum_dump(mag_b, h_w, self.dump_gain, max_dipole_am2=self.m_max)
+        det = (self.modes == MODE_DETUMBLE)[:, None]
+        acq = (self.modes == MODE_SUN_ACQUISITION)[:, None]
+        wheel_cmd = np.where(det, 0.0, np.where(acq, sun_wheels, wheels))
+        coil_cmd = np.where(det, dipole, dump) / self.m_max
+        action = np.concatenate([wheel_cmd, coil_cmd], axis=1).astype(np.float32)
+        return action.reshape(obs.shape[:-1] + (action.shape[-1],)), state

@@ -49,7 +49,14 @@ from typing import Any
 import numpy as np
 
 from cubesat_env.constants import MU_EARTH_M3_S2, WGS84_A_M
-from cubesat_env.envs import DetumbleEnv, DetumbleVectorEnv, PointingEnv, PointingVectorEnv
+from cubesat_env.envs import (
+    DetumbleEnv,
+    DetumbleVectorEnv,
+    MissionEnv,
+    MissionVectorEnv,
+    PointingEnv,
+    PointingVectorEnv,
+)
 from cubesat_env.envs.spec import EnvSpec
 
 from . import baselines
@@ -58,17 +65,18 @@ from . import baselines
 ENVS: dict[str, tuple[str, type, type]] = {
     "CubeSat/Detumble-v0": ("detumble", DetumbleVectorEnv, DetumbleEnv),
     "CubeSat/Pointing-v0": ("pointing", PointingVectorEnv, PointingEnv),
+    "CubeSat/Mission-v0": ("mission", MissionVectorEnv, MissionEnv),
 }
 
 #: baseline name -> (class name in agents.baselines, tasks it acts on)
 BASELINES: dict[str, tuple[str, tuple[str, ...]]] = {
     "bdot": ("BDotAgent", ("detumble",)),
     "pd": ("QuaternionPDAgent", ("pointing",)),
-    "mode": ("ModeManagerAgent", ("detumble", "pointing")),
+    "mode": ("ModeManagerAgent", ("mission",)),
 }
 
 #: the default agent of each task
-DEFAULT_AGENT = {"detumble": "bdot", "pointing": "pd"}
+DEFAULT_AGENT = {"detumble": "bdot", "pointing": "pd", "mission": "mode"}
 
 #: summary columns per task: (key, header in the Markdown table, format)
 COLUMNS: dict[str, list[tuple[str, str, str]]] = {
@@ -97,11 +105,14 @@ COLUMNS: dict[str, list[tuple[str, str, str]]] = {
 }
 
 #: per-episode metrics summarised with median / p95 (and mean / max where listed)
+COLUMNS["mission"] = COLUMNS["pointing"]  # the mission ends at the pointing success
+
 EPISODE_KEYS = {
     "detumble": ["detumble_s", "detumble_orbits", "dipole_effort", "mtq_energy_j"],
     "pointing": ["settle_s", "steady_state_err_deg", "overshoot_deg", "peak_wheel_momentum_nms",
                  "torque_effort", "torque_impulse_nms", "wheel_energy_j"],
 }
+EPISODE_KEYS["mission"] = EPISODE_KEYS["pointing"]
 
 
 def orbit_period_s(spec: EnvSpec) -> float:
@@ -201,7 +212,7 @@ def run_episodes(env_id: str, agent: Any, episodes: int, seed: int = 0,
     if isinstance(agent, str):
         agent = make_agent(agent, env_id, spec)[1]
     n, period = int(episodes), spec.control_period_s
-    pointing = task == "pointing"
+    pointing = task in ("pointing", "mission")
     if pointing:
         w = spec.spacecraft.wheels
         axes = np.asarray(w.axes_b, dtype=np.float64)  # (W, 3)
@@ -244,12 +255,14 @@ def run_episodes(env_id: str, agent: Any, episodes: int, seed: int = 0,
         if pointing:
             err_h.append(info["att_err_deg"])
             mom_h.append(momentum())
-            torque_h.append(np.linalg.norm((a * u_max) @ axes, axis=1))
+            nw = axes.shape[0]  # the mission's action also carries the coils after the wheels
+            torque_h.append(np.linalg.norm((a[:, :nw] * u_max) @ axes, axis=1))
         alive = ~done
         steps[alive] += 1
         ended = (term | trunc) & alive
-        # failure: terminated without (detumble) success; pointing terminates only on failure
-        failed[ended] = term[ended] & (pointing | ~info["success"][ended])
+        # failure: terminated without success (pointing terminates only on failure; detumble
+        # and the mission also terminate on success)
+        failed[ended] = term[ended] & ((task == "pointing") | ~info["success"][ended])
         done |= ended
         if bar is not None:
             bar.update(1)
@@ -374,10 +387,12 @@ def write_outputs(out_dir: Path, env_id: str, rows: dict[str, dict], results: di
           " metric definitions in docs/benchmark.md.",
           "", format_table(rows, task), ""]
     paths["md"].write_text("\n".join(md))
-    paths["distributions"] = plots.plot_distributions(results, task, out_dir / "distributions.png")
+    plot_task = "pointing" if task == "mission" else task  # the mission ends in pointing
+    paths["distributions"] = plots.plot_distributions(results, plot_task,
+                                                      out_dir / "distributions.png")
     if examples > 0:
         paths["examples"] = plots.plot_time_histories(
-            {name: example_histories(res, examples) for name, res in results.items()}, task,
+            {name: example_histories(res, examples) for name, res in results.items()}, plot_task,
             out_dir / "examples.png", threshold=first["threshold"],
             orbit_period_s=first["orbit_period_s"])
     return paths

@@ -48,10 +48,10 @@ import numpy as np
 
 import cubesat_env  # noqa: F401  (registers the env ids)
 
-from .baselines import BDotAgent, QuaternionPDAgent
+from .baselines import BDotAgent, ModeManagerAgent, QuaternionPDAgent
 
-BASELINES = {"bdot": BDotAgent, "pd": QuaternionPDAgent}
-TASK_BASELINE = {"detumble": "bdot", "pointing": "pd"}
+BASELINES = {"bdot": BDotAgent, "pd": QuaternionPDAgent, "mode": ModeManagerAgent}
+TASK_BASELINE = {"detumble": "bdot", "pointing": "pd", "mission": "mode"}
 
 
 def flatten_info(info: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -216,7 +216,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                                  __doc__.split("\n\n")[1],
                                  formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--env", default="CubeSat/Detumble-v0",
-                    choices=["CubeSat/Detumble-v0", "CubeSat/Pointing-v0"])
+                    choices=["CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0"])
     ap.add_argument("--agent", default=None, choices=sorted(BASELINES),
                     help="classical baseline (default: the env's own)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="one episode per seed")

@@ -105,7 +105,7 @@ def _pointing_sensors(state, out, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, st_
             t = state.t_s[n] + (r + 1) * period
             K._gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
             K._star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
-            K._vector_sensors_lane(n, state, out, vec, rng, t)
+            K._vector_sensors_lane(n, state, out, vec, rng, t, np.zeros(3))
 
 
 @njit(cache=True)

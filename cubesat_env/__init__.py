@@ -1,6 +1,7 @@
 """cubesat-env: CubeSat attitude-control environments on a batched, compiled simulator.
 
-Importing the package registers ``CubeSat/Detumble-v0`` and ``CubeSat/Pointing-v0`` with
+Importing the package registers ``CubeSat/Detumble-v0``, ``CubeSat/Pointing-v0`` and
+``CubeSat/Mission-v0`` with
 Gymnasium (single and native vector entry points); the simulator is imported on first use.
 """
 
@@ -8,7 +9,7 @@ import gymnasium as _gym
 
 __version__ = "0.1.0"
 
-for _name, _cls in (("Detumble", "Detumble"), ("Pointing", "Pointing")):
+for _name, _cls in (("Detumble", "Detumble"), ("Pointing", "Pointing"), ("Mission", "Mission")):
     _id = f"CubeSat/{_name}-v0"
     if _id not in _gym.registry:
         _gym.register(

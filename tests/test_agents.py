@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from agents.baselines import QuaternionPDAgent
+from agents.baselines import ModeManagerAgent, QuaternionPDAgent
 from agents.evaluate import evaluate
-from cubesat_env.envs import PointingEnv
+from cubesat_env.envs import MissionVectorEnv, PointingEnv
 
 
 def test_bdot_agent_detumbles_every_episode_with_sensors():
@@ -48,3 +48,30 @@ def test_pd_agent_slews_at_its_rate_limit_and_tracks_nadir():
     assert max(rates) < 0.8 + 0.064 + 0.1, max(rates)
     assert max(rates) > 0.6  # it does slew at about the limit
     assert info["success"] and max(errs[-400:]) < 0.1, max(errs[-400:])
+
+
+def test_mode_manager_flies_the_mission_detumble_sun_pointing():
+    """The classical flight software on Mission-v0 (truth observation, mild 3-4 deg/s tip-off):
+    every episode passes detumble -> sun acquisition -> pointing in that order and ends with
+    the pointing success (< 0.1 deg for 30 s)."""
+    n = 2
+    venv = MissionVectorEnv(num_envs=n, observation_source="truth", overrides={"task": {
+        "initial_rate_min_deg_s": 3.0, "initial_rate_max_deg_s": 4.0, "max_episode_s": 9000.0}})
+    agent = ModeManagerAgent(venv.task_spec)
+    obs, info = venv.reset(seed=0)
+    seen = [[] for _ in range(n)]
+    done = np.zeros(n, dtype=bool)
+    success = np.zeros(n, dtype=bool)
+    start = np.ones(n, dtype=bool)
+    while not done.all():
+        action, _ = agent.predict(obs, episode_start=start)
+        start[:] = False
+        for k in np.flatnonzero(~done):
+            if not seen[k] or seen[k][-1] != agent.modes[k]:
+                seen[k].append(int(agent.modes[k]))
+        obs, r, te, tr, info = venv.step(action)
+        success |= te & info["success"] & ~done
+        done |= te | tr
+    assert success.all()
+    for modes in seen:
+        assert modes == [0, 1, 2], modes

@@ -8,11 +8,20 @@ import pytest
 
 import cubesat_env  # noqa: F401  (registers the ids)
 from cubesat_env.config import ConfigError
-from cubesat_env.envs import DetumbleEnv, DetumbleVectorEnv, PointingEnv, PointingVectorEnv
+from cubesat_env.envs import (
+    DetumbleEnv,
+    DetumbleVectorEnv,
+    MissionEnv,
+    MissionVectorEnv,
+    PointingEnv,
+    PointingVectorEnv,
+)
 
-IDS = ["CubeSat/Detumble-v0", "CubeSat/Pointing-v0"]
-SINGLE = {"CubeSat/Detumble-v0": DetumbleEnv, "CubeSat/Pointing-v0": PointingEnv}
-VECTOR = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv}
+IDS = ["CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0"]
+SINGLE = {"CubeSat/Detumble-v0": DetumbleEnv, "CubeSat/Pointing-v0": PointingEnv,
+          "CubeSat/Mission-v0": MissionEnv}
+VECTOR = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv,
+          "CubeSat/Mission-v0": MissionVectorEnv}
 SHORT = {"task": {"max_episode_s": 20.0}}
 
 
@@ -308,3 +317,45 @@ def test_initial_knowledge_is_one_degree_off_the_truth():
     c = venv.core
     err = np.degrees(quat_angle(quat_error(c.q_hat, c.state.q_bi)))
     assert 0.8 * 3.0 < np.mean(err ** 2) < 1.2 * 3.0, np.mean(err ** 2)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_parallel_chunks_equal_the_single_env(env_id):
+    """From 64 lanes the step runs chunks of lanes on both cores: lanes in the first, a middle
+    and the last (partial) chunk equal single envs seeded s + k, bit for bit."""
+    n, seed, steps = 70, 3, 6
+    rng = np.random.default_rng(2)
+    venv = VECTOR[env_id](num_envs=n)
+    assert venv.core.parallel
+    act = 0.2 * rng.uniform(-1, 1, (steps, n, venv.single_action_space.shape[0]))
+    venv.reset(seed=seed)
+    for t in range(steps):
+        obs_v, *_ = venv.step(act[t])
+    for k in (0, 33, 69):
+        env = SINGLE[env_id]()
+        env.reset(seed=seed + k)
+        for t in range(steps):
+            o, *_ = env.step(act[t, k])
+        assert np.array_equal(o, obs_v[k]), f"lane {k}"
+
+
+def test_mission_observation_and_actions():
+    """Mission-v0: action = [wheels (W), coils (K)]; the observation appends the measured field,
+    its finite difference, the Sun unit vector in body axes and the illuminated fraction."""
+    env = MissionEnv(observation_source="truth")
+    w, k = env.core.n_wheels, env.core.m_coil.shape[1]
+    assert env.action_space.shape == (w + k,) and env.observation_space.shape == (20 + w,)
+    obs, info = env.reset(seed=2)
+    assert info["rate_deg_s"] > 4.9  # tumbling at separation
+    obs, *_, info = env.step(np.r_[np.zeros(w), np.ones(k)])
+    base = 10 + w
+    c = env.core
+    np.testing.assert_allclose(obs[base:base + 3], c.out.mag_b[0] / 5e-5, rtol=1e-6)
+    from cubesat_env.rotations import quat_rotate
+
+    s_b = quat_rotate(c.state.q_bi[0], c.state.sun_i[0] - c.state.r_i[0])
+    np.testing.assert_allclose(obs[base + 6:base + 9], s_b / np.linalg.norm(s_b), atol=1e-6)
+    assert obs[base + 9] == pytest.approx(info["sun_fraction"])
+    # full positive coil command: the period-mean dipole is at the limit (coil lag 0.02 s)
+    m_max = np.asarray(env.task_spec.spacecraft.magnetorquers.dipole_limit_am2)
+    np.testing.assert_allclose(info["dipole_b_am2"], m_max * np.ones(3), rtol=0.05)

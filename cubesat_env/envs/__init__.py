@@ -1,10 +1,12 @@
-"""Gymnasium environments: CubeSat/Detumble-v0 and CubeSat/Pointing-v0 (single and vector)."""
+"""Gymnasium environments: CubeSat/Detumble-v0, Pointing-v0 and Mission-v0 (single and vector)."""
 
 from .base import CubeSatEnv, CubeSatVectorEnv
 from .core import BatchCore
 from .detumble import DetumbleEnv, DetumbleVectorEnv
+from .mission import MissionEnv, MissionVectorEnv
 from .pointing import PointingEnv, PointingVectorEnv
 from .spec import EnvSpec, resolve
 
 __all__ = ["BatchCore", "CubeSatEnv", "CubeSatVectorEnv", "DetumbleEnv", "DetumbleVectorEnv",
-           "EnvSpec", "PointingEnv", "PointingVectorEnv", "resolve"]
+           "EnvSpec", "MissionEnv", "MissionVectorEnv", "PointingEnv", "PointingVectorEnv",
+           "resolve"]

@@ -17,6 +17,7 @@ import numpy as np
 
 from .. import orbit
 from .. import simulator as S
+from ..actuators.magnetorquers import MagnetorquerParams
 from ..constants import WGS84_A_M
 from ..estimation._common import WORK_ROWS
 from ..estimation.mekf import star_tracker_covariance_b
@@ -62,7 +63,9 @@ class BatchCore:
         self.spec, self.n = spec, n
         self.parallel = n >= PARALLEL_MIN_LANES if parallel is None else bool(parallel)
         sc = spec.spacecraft
-        self.is_pointing = spec.task == "pointing"
+        # the mission task is the pointing task with magnetorquers and a tumbling start
+        self.is_mission = spec.task == "mission"
+        self.is_pointing = spec.task in ("pointing", "mission")
         wheels = sc.wheels
         n_w = wheels.axes_b.shape[0] if wheels is not None else 0
         self.n_wheels = n_w
@@ -102,7 +105,16 @@ class BatchCore:
             self.st_out = z((n * n_heads, 4))
             self.st_valid = np.zeros(n * n_heads, dtype=np.bool_)
             self.err_rad = z(n)
-            self.act_dim, self.obs_dim = n_w, 10 + n_w
+            if self.is_mission:
+                self.mtq = sc.magnetorquers.params(n)
+                k = sc.magnetorquers.n_coils
+            else:  # no coils: empty arrays
+                k = 0
+                self.mtq = MagnetorquerParams(z((n, 0, 3)), *(z((n, 0)) for _ in range(5)))
+            self.m_coil, self.current_a = z((n, k)), z((n, k))
+            self.dipole_b, self.torque_b = z((n, 3)), z((n, 3))
+            self.act_dim = n_w + k
+            self.obs_dim = 10 + n_w + (10 if self.is_mission else 0)
             self.vec = K.VectorSensors(
                 *magnetometer_params(sc.sensors.get("magnetometer",
                                                     MagnetometerConfig(enabled=False)), n),
@@ -154,6 +166,7 @@ class BatchCore:
         tp[K.TP_EFFORT] = p["effort_weight"]
         tp[K.TP_RATE_SCALE] = np.radians(p["rate_scale_deg_s"])
         tp[K.TP_SAT_FAIL] = p.get("failure_wheel_saturated_s", np.inf)
+        tp[K.TP_END_ON_SUCCESS] = 1.0 if self.is_mission else 0.0
         tp[K.TP_SOURCE] = {"sensors": K.SRC_SENSORS, "truth": K.SRC_TRUTH,
                            "estimate": K.SRC_ESTIMATE}[s.observation_source]
         return tp
@@ -200,10 +213,16 @@ class BatchCore:
             self.task[k, K.T_Q_REF:K.T_Q_REF + 4] = _checked(options, "q_ri", q_ri, (4,))
             K.update_targets(np.array([k]), st, self.task)
             q_ri = self.task[k, K.T_Q_REF:K.T_Q_REF + 4]
-            angle = np.radians(gen.uniform(0, p["initial_error_max_deg"]))
-            dq = prv_to_quat(_random_unit(gen) * angle)
-            q0 = quat_mul(q_ri, dq)
-            w0 = _random_unit(gen) * np.radians(gen.uniform(0, p["initial_rate_max_deg_s"]))
+            if self.is_mission:  # tumbling after separation, any attitude
+                q0 = quat_normalize(gen.normal(size=4))
+                rate = gen.uniform(p["initial_rate_min_deg_s"], p["initial_rate_max_deg_s"])
+                w0 = _random_unit(gen) * np.radians(rate)
+                self.m_coil[k] = 0.0
+            else:
+                angle = np.radians(gen.uniform(0, p["initial_error_max_deg"]))
+                dq = prv_to_quat(_random_unit(gen) * angle)
+                q0 = quat_mul(q_ri, dq)
+                w0 = _random_unit(gen) * np.radians(gen.uniform(0, p["initial_rate_max_deg_s"]))
             wheel0 = gen.uniform(-1, 1, self.n_wheels) * p["initial_wheel_fraction"] * np.asarray(
                 self.rw.max_speed_rad_s[k])
         else:
@@ -285,8 +304,9 @@ class BatchCore:
                                      self.st_p, self.st_s, self.rng, self.gyro_out,
                                      self.gyro_valid, self.st_out, self.st_valid, self.vec,
                                      self.q_hat, self.beta_hat, self.p_hat, self.q_start,
-                                     self.rw, self.tsat, self.ssat, self.terms, self.power_w,
-                                     self.task, self.tp, self.obs, self.err_rad, self.inf)
+                                     self.rw, self.tsat, self.ssat, self.dipole_b, self.terms,
+                                     self.power_w, self.task, self.tp, self.obs, self.err_rad,
+                                     self.inf)
         else:
             K.detumble_first_samples(lanes, self.state, self.out, self.gyro_p, self.gyro_s,
                                      self.mtm_p, self.mtm_s, self.rng, self.gyro_out,
@@ -300,7 +320,8 @@ class BatchCore:
         """The step kernel's arguments after the action (fixed arrays, updated in place)."""
         if self.is_pointing:
             return (self.state, self.params, self.models, self.out, self.rw, self.wheel_u_net,
-                    self.wheel_u_motor, self.tsat, self.ssat, self.power_w, self.gyro_p,
+                    self.wheel_u_motor, self.tsat, self.ssat, self.power_w, self.mtq, self.m_coil,
+                    self.dipole_b, self.torque_b, self.current_a, self.gyro_p,
                     self.gyro_s, self.st_p, self.st_s, self.rng, self.gyro_out, self.gyro_valid,
                     self.st_out, self.st_valid, self.q_hat, self.beta_hat, self.p_hat,
                     self.est_work, self.st_cov, self.vec, self.task, self.tp, self.obs,
@@ -376,6 +397,8 @@ class BatchCore:
                 d["est_att_err_deg"] = float(row[K.I_EST_ERR])
                 d["est_att_3sigma_deg"] = row[K.I_EST_3SIG:K.I_EST_3SIG + 3]
                 d["est_bias_rad_s"] = row[K.I_EST_BIAS:K.I_EST_BIAS + 3]
+            if self.is_mission:
+                d["dipole_b_am2"] = row[w0 + 3 * nw:w0 + 3 * nw + 3]
         else:
             d["wheel_rate_rad_s"] = row[K.I_D_WHEEL:K.I_D_WHEEL + nw]
             d["dipole_b_am2"] = row[K.I_DIPOLE:K.I_DIPOLE + 3]

@@ -68,7 +68,8 @@ TP_EFFORT = 7  # effort weight
 TP_RATE_SCALE = 8  # observation scale of rates [rad/s]
 TP_SOURCE = 9  # observation source: SRC_SENSORS, SRC_TRUTH or SRC_ESTIMATE
 TP_SAT_FAIL = 10  # failure: a wheel speed-saturated for this long [s] (pointing)
-TP_SIZE = 11
+TP_END_ON_SUCCESS = 11  # 1: success ends the episode (mission); 0: it only sets the flag
+TP_SIZE = 12
 SRC_SENSORS, SRC_TRUTH, SRC_ESTIMATE = 0.0, 1.0, 2.0
 
 # per-lane info rows (N, info_size(task, W)): what ``info`` carries, written by the kernels
@@ -97,11 +98,14 @@ I_EST_ERR = 30  # estimate error angle [deg] (estimate source; else NaN)
 I_EST_3SIG = 31  # 31..33 MEKF 3-sigma attitude bounds per body axis [deg]
 I_EST_BIAS = 34  # 34..36 estimated gyro bias [rad/s]
 I_P_WHEEL = 37  # wheel rates (W) [rad/s], then torque-saturated (W), speed-saturated (W)
+# mission: then the period-mean dipole (3) [A m^2]
 
 
 def info_size(task: str, n_wheels: int) -> int:
     """Columns of the info rows of a task with n_wheels wheels."""
-    return I_D_WHEEL + n_wheels if task == "detumble" else I_P_WHEEL + 3 * n_wheels
+    if task == "detumble":
+        return I_D_WHEEL + n_wheels
+    return I_P_WHEEL + 3 * n_wheels + (3 if task == "mission" else 0)
 
 
 MAG_SCALE_T = 5.0e-5  # observation scale of the field (LEO field magnitude)
@@ -481,7 +485,7 @@ def _pointing_obs_lane(n, state, gyro_out, wheel_max, task, tp, q_hat, beta_hat,
 
 @njit(cache=True)
 def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat, beta_hat,
-                        p_hat, terms, task, tp, err_rad, power_w, inf):
+                        p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf):
     _common_info_lane(n, state, out, terms, task, power_w, inf)
     row = inf[n]
     row[I_ATT_ERR] = np.degrees(err_rad[n])
@@ -506,12 +510,49 @@ def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat
         row[I_P_WHEEL + j] = state.wheel_rate[n, j]
         row[I_P_WHEEL + nw + j] = 1.0 if tsat[n, j] else 0.0
         row[I_P_WHEEL + 2 * nw + j] = 1.0 if ssat[n, j] else 0.0
+    if inf.shape[1] > I_P_WHEEL + 3 * nw:  # mission
+        for j in range(3):
+            row[I_P_WHEEL + 3 * nw + j] = dipole_b[n, j]
+
+
+@njit(cache=True)
+def _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, first):
+    """Mission observation columns after the pointing ones (10 + W ...): measured field
+    / 5e-5 T (3), its finite difference / (5e-5 T x rate scale) (3), unit Sun vector in the
+    body axes of the observed attitude (3), illuminated fraction of the Sun (1)."""
+    base = obs.shape[1] - 10
+    period = tp[TP_PERIOD]
+    scale = tp[TP_RATE_SCALE]
+    src = tp[TP_SOURCE]
+    for j in range(3):
+        b = out.mag_b[n, j] if src == SRC_TRUTH else vec.mtm_out[n, j]
+        if first:
+            task[n, T_PREV_MAG + j] = b
+        obs[n, base + j] = b / MAG_SCALE_T
+        obs[n, base + 3 + j] = (b - task[n, T_PREV_MAG + j]) / period / (MAG_SCALE_T * scale)
+        task[n, T_PREV_MAG + j] = b
+    if src == SRC_TRUTH:
+        q_obs = state.q_bi[n]
+    elif src == SRC_ESTIMATE:
+        q_obs = q_hat[n]
+    else:
+        q_obs = task[n, T_Q_OBS:T_Q_OBS + 4]
+    s_i = np.empty(3)
+    s_b = np.empty(3)
+    for j in range(3):
+        s_i[j] = state.sun_i[n, j] - state.r_i[n, j]
+    quat_rotate_k(q_obs, s_i, s_b)
+    s_norm = _norm3(s_b)
+    for j in range(3):
+        obs[n, base + 6 + j] = s_b[j] / s_norm
+    obs[n, base + 9] = out.nu[n]
 
 
 @njit(cache=True)
 def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
                            gyro_valid, st_out, st_valid, vec, q_hat, beta_hat, p_hat, q_start,
-                           rw, tsat, ssat, terms, power_w, task, tp, obs, err_rad, inf):
+                           rw, tsat, ssat, dipole_b, terms, power_w, task, tp, obs, err_rad,
+                           inf):
     """First sensor readings, estimator start and observation of freshly reset lanes.
 
     The first attitude is the first tracker fix; with every head blinded at t = 0, the flight
@@ -523,7 +564,9 @@ def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, g
         t = state.t_s[n]
         gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
         h = _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
-        _vector_sensors_lane(n, state, out, vec, rng, t)
+        for j in range(3):
+            dipole_b[n, j] = 0.0
+        _vector_sensors_lane(n, state, out, vec, rng, t, dipole_b[n])
         q0 = st_out[n * n_heads + h] if h >= 0 else q_start[n]
         task[n, T_Q_OBS:T_Q_OBS + 4] = q0
         _start_mekf_lane(n, q0, gyro_p, q_hat, beta_hat, p_hat)
@@ -535,8 +578,10 @@ def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, g
             ssat[n, j] = False
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
+        if obs.shape[1] > 10 + tsat.shape[1]:
+            _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, True)
         _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
-                            beta_hat, p_hat, terms, task, tp, err_rad, power_w, inf)
+                            beta_hat, p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf)
 
 
 class VectorSensors(NamedTuple):
@@ -568,11 +613,11 @@ class VectorSensors(NamedTuple):
 
 
 @njit(cache=True)
-def _vector_sensors_lane(n, state, out, vec, rng, t):
-    """Sample lane n's magnetometer (stream 1; no magnetorquers in this task) and fine sun
-    sensor (stream 3) at time t."""
+def _vector_sensors_lane(n, state, out, vec, rng, t, dipole_b):
+    """Sample lane n's magnetometer (stream 1; dipole_b (3,) the coils' dipole it couples to)
+    and fine sun sensor (stream 3) at time t."""
     v = vec
-    v.mtm_valid[n] = magnetometer_sample_k(out.mag_b[n], np.zeros(3), v.mtm_enabled[n],
+    v.mtm_valid[n] = magnetometer_sample_k(out.mag_b[n], dipole_b, v.mtm_enabled[n],
                                            v.mtm_period_s[n], v.mtm_noise_std_t[n],
                                            v.mtm_bias_t[n], v.mtm_scale_factor[n],
                                            v.mtm_misalignment_rad[n],
@@ -587,17 +632,23 @@ def _vector_sensors_lane(n, state, out, vec, rng, t):
 
 @njit(cache=True)
 def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net, wheel_u_motor,
-                    tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, gyro_valid,
-                    st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp,
-                    obs, reward, terminated, truncated, terms, err_rad, ok, stats, inf):
+                    tsat, ssat, power_w, mtq, m_coil, dipole_b, torque_b, current_a, gyro_p,
+                    gyro_s, st_p, st_s, rng, gyro_out, gyro_valid, st_out, st_valid, q_hat,
+                    beta_hat, p_hat, est_work, st_cov, vec, task, tp, obs, reward, terminated,
+                    truncated, terms, err_rad, ok, stats, inf):
     """Lanes lo..hi-1 of one control period, stage by stage (each stage's code stays hot in
     the instruction cache across the lanes); returns the number of non-finite lanes."""
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
-    nw = action.shape[1]
+    nw = tsat.shape[1]
+    k_coils = m_coil.shape[1]  # 0 for pointing; the mission adds magnetorquers
     n_heads = st_out.shape[0] // state.q_bi.shape[0]
     m = hi - lo
+    cmd = np.empty(k_coils)
+    tau = np.empty(3)
+    mag_b = np.empty(3)
+    dipole_sum = np.empty(3)
     r_new, v_new, m_new = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
     effort = np.zeros(m)
     u_cmd = np.empty(nw)
@@ -615,17 +666,21 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
         i = n - lo
         ok[n] = orbit_lane(n, state, params, models, out, zero3, 0.0, period, r_new[i:i + 1],
                            v_new[i:i + 1], m_new[i:i + 1])
-    # 2. wheels and attitude in substeps
+    # 2. wheels (and coils) and attitude in substeps; action = [wheels (W), coils (K)]
     for n in range(lo, hi):
         i = n - lo
         e = 0.0
         for j in range(nw):
             a = min(1.0, max(-1.0, action[n, j]))
             u_cmd[j] = a * rw.max_torque_nm[n, j]
-            e += a * a / nw
-        effort[i] = e
+            e += a * a
+        for j in range(k_coils):
+            cmd[j] = min(1.0, max(-1.0, action[n, nw + j]))
+            e += cmd[j] * cmd[j]
+        effort[i] = e / (nw + k_coils)
         energy = 0.0
         good = ok[n]
+        dipole_sum[:] = 0.0
         for _ in range(n_sub):
             energy += dt * reaction_wheel_k(
                 u_cmd, state.wheel_rate[n], rw.max_torque_nm[n], rw.max_speed_rad_s[n],
@@ -633,11 +688,27 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
                 rw.omega_eps_rad_s[n], rw.efficiency[n], rw.winding_loss_w_nm2[n],
                 rw.idle_power_w[n], rw.accel_gain_rad_s2_nm[n], rw.guard_band_rad_s2[n], dt,
                 wheel_u_net[n], wheel_u_motor[n], tsat[n], ssat[n])
+            for j in range(3):
+                tau[j] = out.torque_dist_b[n, j]
+            if k_coils > 0:
+                # the ECI field is held over the period; in body axes it turns with the body
+                quat_rotate_k(state.q_bi[n], out.mag_i[n], mag_b)
+                energy += dt * magnetorquer_k(cmd, MTQ_CMD_NORMALIZED, mtq.axes_b[n],
+                                              mtq.dipole_per_amp_am2_a[n], mtq.resistance_ohm[n],
+                                              mtq.max_current_a[n], mtq.max_dipole_am2[n],
+                                              mtq.tau_s[n], dt, mag_b, m_coil[n], dipole_b[n],
+                                              torque_b[n], current_a[n])
+                for j in range(3):
+                    tau[j] += torque_b[n, j]
+                    dipole_sum[j] += dipole_b[n, j]
             if good:
-                good = attitude_lane_step(n, state, params, out.torque_dist_b[n],
-                                          wheel_u_net[n], dt, 0, x, y, work)
+                good = attitude_lane_step(n, state, params, tau, wheel_u_net[n], dt, 0, x, y,
+                                          work)
         ok[n] = good
         power_w[n] = energy / period
+        if k_coils > 0:
+            for j in range(3):
+                dipole_b[n, j] = dipole_sum[j] / n_sub
     # 3. commit the orbit, advance the clock, evaluate the environment
     for n in range(lo, hi):
         i = n - lo
@@ -660,10 +731,13 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
     # 5. MEKF at the control rate: propagate with the latest gyro sample, update with every
     # head that has a fix, then with the magnetometer and the fine sun sensor (onboard
     # references: the field and Sun models of the simulator)
-    if tp[TP_SOURCE] == SRC_ESTIMATE:
+    estimate = tp[TP_SOURCE] == SRC_ESTIMATE
+    if estimate or k_coils > 0:
         for n in range(lo, hi):
             t = state.t_s[n]
-            _vector_sensors_lane(n, state, out, vec, rng, t)
+            _vector_sensors_lane(n, state, out, vec, rng, t, dipole_b[n])
+            if not estimate:
+                continue
             w = est_work[n]
             mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], gyro_out[n], period,
                              gyro_p.sigma_v_rad_per_sqrt_s[n],
@@ -694,6 +768,8 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
         _update_target_lane(n, state, task, dcm)
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
+        if k_coils > 0:
+            _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, False)
         w = _norm3(state.omega_bi_b[n])
         terms[n, 0] = -err_rad[n] / np.pi * period / 10.0
         terms[n, 1] = -tp[TP_EFFORT] * effort[i] * period / 10.0
@@ -702,7 +778,9 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
             task[n, T_TIMER] += period
         else:
             task[n, T_TIMER] = 0.0
+        reached = False
         if task[n, T_TIMER] >= tp[TP_DWELL] - 1e-9:
+            reached = task[n, T_DONE_OK] < 0.5
             task[n, T_DONE_OK] = 1.0
         saturated = False
         for j in range(nw):  # momentum saturation: within 1 % of the speed limit, or guarded
@@ -716,32 +794,38 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
         if w > tp[TP_FAIL_RATE] or not good or task[n, T_SAT_TIMER] >= tp[TP_SAT_FAIL] - 1e-9:
             terminated[n] = True
             terms[n, 2] = -1.0
+        elif reached and tp[TP_END_ON_SUCCESS] > 0.5:
+            terminated[n] = True
+            terms[n, 2] = 1.0
         truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
         reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
         stats[n, 0] += reward[n]
         stats[n, 1] += 1.0
         _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
-                            beta_hat, p_hat, terms, task, tp, err_rad, power_w, inf)
+                            beta_hat, p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf)
     return bad
 
 
 @njit(cache=True)
 def pointing_step(action, state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat,
-                  ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, gyro_valid, st_out,
+                  ssat, power_w, mtq, m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_s,
+                  st_p, st_s, rng, gyro_out, gyro_valid, st_out,
                   st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp, obs,
                   reward, terminated, truncated, terms, err_rad, ok, stats, inf):
     """Advance all lanes by one control period with normalised wheel torques action (N, W);
     returns the number of lanes whose physics went non-finite (kept at their last state)."""
     return _pointing_lanes(0, action.shape[0], action, state, params, models, out, rw,
-                           wheel_u_net, wheel_u_motor, tsat, ssat, power_w, gyro_p, gyro_s, st_p,
-                           st_s, rng, gyro_out, gyro_valid, st_out, st_valid, q_hat, beta_hat,
-                           p_hat, est_work, st_cov, vec, task, tp, obs, reward, terminated,
-                           truncated, terms, err_rad, ok, stats, inf)
+                           wheel_u_net, wheel_u_motor, tsat, ssat, power_w, mtq, m_coil, dipole_b,
+                           torque_b, current_a, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
+                           gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov,
+                           vec, task, tp, obs, reward, terminated, truncated, terms, err_rad, ok,
+                           stats, inf)
 
 
 @njit(cache=True, parallel=True)
 def pointing_step_parallel(action, state, params, models, out, rw, wheel_u_net, wheel_u_motor,
-                           tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
+                           tsat, ssat, power_w, mtq, m_coil, dipole_b, torque_b, current_a,
+                           gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
                            gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work,
                            st_cov, vec, task, tp, obs, reward, terminated, truncated, terms,
                            err_rad, ok, stats, inf):
@@ -752,7 +836,8 @@ def pointing_step_parallel(action, state, params, models, out, rw, wheel_u_net, 
         lo = c * CHUNK_LANES
         hi = min(n, lo + CHUNK_LANES)
         _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
-                        wheel_u_motor, tsat, ssat, power_w, gyro_p, gyro_s, st_p, st_s, rng,
+                        wheel_u_motor, tsat, ssat, power_w, mtq, m_coil, dipole_b, torque_b,
+                        current_a, gyro_p, gyro_s, st_p, st_s, rng,
                         gyro_out, gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work,
                         st_cov, vec, task, tp, obs, reward, terminated, truncated, terms, err_rad,
                         ok, stats, inf)

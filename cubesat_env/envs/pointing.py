@@ -26,8 +26,9 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
     the magnetometer and the fine sun sensor at the control rate, the simulator's field and
     Sun models as onboard references; it starts from the first fix, or, when every head is
     blinded at t = 0, from a ground-supplied attitude drawn 1 deg (1 sigma per axis) off the
-    truth, with P0 = (1 deg)^2 and the gyro's turn-on bias spread); ``"sensors"``: the first head's attitude with a fix, dead-reckoned with the gyro
-    while all are blinded, and the gyro rate; ``"truth"``: the true attitude and rate. Wheel
+    truth, with P0 = (1 deg)^2 and the gyro's turn-on bias spread); ``"sensors"``: the
+    attitude of the first head with a fix, dead-reckoned with the gyro while all are
+    blinded, and the gyro rate; ``"truth"``: the true attitude and rate. Wheel
     speeds come from tachometers (exact). ``info`` adds the estimator's error, 3-sigma and
     bias with ``"estimate"``, and the number of heads with a fix.
 

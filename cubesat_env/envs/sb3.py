@@ -18,7 +18,8 @@ from .base import OBS_BOUND, check_action
 from .core import BatchCore
 from .spec import resolve
 
-TASKS = {"CubeSat/Detumble-v0": "detumble", "CubeSat/Pointing-v0": "pointing"}
+TASKS = {"CubeSat/Detumble-v0": "detumble", "CubeSat/Pointing-v0": "pointing",
+         "CubeSat/Mission-v0": "mission"}
 
 
 class CubeSatSB3VecEnv(VecEnv):

@@ -183,6 +183,19 @@ TASK_NUMBERS: dict[str, dict[str, tuple[float, float, float]]] = {
         "randomize_inertia_fraction": (0.0, 0.0, 0.3),
         "randomize_sensor_noise_fraction": (0.0, 0.0, 0.9),
     },
+    "mission": {
+        "initial_rate_min_deg_s": (5.0, 0.0, 180.0),
+        "initial_rate_max_deg_s": (15.0, 0.0, 180.0),
+        "initial_wheel_fraction": (0.0, 0.0, 0.9),
+        "success_error_deg": (0.1, 1e-4, 90.0),
+        "success_dwell_s": (30.0, 0.0, 1e5),
+        "failure_rate_deg_s": (60.0, 0.1, 720.0),
+        "failure_wheel_saturated_s": (10.0, 0.5, 1e7),
+        "effort_weight": (0.01, 0.0, 100.0),
+        "rate_scale_deg_s": (1.0, 1e-3, 360.0),
+        "randomize_inertia_fraction": (0.0, 0.0, 0.3),
+        "randomize_sensor_noise_fraction": (0.0, 0.0, 0.9),
+    },
 }
 
 
@@ -218,25 +231,26 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
     t.used.add("observation_source")
     numbers = {k: t.number(k, d, lo=lo, hi=hi) for k, (d, lo, hi) in TASK_NUMBERS[task].items()}
     targets: tuple[str, ...] = ("inertial",)
-    if task == "pointing":
+    if task in ("pointing", "mission"):
         raw = t.raw("targets", ["inertial"])
         targets = tuple([raw] if isinstance(raw, str) else raw)
         bad = [x for x in targets if x not in TARGET_KINDS]
         if bad or not targets:
             raise t.error("targets", f"{bad or targets} not a non-empty list of {TARGET_KINDS}")
         if sc_spec.wheels is None:
-            raise ConfigError(f"{sc_src}: spacecraft.reaction_wheels: the pointing task needs "
+            raise ConfigError(f"{sc_src}: spacecraft.reaction_wheels: the {task} task needs "
                               "reaction wheels")
-    else:
+    if task in ("detumble", "mission"):
         if sc_spec.magnetorquers is None:
-            raise ConfigError(f"{sc_src}: spacecraft.magnetorquers: the detumble task needs "
+            raise ConfigError(f"{sc_src}: spacecraft.magnetorquers: the {task} task needs "
                               "magnetorquers")
         if numbers["initial_rate_min_deg_s"] > numbers["initial_rate_max_deg_s"]:
             raise t.error("initial_rate_min_deg_s", "must be <= initial_rate_max_deg_s")
     models = _models(t.sub("environment"))
     t.finish()
-    needed = {"sensors": ["gyro", "magnetometer"] if task == "detumble" else ["gyro",
-                                                                               "star_tracker"]}
+    needed = {"sensors": {"detumble": ["gyro", "magnetometer"],
+                          "pointing": ["gyro", "star_tracker"],
+                          "mission": ["gyro", "star_tracker", "magnetometer"]}[task]}
     if src != "truth":
         missing = [x for x in needed["sensors"] if x not in sc_spec.sensors]
         if missing:
