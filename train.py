@@ -52,11 +52,13 @@ from agents.rl import (  # noqa: E402
     sb3_kwargs,
 )
 
-TASK_SHORT = {"CubeSat/Detumble-v0": "detumble", "CubeSat/Pointing-v0": "pointing"}
+TASK_SHORT = {"CubeSat/Detumble-v0": "detumble", "CubeSat/Pointing-v0": "pointing",
+              "CubeSat/Mission-v0": "mission"}
 #: evaluation figures logged per agent (from agents.evaluate.evaluate)
 EVAL_KEYS = {"detumble": ("success_rate", "detumble_orbits_median", "detumble_orbits_p95"),
              "pointing": ("success_rate", "settle_s_median", "settle_s_p95",
                           "steady_state_err_deg_median", "steady_state_err_deg_p95")}
+EVAL_KEYS["mission"] = ("success_rate", "settle_s_median", "settle_s_p95")
 _CKPT = re.compile(r"^(?:ckpt|interrupted)_(\d+)\.zip$")
 
 

@@ -28,7 +28,7 @@ from cubesat_env.config import ConfigError
 ROOT = Path(__file__).resolve().parents[1]
 HYPERPARAMS_DIR = ROOT / "configs" / "hyperparams"
 ALGOS = ("ppo", "sac")
-ENV_IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0")
+ENV_IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "gelu", "silu")
 _LIN = re.compile(r"^lin_([0-9.eE+-]+)$")
 
