@@ -25,6 +25,13 @@ from cubesat_env.envs.kernels import MAG_SCALE_T
 from cubesat_env.envs.spec import EnvSpec
 
 
+def _fraction_of_limit(u: np.ndarray, u_max: np.ndarray) -> np.ndarray:
+    """Wheel torques (..., W) as fractions of their limits, scaled down together (direction
+    kept) so that none exceeds 1."""
+    scale = np.maximum(1.0, np.max(np.abs(u) / u_max, axis=-1, keepdims=True))
+    return u / scale / u_max
+
+
 class BDotAgent:
     """Rate-form B-dot (Montalvo eq 68, normalised gain of Avanzini & Giulietti 2012) on the
     Detumble observation: m = k (omega x B) / |B|^2, scaled into the coil limits."""
@@ -98,8 +105,7 @@ class QuaternionPDAgent:
         h = (self.inertia @ omega[..., None])[..., 0] + (wheel * self.js) @ self.axes
         tau = tau + np.cross(omega, h) - (self.inertia @ np.cross(w_err, w_ref)[..., None])[..., 0]
         u = wheel_torque_from_body_torque(tau, self.axes) + friction
-        scale = np.maximum(1.0, np.max(np.abs(u) / self.u_max, axis=-1, keepdims=True))
-        return (u / scale / self.u_max).astype(np.float32), state
+        return _fraction_of_limit(u, self.u_max).astype(np.float32), state
 
 
 class ModeManagerAgent:
@@ -161,9 +167,8 @@ class ModeManagerAgent:
         # sun acquisition wheels
         tau, _ = sun_acquisition_torque(sun_b, omega, self.pd.kp, self.pd.kd, (0.0, 0.0, 1.0),
                                         sun_visible, self.pd.max_rate)
-        u = wheel_torque_from_body_torque(tau, self.pd.axes)
-        u = u / np.maximum(1.0, np.max(np.abs(u) / self.pd.u_max, axis=-1, keepdims=True))
-        sun_wheels = u / self.pd.u_max
+        sun_wheels = _fraction_of_limit(wheel_torque_from_body_torque(tau, self.pd.axes),
+                                        self.pd.u_max)
         # coils: B-dot while detumbling, momentum dumping otherwise
         dipole = bdot_rate(omega, mag_b, self.bdot_gain, max_dipole_am2=self.m_max)
         h_w = (batch[:, 10:base] * self.pd.w_max * self.pd.js) @ self.pd.axes

@@ -213,11 +213,8 @@ class BatchCore:
             self.task[k, K.T_Q_REF:K.T_Q_REF + 4] = _checked(options, "q_ri", q_ri, (4,))
             K.update_targets(np.array([k]), st, self.task)
             q_ri = self.task[k, K.T_Q_REF:K.T_Q_REF + 4]
-            if self.is_mission:  # tumbling after separation, any attitude
-                q0 = quat_normalize(gen.normal(size=4))
-                rate = gen.uniform(p["initial_rate_min_deg_s"], p["initial_rate_max_deg_s"])
-                w0 = _random_unit(gen) * np.radians(rate)
-                self.m_coil[k] = 0.0
+            if self.is_mission:
+                q0, w0 = self._tumbling_start(k, gen)
             else:
                 angle = np.radians(gen.uniform(0, p["initial_error_max_deg"]))
                 dq = prv_to_quat(_random_unit(gen) * angle)
@@ -226,11 +223,8 @@ class BatchCore:
             wheel0 = gen.uniform(-1, 1, self.n_wheels) * p["initial_wheel_fraction"] * np.asarray(
                 self.rw.max_speed_rad_s[k])
         else:
-            q0 = quat_normalize(gen.normal(size=4))
-            rate = gen.uniform(p["initial_rate_min_deg_s"], p["initial_rate_max_deg_s"])
-            w0 = _random_unit(gen) * np.radians(rate)
+            q0, w0 = self._tumbling_start(k, gen)
             wheel0 = np.zeros(self.n_wheels)
-            self.m_coil[k] = 0.0
         self._randomize_lane(k, gen)
         st.q_bi[k] = quat_normalize(_checked(options, "q_bi", q0, (4,)))
         # initial knowledge: the deployer's (detumble) or the ground's (pointing, every
@@ -240,6 +234,15 @@ class BatchCore:
         st.wheel_rate[k] = _checked(options, "wheel_rate_rad_s", wheel0, (self.n_wheels,))
         self.stats[k] = 0.0
         self.ok[k] = True
+
+    def _tumbling_start(self, k: int, gen: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """(q_bi, omega_bi_b) after separation: any attitude, a rate of magnitude
+        U(initial_rate_min_deg_s, initial_rate_max_deg_s) about a random axis; coils off."""
+        p = self.spec.params
+        q0 = quat_normalize(gen.normal(size=4))
+        rate = gen.uniform(p["initial_rate_min_deg_s"], p["initial_rate_max_deg_s"])
+        self.m_coil[k] = 0.0
+        return q0, _random_unit(gen) * np.radians(rate)
 
     def _randomize_lane(self, k: int, gen: np.random.Generator) -> None:
         """Domain randomisation of lane k (task keys randomize_*_fraction; 0 = nominal).

@@ -260,6 +260,48 @@ def detumble_first_samples(lanes, state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng,
 
 
 @njit(cache=True)
+def _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new):
+    """Stage 1 of lanes lo..hi-1: the orbit over the period into r_new, v_new (hi - lo, 3),
+    m_new (hi - lo,), the force held from its start (rotated by the attitude at the start);
+    committed by :func:`_commit_stage` after the attitude substeps. ok[n]: finite."""
+    zero3 = np.zeros(3)
+    for n in range(lo, hi):
+        i = n - lo
+        ok[n] = orbit_lane(n, state, params, models, out, zero3, 0.0, period, r_new[i:i + 1],
+                           v_new[i:i + 1], m_new[i:i + 1])
+
+
+@njit(cache=True)
+def _commit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new):
+    """Stage 3: commit the orbit of the good lanes, advance their clock, evaluate their
+    environment."""
+    env_work = np.empty((10, 3))
+    for n in range(lo, hi):
+        i = n - lo
+        if ok[n]:
+            commit_orbit_env(n, state, params, models, out, period, r_new[i:i + 1],
+                             v_new[i:i + 1], m_new[i:i + 1], env_work)
+
+
+@njit(cache=True)
+def _coils_substep(n, cmd, state, out, mtq, m_coil, dipole_b, torque_b, current_a, dt, mag_b,
+                   tau, dipole_sum):
+    """Lane n's coils over one substep: the ECI field is held over the period, in body axes
+    it turns with the body (rotated with this substep's attitude into mag_b (3,) scratch).
+    Adds the coil torque to tau (3,) and the substep-mean dipole to dipole_sum (3,); returns
+    the electrical energy [J]."""
+    quat_rotate_k(state.q_bi[n], out.mag_i[n], mag_b)
+    energy = dt * magnetorquer_k(cmd, MTQ_CMD_NORMALIZED, mtq.axes_b[n],
+                                 mtq.dipole_per_amp_am2_a[n], mtq.resistance_ohm[n],
+                                 mtq.max_current_a[n], mtq.max_dipole_am2[n], mtq.tau_s[n], dt,
+                                 mag_b, m_coil[n], dipole_b[n], torque_b[n], current_a[n])
+    for j in range(3):
+        tau[j] += torque_b[n, j]
+        dipole_sum[j] += dipole_b[n, j]
+    return energy
+
+
+@njit(cache=True)
 def _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
                     current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
                     gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task, tp,
@@ -281,14 +323,7 @@ def _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil, dip
     tau = np.empty(3)
     mag_b = np.empty(3)
     dipole_sum = np.empty(3)
-    zero3 = np.zeros(3)
-    env_work = np.empty((10, 3))
-    # 1. the orbit over the period, force held from its start (rotated by the attitude at
-    # the start), committed after the attitude substeps
-    for n in range(lo, hi):
-        i = n - lo
-        ok[n] = orbit_lane(n, state, params, models, out, zero3, 0.0, period, r_new[i:i + 1],
-                           v_new[i:i + 1], m_new[i:i + 1])
+    _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
     # 2. coils and attitude in substeps
     for n in range(lo, hi):
         i = n - lo
@@ -301,29 +336,17 @@ def _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil, dip
         dipole_sum[:] = 0.0
         good = ok[n]
         for _ in range(n_sub):
-            # the field in ECI changes on orbital time scales (held over the period); in body
-            # axes it turns with the tumble, so it is rotated with each substep's attitude
-            quat_rotate_k(state.q_bi[n], out.mag_i[n], mag_b)
-            energy += dt * magnetorquer_k(cmd, MTQ_CMD_NORMALIZED, mtq.axes_b[n],
-                                          mtq.dipole_per_amp_am2_a[n], mtq.resistance_ohm[n],
-                                          mtq.max_current_a[n], mtq.max_dipole_am2[n],
-                                          mtq.tau_s[n], dt, mag_b, m_coil[n], dipole_b[n],
-                                          torque_b[n], current_a[n])
             for j in range(3):
-                tau[j] = torque_b[n, j] + out.torque_dist_b[n, j]
-                dipole_sum[j] += dipole_b[n, j]
+                tau[j] = out.torque_dist_b[n, j]
+            energy += _coils_substep(n, cmd, state, out, mtq, m_coil, dipole_b, torque_b,
+                                     current_a, dt, mag_b, tau, dipole_sum)
             if good:
                 good = attitude_lane_step(n, state, params, tau, wheel_u, dt, 0, x, y, work)
         ok[n] = good
         power_w[n] = energy / period
         for j in range(3):
             dipole_b[n, j] = dipole_sum[j] / n_sub  # period mean (what the magnetometer sees)
-    # 3. commit the orbit, advance the clock, evaluate the environment
-    for n in range(lo, hi):
-        i = n - lo
-        if ok[n]:
-            commit_orbit_env(n, state, params, models, out, period, r_new[i:i + 1],
-                             v_new[i:i + 1], m_new[i:i + 1], env_work)
+    _commit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
     # 4. sensors
     for n in range(lo, hi):
         t = state.t_s[n]
@@ -654,18 +677,11 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
     u_cmd = np.empty(nw)
     x, y = np.empty(7 + nw), np.empty(7 + nw)
     work = np.empty((5, 7 + nw))
-    zero3 = np.zeros(3)
-    env_work = np.empty((10, 3))
     q_tmp = np.empty(4)
     s_i = np.empty(3)
     sig = np.empty(3)
     dcm = np.empty((3, 3))
-    # 1. the orbit over the period, force held from its start (rotated by the attitude at
-    # the start), committed after the attitude substeps
-    for n in range(lo, hi):
-        i = n - lo
-        ok[n] = orbit_lane(n, state, params, models, out, zero3, 0.0, period, r_new[i:i + 1],
-                           v_new[i:i + 1], m_new[i:i + 1])
+    _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
     # 2. wheels (and coils) and attitude in substeps; action = [wheels (W), coils (K)]
     for n in range(lo, hi):
         i = n - lo
@@ -691,16 +707,8 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
             for j in range(3):
                 tau[j] = out.torque_dist_b[n, j]
             if k_coils > 0:
-                # the ECI field is held over the period; in body axes it turns with the body
-                quat_rotate_k(state.q_bi[n], out.mag_i[n], mag_b)
-                energy += dt * magnetorquer_k(cmd, MTQ_CMD_NORMALIZED, mtq.axes_b[n],
-                                              mtq.dipole_per_amp_am2_a[n], mtq.resistance_ohm[n],
-                                              mtq.max_current_a[n], mtq.max_dipole_am2[n],
-                                              mtq.tau_s[n], dt, mag_b, m_coil[n], dipole_b[n],
-                                              torque_b[n], current_a[n])
-                for j in range(3):
-                    tau[j] += torque_b[n, j]
-                    dipole_sum[j] += dipole_b[n, j]
+                energy += _coils_substep(n, cmd, state, out, mtq, m_coil, dipole_b, torque_b,
+                                         current_a, dt, mag_b, tau, dipole_sum)
             if good:
                 good = attitude_lane_step(n, state, params, tau, wheel_u_net[n], dt, 0, x, y,
                                           work)
@@ -709,12 +717,7 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
         if k_coils > 0:
             for j in range(3):
                 dipole_b[n, j] = dipole_sum[j] / n_sub
-    # 3. commit the orbit, advance the clock, evaluate the environment
-    for n in range(lo, hi):
-        i = n - lo
-        if ok[n]:
-            commit_orbit_env(n, state, params, models, out, period, r_new[i:i + 1],
-                             v_new[i:i + 1], m_new[i:i + 1], env_work)
+    _commit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
     # 4. gyro and star-tracker heads; the measured attitude of the "sensors" source: the first
     # head with a fix, else the last one dead-reckoned with the gyro
     for n in range(lo, hi):

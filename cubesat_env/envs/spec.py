@@ -183,19 +183,15 @@ TASK_NUMBERS: dict[str, dict[str, tuple[float, float, float]]] = {
         "randomize_inertia_fraction": (0.0, 0.0, 0.3),
         "randomize_sensor_noise_fraction": (0.0, 0.0, 0.9),
     },
-    "mission": {
-        "initial_rate_min_deg_s": (5.0, 0.0, 180.0),
-        "initial_rate_max_deg_s": (15.0, 0.0, 180.0),
-        "initial_wheel_fraction": (0.0, 0.0, 0.9),
-        "success_error_deg": (0.1, 1e-4, 90.0),
-        "success_dwell_s": (30.0, 0.0, 1e5),
-        "failure_rate_deg_s": (60.0, 0.1, 720.0),
-        "failure_wheel_saturated_s": (10.0, 0.5, 1e7),
-        "effort_weight": (0.01, 0.0, 100.0),
-        "rate_scale_deg_s": (1.0, 1e-3, 360.0),
-        "randomize_inertia_fraction": (0.0, 0.0, 0.3),
-        "randomize_sensor_noise_fraction": (0.0, 0.0, 0.9),
-    },
+}
+# the mission: pointing's numbers from detumble's tumbling start, failing above 60 deg/s
+TASK_NUMBERS["mission"] = {
+    **{k: v for k, v in TASK_NUMBERS["pointing"].items()
+       if k not in ("initial_error_max_deg", "initial_rate_max_deg_s")},
+    "initial_rate_min_deg_s": TASK_NUMBERS["detumble"]["initial_rate_min_deg_s"],
+    "initial_rate_max_deg_s": TASK_NUMBERS["detumble"]["initial_rate_max_deg_s"],
+    "initial_wheel_fraction": (0.0, 0.0, 0.9),
+    "failure_rate_deg_s": (60.0, 0.1, 720.0),
 }
 
 
