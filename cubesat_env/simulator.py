@@ -198,7 +198,7 @@ def make_env_outputs(n: int) -> EnvOutputs:
 # ------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _environment_one(n, state, params, models, out, work):
     """Evaluate the environment of spacecraft n at its current state into out[n]."""
     jd = state.epoch_jd_utc[n] + state.t_s[n] / DAY_S
@@ -304,7 +304,7 @@ def sim_reset_env_lanes(state, params, models, out, lanes):
 # ------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _attitude_lane(n, state, params, torque_b, wheel_torque, dt_s, method, x, y, work):
     """One attitude step of lane n into y (7 + W,) without committing it; torque_b (3,) is the
     total external torque, wheel_torque (W,) the motor torques; x (7 + W,) and work
@@ -321,14 +321,14 @@ def _attitude_lane(n, state, params, torque_b, wheel_torque, dt_s, method, x, y,
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _commit_attitude(n, state, y):
     state.q_bi[n] = y[:4]
     state.omega_bi_b[n] = y[4:7]
     state.wheel_rate[n] = y[7:]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def attitude_lane_step(n, state, params, torque_b, wheel_torque, dt_s, method, x, y, work):
     """:func:`_attitude_lane` and commit; returns False (state untouched) if non-finite."""
     good = _attitude_lane(n, state, params, torque_b, wheel_torque, dt_s, method, x, y, work)
@@ -337,7 +337,7 @@ def attitude_lane_step(n, state, params, torque_b, wheel_torque, dt_s, method, x
     return good
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def orbit_lane(n, state, params, models, out, force_thrust_b, mdot_kg_s, dt_s, r_new, v_new,
                m_new):
     """Orbit RK4 of lane n over dt_s into r_new, v_new (1, 3), m_new (1,) without committing:
@@ -363,7 +363,7 @@ def orbit_lane(n, state, params, models, out, force_thrust_b, mdot_kg_s, dt_s, r
     return good
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def commit_orbit_env(n, state, params, models, out, dt_s, r_new, v_new, m_new, work):
     """Store lane n's new orbit, advance its clock by dt_s and evaluate the environment at the
     new state (work (10, 3) scratch)."""

@@ -24,6 +24,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
+from .._unmanaged import unmanaged
 from ..actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from ..actuators.wheels import reaction_wheel_k
 from ..estimation.mekf import (
@@ -117,7 +118,7 @@ def _norm3(v):
     return np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _common_info_lane(n, state, out, terms, task, power_w, inf):
     """The task-independent columns of lane n's info row."""
     row = inf[n]
@@ -136,7 +137,7 @@ def _common_info_lane(n, state, out, terms, task, power_w, inf):
     row[I_POWER] = power_w[n]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out):
     """Sample lane n's gyro (noise stream 0) at time t; returns valid."""
     return gyro_sample_k(state.omega_bi_b[n], gyro_p.enabled[n], gyro_p.period_s[n],
@@ -146,7 +147,7 @@ def _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out):
                          gyro_s.bias_rad_s[n], rng[n, 0], t, gyro_out[n])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _magnetometer_lane(n, mag_b, dipole_b, mtm_p, mtm_s, rng, t, mtm_out):
     """Sample lane n's magnetometer (noise stream 1) at time t; returns valid."""
     return magnetometer_sample_k(mag_b, dipole_b, mtm_p.enabled[n], mtm_p.period_s[n],
@@ -155,7 +156,7 @@ def _magnetometer_lane(n, mag_b, dipole_b, mtm_p, mtm_s, rng, t, mtm_out):
                                  mtm_s.clock[n], mtm_s.held[n], rng[n, 1], t, mtm_out[n])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _star_tracker_lane(n, h, state, st_p, st_s, rng, t, st_out):
     """Sample head h of lane n's star trackers (row n H + h of the head arrays; noise stream 2
     for head 0, 3 + h for the others) at time t; returns valid."""
@@ -170,7 +171,7 @@ def _star_tracker_lane(n, h, state, st_p, st_s, rng, t, st_out):
         st_p.max_rate_rad_s[r], st_s.clock[r], st_s.held[r], rng[n, stream], t, st_out[r])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid):
     """Sample every head of lane n; returns the first head with a fix (-1: none)."""
     n_heads = st_out.shape[0] // state.q_bi.shape[0]
@@ -183,7 +184,7 @@ def _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid):
     return first
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _detumble_obs_lane(n, state, out, mtm_out, gyro_out, beta_hat, task, tp, obs):
     """Observation of lane n: [B_meas/5e-5 T, omega/scale, dB/dt/(5e-5 T scale)] (omega: the
     gyro, the gyro less the MEKF's bias estimate, or the truth, by the source)."""
@@ -202,7 +203,7 @@ def _detumble_obs_lane(n, state, out, mtm_out, gyro_out, beta_hat, task, tp, obs
         task[n, T_PREV_MAG + j] = b
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _detumble_info_lane(n, state, out, gyro_out, dipole_b, mtm_valid, beta_hat, terms, task,
                         tp, power_w, inf):
     _common_info_lane(n, state, out, terms, task, power_w, inf)
@@ -221,7 +222,7 @@ def _detumble_info_lane(n, state, out, gyro_out, dipole_b, mtm_valid, beta_hat, 
         row[I_D_WHEEL + j] = state.wheel_rate[n, j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _start_mekf_lane(n, q0, gyro_p, q_hat, beta_hat, p_hat):
     """MEKF start of lane n at q0 with P0 = (1 deg)^2 per attitude axis and the gyro's
     turn-on bias spread, beta_hat = the configured mean bias."""
@@ -259,7 +260,7 @@ def detumble_first_samples(lanes, state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng,
                             tp, power_w, inf)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new):
     """Stage 1 of lanes lo..hi-1: the orbit over the period into r_new, v_new (hi - lo, 3),
     m_new (hi - lo,), the force held from its start (rotated by the attitude at the start);
@@ -271,7 +272,7 @@ def _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m
                            v_new[i:i + 1], m_new[i:i + 1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _commit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new):
     """Stage 3: commit the orbit of the good lanes, advance their clock, evaluate their
     environment."""
@@ -283,7 +284,7 @@ def _commit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, 
                              v_new[i:i + 1], m_new[i:i + 1], env_work)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _coils_substep(n, cmd, state, out, mtq, m_coil, dipole_b, torque_b, current_a, dt, mag_b,
                    tau, dipole_sum):
     """Lane n's coils over one substep: the ECI field is held over the period, in body axes
@@ -307,7 +308,16 @@ def _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil, dip
                     gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task, tp,
                     obs, reward, terminated, truncated, terms, ok, stats, inf):
     """Lanes lo..hi-1 of one control period, stage by stage (each stage's code stays hot in
-    the instruction cache across the lanes); returns the number of non-finite lanes."""
+    the instruction cache across the lanes); returns the number of non-finite lanes. The
+    arrays are used through unmanaged aliases (no reference counting, see
+    :mod:`cubesat_env._unmanaged`): the caller owns them for the whole call."""
+    (action, state, params, models, out, mtq, m_coil, dipole_b, torque_b, current_a, power_w,
+     gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat,
+     beta_hat, p_hat, est_work, task, tp, obs, reward, terminated, truncated, terms, ok, stats,
+     inf) = unmanaged((action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
+                       current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
+                       gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task,
+                       tp, obs, reward, terminated, truncated, terms, ok, stats, inf))
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
@@ -436,7 +446,7 @@ def detumble_step_parallel(action, state, params, models, out, mtq, m_coil, dipo
     return bad
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _update_target_lane(n, state, task, dcm):
     kind = int(task[n, T_KIND])
     r, v = state.r_i[n], state.v_i[n]
@@ -473,7 +483,7 @@ def update_targets(lanes, state, task):
         _update_target_lane(lanes[k], state, task, dcm)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _pointing_obs_lane(n, state, gyro_out, wheel_max, task, tp, q_hat, beta_hat, obs, err_rad):
     """Observation of lane n: [q_err (4, q0 >= 0), (omega - omega_ref)/scale (3),
     omega_ref/scale (3), wheel/max (W)], rates in body axes."""
@@ -506,7 +516,7 @@ def _pointing_obs_lane(n, state, gyro_out, wheel_max, task, tp, q_hat, beta_hat,
     err_rad[n] = quat_angle_k(q_err)  # true error, for reward and info
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat, beta_hat,
                         p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf):
     _common_info_lane(n, state, out, terms, task, power_w, inf)
@@ -538,7 +548,7 @@ def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat
             row[I_P_WHEEL + 3 * nw + j] = dipole_b[n, j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, first):
     """Mission observation columns after the pointing ones (10 + W ...): measured field
     / 5e-5 T (3), its finite difference / (5e-5 T x rate scale) (3), unit Sun vector in the
@@ -635,7 +645,7 @@ class VectorSensors(NamedTuple):
     fs_valid: np.ndarray  # (N,)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _vector_sensors_lane(n, state, out, vec, rng, t, dipole_b):
     """Sample lane n's magnetometer (stream 1; dipole_b (3,) the coils' dipole it couples to)
     and fine sun sensor (stream 3) at time t."""
@@ -660,7 +670,17 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
                     beta_hat, p_hat, est_work, st_cov, vec, task, tp, obs, reward, terminated,
                     truncated, terms, err_rad, ok, stats, inf):
     """Lanes lo..hi-1 of one control period, stage by stage (each stage's code stays hot in
-    the instruction cache across the lanes); returns the number of non-finite lanes."""
+    the instruction cache across the lanes); returns the number of non-finite lanes. The
+    arrays are used through unmanaged aliases (no reference counting, see
+    :mod:`cubesat_env._unmanaged`): the caller owns them for the whole call."""
+    (action, state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat, ssat, power_w,
+     mtq, m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
+     gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp,
+     obs, reward, terminated, truncated, terms, err_rad, ok, stats, inf) = unmanaged((
+        action, state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat, ssat,
+        power_w, mtq, m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_s, st_p, st_s, rng,
+        gyro_out, gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec,
+        task, tp, obs, reward, terminated, truncated, terms, err_rad, ok, stats, inf))
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
