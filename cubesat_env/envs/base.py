@@ -6,7 +6,6 @@ translate its arrays. All physics lives in the compiled kernels.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
@@ -25,18 +24,19 @@ OBS_BOUND = 1.0e4
 
 
 def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
-    """float64 C array of the given shape; ValueError for a wrong shape or non-finite values."""
+    """float64 C array of the given shape; ValueError for a wrong shape or non-numbers.
+
+    Finiteness is checked by the step kernel before anything moves (``BatchCore.step`` raises
+    ValueError for NaN or inf): a compiled scan costs nanoseconds, numpy's ~1 us."""
+    if type(action) is np.ndarray and action.shape == shape and action.dtype.kind == "f":
+        return np.ascontiguousarray(action, dtype=np.float64)
     try:
         a = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError):
         raise ValueError(f"action must be numbers of shape {shape}, got {action!r}") from None
     if a.shape != shape:
         raise ValueError(f"action must have shape {shape}, got {a.shape}")
-    # a finite sum means every element is finite (NaN and inf propagate); only a non-finite
-    # sum (possibly an overflow of finite values) needs the element-wise check
-    if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
-        raise ValueError(f"action must be finite (values in [-1, 1]; larger are clipped), got {a}")
-    return a if a.flags.c_contiguous else np.ascontiguousarray(a)
+    return np.ascontiguousarray(a)
 
 
 class CubeSatEnv(gym.Env):
@@ -69,7 +69,7 @@ class CubeSatEnv(gym.Env):
         core.step(check_action(action, self._single_shape).reshape(self._action_shape))
         terminated, truncated = bool(core.terminated[0]), bool(core.truncated[0])
         self._needs_reset = terminated or truncated
-        return (core.obs[0].copy(), float(core.reward[0]), terminated, truncated, core.info(0))
+        return core.obs[0].copy(), float(core.reward[0]), terminated, truncated, core.info(0)
 
 
 class CubeSatVectorEnv(gym.vector.VectorEnv):

@@ -14,9 +14,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numba.core import types
 
 from .. import orbit
 from .. import simulator as S
+from .._packed import pack
 from ..actuators.magnetorquers import MagnetorquerParams
 from ..constants import WGS84_A_M
 from ..estimation._common import WORK_ROWS
@@ -338,66 +340,75 @@ class BatchCore:
                 self.truncated, self.terms, self.ok, self.stats, self.inf)
 
     def _compiled_step(self):
-        """The step kernel's compiled entry point for these argument types.
+        """The step kernel's compiled entry point and its packed arguments.
 
-        Calling it directly skips numba's per-call type dispatch over ~100 arrays (about half
-        the cost of a step at N = 1); the arrays never change type, so this is exact.
+        The ~90-130 arrays after the action travel as one int64 table
+        (:func:`cubesat_env._packed.pack`; the tuple packed is kept here, so every array stays
+        alive, and none is ever reallocated), and the entry point of the compiled overload is
+        called directly, skipping numba's per-call type dispatch: at N = 1 unboxing the arrays
+        one by one cost as much as the physics.
         """
         if self.is_pointing:
             kernel = K.pointing_step_parallel if self.parallel else K.pointing_step
         else:
             kernel = K.detumble_step_parallel if self.parallel else K.detumble_step
-        args = self._step_args()
-        action = np.zeros((self.n, self.act_dim))
-        sig = tuple(kernel.typeof_pyval(a) for a in (action, *args))
+        self._packed_args = self._step_args()
+        table, layout = pack(self._packed_args)
+        sig = (kernel.typeof_pyval(np.zeros((self.n, self.act_dim))), kernel.typeof_pyval(table),
+               types.literal(layout))
         if sig not in kernel.overloads:
             kernel.compile(sig)
-        return kernel.overloads[sig].entry_point, args
+        return kernel.overloads[sig].entry_point, (table, layout)
 
     def step(self, action: np.ndarray) -> None:
         """One control period for every lane; fills obs, reward, terminated, truncated, the
         episode statistics and the info rows.
 
-        action (N, A) C-contiguous float64 (validated by the front end)."""
+        action (N, A) C-contiguous float64 of the right shape (checked by the front end);
+        ValueError, with every lane left as it was, if any value is not finite."""
         if self._entry is None:
             self._entry, self._args = self._compiled_step()
-        if self._entry(action, *self._args):
+        bad = self._entry(action, *self._args)
+        if bad < 0:
+            raise ValueError("action must be finite (values in [-1, 1]; larger are clipped), "
+                             f"got {action}")
+        if bad:
             bad = np.flatnonzero(~self.ok)
             raise FloatingPointError(f"lanes {bad.tolist()}: the physics produced a non-finite "
                                      "state; it was kept at its last finite value")
 
     def info(self, k: int) -> dict[str, Any]:
         """The true state and diagnostics of lane k (what `info` carries); built from the
-        lane's info row (kernels.I_*), one copy."""
+        lane's info row (kernels.I_*): one copy, its arrays are views of that copy."""
         row = self.inf[k].copy()
+        v = row.tolist()
         nw = self.n_wheels
         d = {
-            "t_s": float(row[K.I_T]),
+            "t_s": v[K.I_T],
             "q_bi": row[K.I_Q:K.I_Q + 4],
             "omega_bi_b": row[K.I_W:K.I_W + 3],
-            "rate_deg_s": float(row[K.I_RATE]),
+            "rate_deg_s": v[K.I_RATE],
             "r_i": row[K.I_R:K.I_R + 3],
             "mag_b_t": row[K.I_MAG_B:K.I_MAG_B + 3],
             "sun_hat_b": row[K.I_SUN_B:K.I_SUN_B + 3],
-            "sun_fraction": float(row[K.I_SUN_FRACTION]),
-            "reward_terms": {"state": float(row[K.I_TERMS]),
-                             "effort": float(row[K.I_TERMS + 1]),
-                             "terminal": float(row[K.I_TERMS + 2])},
-            "success": bool(row[K.I_SUCCESS] > 0.5),
-            "power_w": float(row[K.I_POWER]),
+            "sun_fraction": v[K.I_SUN_FRACTION],
+            "reward_terms": {"state": v[K.I_TERMS], "effort": v[K.I_TERMS + 1],
+                             "terminal": v[K.I_TERMS + 2]},
+            "success": v[K.I_SUCCESS] > 0.5,
+            "power_w": v[K.I_POWER],
         }
         if self.is_pointing:
             w0 = K.I_P_WHEEL
             d["wheel_rate_rad_s"] = row[w0:w0 + nw]
-            d["att_err_deg"] = float(row[K.I_ATT_ERR])
+            d["att_err_deg"] = v[K.I_ATT_ERR]
             d["target"] = TARGET_KINDS[int(self.task[k, K.T_KIND])]
             d["q_ri"] = row[K.I_Q_RI:K.I_Q_RI + 4]
-            d["wheel_torque_saturated"] = row[w0 + nw:w0 + 2 * nw] > 0.5
-            d["wheel_speed_saturated"] = row[w0 + 2 * nw:w0 + 3 * nw] > 0.5
-            d["star_tracker_valid"] = bool(row[K.I_ST_VALID] > 0.5)
-            d["star_tracker_fixes"] = int(row[K.I_ST_VALID])
+            d["wheel_torque_saturated"] = self.tsat[k].copy()  # = the row's flags, as bool
+            d["wheel_speed_saturated"] = self.ssat[k].copy()
+            d["star_tracker_valid"] = v[K.I_ST_VALID] > 0.5
+            d["star_tracker_fixes"] = int(v[K.I_ST_VALID])
             if self.spec.observation_source == "estimate":
-                d["est_att_err_deg"] = float(row[K.I_EST_ERR])
+                d["est_att_err_deg"] = v[K.I_EST_ERR]
                 d["est_att_3sigma_deg"] = row[K.I_EST_3SIG:K.I_EST_3SIG + 3]
                 d["est_bias_rad_s"] = row[K.I_EST_BIAS:K.I_EST_BIAS + 3]
             if self.is_mission:
@@ -405,9 +416,9 @@ class BatchCore:
         else:
             d["wheel_rate_rad_s"] = row[K.I_D_WHEEL:K.I_D_WHEEL + nw]
             d["dipole_b_am2"] = row[K.I_DIPOLE:K.I_DIPOLE + 3]
-            d["magnetometer_valid"] = bool(row[K.I_MTM_VALID] > 0.5)
+            d["magnetometer_valid"] = v[K.I_MTM_VALID] > 0.5
             if self.spec.observation_source == "estimate":
-                d["est_rate_err_deg_s"] = float(row[K.I_EST_RATE_ERR])
+                d["est_rate_err_deg_s"] = v[K.I_EST_RATE_ERR]
         return d
 
 

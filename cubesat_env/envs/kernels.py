@@ -22,9 +22,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import literally, njit, prange
 
-from .._unmanaged import unmanaged
+from .._packed import unpack
 from ..actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from ..actuators.wheels import reaction_wheel_k
 from ..estimation.mekf import (
@@ -308,16 +308,7 @@ def _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil, dip
                     gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task, tp,
                     obs, reward, terminated, truncated, terms, ok, stats, inf):
     """Lanes lo..hi-1 of one control period, stage by stage (each stage's code stays hot in
-    the instruction cache across the lanes); returns the number of non-finite lanes. The
-    arrays are used through unmanaged aliases (no reference counting, see
-    :mod:`cubesat_env._unmanaged`): the caller owns them for the whole call."""
-    (action, state, params, models, out, mtq, m_coil, dipole_b, torque_b, current_a, power_w,
-     gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat,
-     beta_hat, p_hat, est_work, task, tp, obs, reward, terminated, truncated, terms, ok, stats,
-     inf) = unmanaged((action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
-                       current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                       gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task,
-                       tp, obs, reward, terminated, truncated, terms, ok, stats, inf))
+    the instruction cache across the lanes); returns the number of non-finite lanes."""
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
@@ -407,39 +398,55 @@ def _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil, dip
     return bad
 
 
+@njit(cache=True, inline="always")
+def _finite(action):
+    for v in action.flat:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
 #: lanes per chunk of the parallel drivers (each chunk runs stage by stage)
 CHUNK_LANES = 32
 
 
 @njit(cache=True)
-def detumble_step(action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
-                  current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out, gyro_valid,
-                  mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task, tp, obs, reward,
-                  terminated, truncated, terms, ok, stats, inf):
+def detumble_step(action, table, layout):
     """Advance all lanes by one control period with normalised dipole commands action (N, K);
-    returns the number of lanes whose physics went non-finite (kept at their last state)."""
-    return _detumble_lanes(0, action.shape[0], action, state, params, models, out, mtq, m_coil,
-                           dipole_b, torque_b, current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s,
-                           rng, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat,
-                           est_work, task, tp, obs, reward, terminated, truncated, terms, ok,
-                           stats, inf)
+    the other arguments of :func:`_detumble_lanes` come packed in table under layout
+    (:func:`cubesat_env._packed.pack`: one array to unbox per call). Returns the number of
+    lanes whose physics went non-finite (kept at their last state), or -1 (nothing moved) if
+    an action is not finite."""
+    if not _finite(action):
+        return -1
+    return _detumble_lanes(0, action.shape[0], action, *unpack(table, literally(layout)))
+
+
+@njit(cache=True)
+def detumble_step_parallel(action, table, layout):
+    """:func:`detumble_step` with chunks of CHUNK_LANES lanes spread over the cores."""
+    if not _finite(action):
+        return -1
+    return _detumble_chunks_parallel(action, *unpack(table, literally(layout)))
 
 
 @njit(cache=True, parallel=True)
-def detumble_step_parallel(action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
-                           current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                           gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work,
-                           task, tp, obs, reward, terminated, truncated, terms, ok, stats, inf):
-    """:func:`detumble_step` with chunks of CHUNK_LANES lanes spread over the cores."""
+def _detumble_chunks_parallel(action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
+                              current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
+                              gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work,
+                              task, tp, obs, reward, terminated, truncated, terms, ok, stats, inf):
+    """The chunks of :func:`detumble_step_parallel` over the cores (a parallel loop takes its
+    tuples as arguments: numba cannot pass ones unpacked in the same function)."""
     n = action.shape[0]
     n_chunks = (n + CHUNK_LANES - 1) // CHUNK_LANES
     for c in prange(n_chunks):
         lo = c * CHUNK_LANES
         hi = min(n, lo + CHUNK_LANES)
         _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil, dipole_b,
-                        torque_b, current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                        gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task,
-                        tp, obs, reward, terminated, truncated, terms, ok, stats, inf)
+                        torque_b, current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng,
+                        gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat,
+                        est_work, task, tp, obs, reward, terminated, truncated, terms, ok,
+                        stats, inf)
     bad = 0  # counted after the loop: a prange reduction here costs ~8 ms per call
     for k in range(n):
         bad += 0 if ok[k] else 1
@@ -670,17 +677,7 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
                     beta_hat, p_hat, est_work, st_cov, vec, task, tp, obs, reward, terminated,
                     truncated, terms, err_rad, ok, stats, inf):
     """Lanes lo..hi-1 of one control period, stage by stage (each stage's code stays hot in
-    the instruction cache across the lanes); returns the number of non-finite lanes. The
-    arrays are used through unmanaged aliases (no reference counting, see
-    :mod:`cubesat_env._unmanaged`): the caller owns them for the whole call."""
-    (action, state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat, ssat, power_w,
-     mtq, m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
-     gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp,
-     obs, reward, terminated, truncated, terms, err_rad, ok, stats, inf) = unmanaged((
-        action, state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat, ssat,
-        power_w, mtq, m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_s, st_p, st_s, rng,
-        gyro_out, gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec,
-        task, tp, obs, reward, terminated, truncated, terms, err_rad, ok, stats, inf))
+    the instruction cache across the lanes); returns the number of non-finite lanes."""
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
@@ -830,29 +827,33 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
 
 
 @njit(cache=True)
-def pointing_step(action, state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat,
-                  ssat, power_w, mtq, m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_s,
-                  st_p, st_s, rng, gyro_out, gyro_valid, st_out,
-                  st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp, obs,
-                  reward, terminated, truncated, terms, err_rad, ok, stats, inf):
-    """Advance all lanes by one control period with normalised wheel torques action (N, W);
-    returns the number of lanes whose physics went non-finite (kept at their last state)."""
-    return _pointing_lanes(0, action.shape[0], action, state, params, models, out, rw,
-                           wheel_u_net, wheel_u_motor, tsat, ssat, power_w, mtq, m_coil, dipole_b,
-                           torque_b, current_a, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
-                           gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov,
-                           vec, task, tp, obs, reward, terminated, truncated, terms, err_rad, ok,
-                           stats, inf)
+def pointing_step(action, table, layout):
+    """Advance all lanes by one control period with normalised actions action (N, W [+ K]):
+    wheel torques [, coil dipoles]; the other arguments of :func:`_pointing_lanes` come packed
+    in table under layout (as :func:`detumble_step`). Returns the number of lanes whose physics
+    went non-finite (kept at their last state), or -1 (nothing moved) if an action is not
+    finite."""
+    if not _finite(action):
+        return -1
+    return _pointing_lanes(0, action.shape[0], action, *unpack(table, literally(layout)))
+
+
+@njit(cache=True)
+def pointing_step_parallel(action, table, layout):
+    """:func:`pointing_step` with chunks of CHUNK_LANES lanes spread over the cores."""
+    if not _finite(action):
+        return -1
+    return _pointing_chunks_parallel(action, *unpack(table, literally(layout)))
 
 
 @njit(cache=True, parallel=True)
-def pointing_step_parallel(action, state, params, models, out, rw, wheel_u_net, wheel_u_motor,
-                           tsat, ssat, power_w, mtq, m_coil, dipole_b, torque_b, current_a,
-                           gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
-                           gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work,
-                           st_cov, vec, task, tp, obs, reward, terminated, truncated, terms,
-                           err_rad, ok, stats, inf):
-    """:func:`pointing_step` with chunks of CHUNK_LANES lanes spread over the cores."""
+def _pointing_chunks_parallel(action, state, params, models, out, rw, wheel_u_net, wheel_u_motor,
+                              tsat, ssat, power_w, mtq, m_coil, dipole_b, torque_b, current_a,
+                              gyro_p, gyro_s, st_p, st_s, rng, gyro_out, gyro_valid, st_out,
+                              st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp,
+                              obs, reward, terminated, truncated, terms, err_rad, ok, stats, inf):
+    """The chunks of :func:`pointing_step_parallel` over the cores (a parallel loop takes its
+    tuples as arguments: numba cannot pass ones unpacked in the same function)."""
     n = action.shape[0]
     n_chunks = (n + CHUNK_LANES - 1) // CHUNK_LANES
     for c in prange(n_chunks):
@@ -860,10 +861,10 @@ def pointing_step_parallel(action, state, params, models, out, rw, wheel_u_net, 
         hi = min(n, lo + CHUNK_LANES)
         _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
                         wheel_u_motor, tsat, ssat, power_w, mtq, m_coil, dipole_b, torque_b,
-                        current_a, gyro_p, gyro_s, st_p, st_s, rng,
-                        gyro_out, gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work,
-                        st_cov, vec, task, tp, obs, reward, terminated, truncated, terms, err_rad,
-                        ok, stats, inf)
+                        current_a, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, gyro_valid,
+                        st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec,
+                        task, tp, obs, reward, terminated, truncated, terms, err_rad, ok,
+                        stats, inf)
     bad = 0  # counted after the loop: a prange reduction here costs ~8 ms per call
     for k in range(n):
         bad += 0 if ok[k] else 1
