@@ -14,7 +14,7 @@ N lanes (one core, no Python in the loop), next to the whole compiled step
 * MEKF: propagation + every measurement update (the "estimate" source);
 * rest: the remainder (task logic, observation, reward, info rows, call overhead).
 
-    python bench/bench_step_parts.py [--lanes 256] [--reps 20]
+    python bench/bench_step_parts.py [--lanes 256] [--reps 200]
 """
 
 from __future__ import annotations
@@ -184,7 +184,7 @@ def parts(task: str, n: int, reps: int) -> list[tuple[str, float]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--lanes", type=int, default=256, help="lanes per timing (one core)")
-    ap.add_argument("--reps", type=int, default=20, help="steps per timing")
+    ap.add_argument("--reps", type=int, default=200, help="steps per timing")
     args = ap.parse_args()
     for task in ("detumble", "pointing"):
         rows = parts(task, args.lanes, args.reps)

@@ -6,10 +6,13 @@ NamedTuples, ~3.5-5 us per call: at N = 1 as much as the physics. :func:`pack` w
 leaf of an argument tree (arrays: data address, shape, strides; ints, bools and floats: their
 value or bits) into one int64 table and registers the tree's numba type under a key derived
 from it; inside a kernel, :func:`unpack` (table, key as a string literal) rebuilds the same
-tree of arrays at no cost. The rebuilt arrays have no owner (no reference counting, as
-:func:`cubesat_env._unmanaged.unmanaged`): the caller must keep the packed objects alive and
-unchanged in place (never reallocated) while the table is used, which ``BatchCore`` does by
-holding the tree it packed.
+tree of arrays at no cost. The rebuilt arrays have no owner (a null meminfo), so the kernels
+use them without reference counting: numba counts every row view (``state.q_bi[n]``) and every
+call with an array with an atomic increment and decrement, which ``perf`` showed at ~40 % of a
+step (and, with several cores, bouncing the counters' cache line between them). The caller
+must keep the packed objects alive and unchanged in place (never reallocated) while the table
+is used, which ``BatchCore`` does by holding the tree it packed. Never return or store a
+rebuilt array.
 """
 
 from __future__ import annotations
