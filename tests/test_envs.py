@@ -136,6 +136,30 @@ def test_bad_actions_raise_value_error(bad):
         env.step(bad)
 
 
+@pytest.mark.parametrize("env_id", IDS)
+def test_a_non_finite_action_moves_nothing(env_id):
+    """The step kernel checks the actions before anything moves: after a ValueError for a NaN
+    in one lane, every lane's state and random streams are as before, and the next valid step
+    equals that of an env that never saw the NaN (vector env, serial and parallel kernels)."""
+    for n in (3, 70):
+        a_env, b_env = VECTOR[env_id](num_envs=n), VECTOR[env_id](num_envs=n)
+        a_env.reset(seed=5)
+        b_env.reset(seed=5)
+        act = np.full((n, a_env.single_action_space.shape[0]), 0.3)
+        a_env.step(act)
+        b_env.step(act)
+        before = [x.copy() for x in (*a_env.core.state, a_env.core.rng, a_env.core.q_hat)]
+        bad = act.copy()
+        bad[n - 1, 0] = np.nan
+        with pytest.raises(ValueError, match="action must be finite"):
+            a_env.step(bad)
+        after = (*a_env.core.state, a_env.core.rng, a_env.core.q_hat)
+        assert all(np.array_equal(x, y) for x, y in zip(before, after, strict=True))
+        obs_a, *_ = a_env.step(act)
+        obs_b, *_ = b_env.step(act)
+        assert np.array_equal(obs_a, obs_b)
+
+
 def test_out_of_range_actions_are_clipped():
     a, _ = rollout(DetumbleEnv(), 5, [[5.0, -3.0, 0.5]] * 5)
     b, _ = rollout(DetumbleEnv(), 5, [[1.0, -1.0, 0.5]] * 5)
