@@ -54,6 +54,7 @@ class CubeSatEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (self.core.act_dim,), np.float32)
         self._action_shape = (1, self.core.act_dim)
         self._single_shape = (self.core.act_dim,)
+        self._action_buf = np.zeros(self._action_shape)
         self._needs_reset = True
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -66,7 +67,13 @@ class CubeSatEnv(gym.Env):
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after an episode ends)")
         core = self.core
-        core.step(check_action(action, self._single_shape).reshape(self._action_shape))
+        if type(action) is np.ndarray and action.shape == self._single_shape and \
+                action.dtype.kind == "f":
+            a = self._action_buf  # one float64 row, filled in place: no allocation per step
+            a[0] = action
+        else:
+            a = check_action(action, self._single_shape).reshape(self._action_shape)
+        core.step(a)
         terminated, truncated = bool(core.terminated[0]), bool(core.truncated[0])
         self._needs_reset = terminated or truncated
         return core.obs[0].copy(), float(core.reward[0]), terminated, truncated, core.info(0)
