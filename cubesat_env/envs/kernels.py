@@ -15,6 +15,12 @@ at the end of the period and held over the next one (it changes on orbital time 
 the orbit takes one RK4 step of the period (force rotated to ECI with the attitude at the
 start of the period, as in ``simulator.sim_step``). Each lane is independent: the ``*_parallel``
 drivers spread lanes over the cores (numba prange), the serial ones serve small batches.
+
+The step drivers take (action, table, layout): everything after the action comes packed in one
+int64 table (:mod:`cubesat_env._packed`), so a call unboxes two arrays instead of ~100 and the
+kernels use the rebuilt arrays without reference counting. The per-lane helpers are inlined
+(``inline="always"``): a call that passes NamedTuples of arrays copies every field of every
+array. Both were measured with ``perf`` (docs/benchmarks.md, "Where the time goes").
 """
 
 from __future__ import annotations
