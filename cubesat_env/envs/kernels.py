@@ -412,6 +412,14 @@ def _finite(action):
     return True
 
 
+@njit(cache=True, inline="always")
+def _count_bad(ok):
+    bad = 0
+    for good in ok:
+        bad += 0 if good else 1
+    return bad
+
+
 #: lanes per chunk of the parallel drivers (each chunk runs stage by stage)
 CHUNK_LANES = 32
 
@@ -453,10 +461,7 @@ def _detumble_chunks_parallel(action, state, params, models, out, mtq, m_coil, d
                         gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat,
                         est_work, task, tp, obs, reward, terminated, truncated, terms, ok,
                         stats, inf)
-    bad = 0  # counted after the loop: a prange reduction here costs ~8 ms per call
-    for k in range(n):
-        bad += 0 if ok[k] else 1
-    return bad
+    return _count_bad(ok)  # after the loop: a prange reduction here costs ~8 ms per call
 
 
 @njit(cache=True, inline="always")
@@ -871,7 +876,4 @@ def _pointing_chunks_parallel(action, state, params, models, out, rw, wheel_u_ne
                         st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec,
                         task, tp, obs, reward, terminated, truncated, terms, err_rad, ok,
                         stats, inf)
-    bad = 0  # counted after the loop: a prange reduction here costs ~8 ms per call
-    for k in range(n):
-        bad += 0 if ok[k] else 1
-    return bad
+    return _count_bad(ok)  # after the loop: a prange reduction here costs ~8 ms per call
