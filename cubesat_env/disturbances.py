@@ -64,6 +64,7 @@ import numpy as np
 from numba import guvectorize, njit
 from numpy.typing import ArrayLike, NDArray
 
+from ._stack import stack_empty, stack_zeros
 from .constants import MU_EARTH_M3_S2
 from .rotations import cross_k
 
@@ -160,7 +161,7 @@ def gravity_gradient_torque_k(r_b, inertia_b, mu_m3_s2, out):
     about the centre of mass; mu_m3_s2 [m^3/s^2]. r_b = 0 gives NaN.
     """
     r2 = r_b[0] * r_b[0] + r_b[1] * r_b[1] + r_b[2] * r_b[2]
-    jr = np.empty(3)
+    jr = stack_empty(3)
     for i in range(3):
         jr[i] = inertia_b[i, 0] * r_b[0] + inertia_b[i, 1] * r_b[1] + inertia_b[i, 2] * r_b[2]
     cross_k(r_b, jr, out)
@@ -186,7 +187,7 @@ def aero_force_torque_k(v_rel_b, rho_kg_m3, area_m2, normal_b, cop_b, cd, force_
     vn = math.sqrt(v2)
     ux, uy, uz = v_rel_b[0] / vn, v_rel_b[1] / vn, v_rel_b[2] / vn
     # F_f = -q w_f u with w_f = C_D A cos: sum F = -q (sum w) u, sum c x F = -q (sum w c) x u
-    wc = np.zeros(3)
+    wc = stack_zeros(3)
     wsum = 0.0
     for f in range(area_m2.shape[0]):
         c = normal_b[f, 0] * ux + normal_b[f, 1] * uy + normal_b[f, 2] * uz
@@ -219,8 +220,8 @@ def srp_force_torque_k(sun_hat_b, pressure_n_m2, area_m2, normal_b, cop_b, rho_s
     if sn <= 0.0:
         return
     sx, sy, sz = sun_hat_b[0] / sn, sun_hat_b[1] / sn, sun_hat_b[2] / sn
-    ff = np.empty(3)
-    tf = np.empty(3)
+    ff = stack_empty(3)
+    tf = stack_empty(3)
     for f in range(area_m2.shape[0]):
         c = normal_b[f, 0] * sx + normal_b[f, 1] * sy + normal_b[f, 2] * sz
         if c > 0.0:
@@ -280,8 +281,8 @@ def disturbance_torque_force_k(flags, r_b, inertia_b, mu_m3_s2, v_rel_b, rho_kg_
     Inputs as in the module docstring; torque_out (3,) [N m] and force_out (3,) [N] in body
     axes. A disabled term's inputs are not read (pass anything of the right type).
     """
-    tmp_f = np.empty(3)
-    tmp_t = np.empty(3)
+    tmp_f = stack_empty(3)
+    tmp_t = stack_empty(3)
     _disturbance_core_k(flags, r_b, inertia_b, mu_m3_s2, v_rel_b, rho_kg_m3, sun_hat_b,
                         pressure_n_m2, mag_b, m_res_b, area_m2, normal_b, cop_b, cd, rho_s,
                         rho_d, torque_out, force_out, tmp_f, tmp_t)
@@ -297,8 +298,8 @@ def disturbance_torque_force_batch(flags, r_b, inertia_b, mu_m3_s2, v_rel_b, rho
     pressure_n_m2 (N,); facets per spacecraft: area_m2, cd, rho_s, rho_d (N, F), normal_b,
     cop_b (N, F, 3) (see tile_facets); results into torque_out, force_out (N, 3).
     """
-    tmp_f = np.empty(3)
-    tmp_t = np.empty(3)
+    tmp_f = stack_empty(3)
+    tmp_t = stack_empty(3)
     for n in range(r_b.shape[0]):
         _disturbance_core_k(flags, r_b[n], inertia_b[n], mu_m3_s2, v_rel_b[n], rho_kg_m3[n],
                             sun_hat_b[n], pressure_n_m2[n], mag_b[n], m_res_b[n], area_m2[n],

@@ -86,7 +86,7 @@ def total_inertia(inertia_bus_b, wheel_axis_b, wheel_mass_kg, wheel_radius_m, wh
 # ------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def attitude_deriv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, dx):
     """Time derivative of one spacecraft's state x = [q(4), omega(3), wheel_rate(W)].
 

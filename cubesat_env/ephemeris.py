@@ -67,6 +67,8 @@ from numpy.typing import ArrayLike, NDArray
 from cubesat_env.constants import AU_M, DAY_S, JD_J2000
 from cubesat_env.orbit import ecc_to_true_anomaly_k, elements_to_state_k, solve_kepler_k
 
+from ._stack import stack_empty
+
 __all__ = [
     "TT_MINUS_UTC_S",
     "OBLIQUITY_J2000_RAD",
@@ -135,7 +137,7 @@ def _emb_ecliptic_k(t_cy, out):
     node = _EMB_LON_NODE_DEG[0] + _EMB_LON_NODE_DEG[1] * t_cy
     mean_anom = ((mean_lon - lon_peri) % 360.0) * _DEG
     nu = ecc_to_true_anomaly_k(solve_kepler_k(mean_anom, ecc), ecc)
-    v_unused = np.empty(3)  # elements_to_state_k also returns a velocity (for mu = 1)
+    v_unused = stack_empty(3)  # elements_to_state_k also returns a velocity (for mu = 1)
     elements_to_state_k(a_m, ecc, inc, node * _DEG, (lon_peri - node) * _DEG, nu, 1.0, out,
                         v_unused)
 
@@ -197,7 +199,7 @@ def _sun_ecliptic_k(t_cy, emb_correction, out):
     """Geocentric Sun [m] (3,) in the J2000 ecliptic; EMB -> Earth offset if emb_correction."""
     _emb_ecliptic_k(t_cy, out)
     if emb_correction:
-        moon = np.empty(3)
+        moon = stack_empty(3)
         _moon_ecliptic_k(t_cy, moon)
         for k in range(3):
             out[k] = -out[k] + _EMB_TO_EARTH * moon[k]
@@ -213,7 +215,7 @@ def sun_position_i_k(jd_utc, out):
     Standish EMB elements (seed 001 eqs 56-60, Table 1) with the EMB -> Earth correction; see
     the module docstring. Geometric (no light time, no aberration).
     """
-    tmp = np.empty(3)
+    tmp = stack_empty(3)
     _sun_ecliptic_k(_centuries_tt_k(jd_utc), True, tmp)
     _ecliptic_to_equator_k(tmp[0], tmp[1], tmp[2], out)
 
@@ -225,7 +227,7 @@ def moon_position_i_k(jd_utc, out):
     Montenbruck & Gill section 3.3.2 (eqs 3.47-3.51), equinox of date -> J2000 by the
     precession term in L0; see the module docstring. Geometric.
     """
-    tmp = np.empty(3)
+    tmp = stack_empty(3)
     _moon_ecliptic_k(_centuries_tt_k(jd_utc), tmp)
     _ecliptic_to_equator_k(tmp[0], tmp[1], tmp[2], out)
 

@@ -61,6 +61,8 @@ from cubesat_env.frames import (
 )
 from cubesat_env.timescale import decimal_year, decimal_year_k
 
+from ._stack import stack_empty
+
 __all__ = [
     "MAG_MODELS",
     "MAG_IGRF",
@@ -331,7 +333,7 @@ def igrf_geocentric_k(r_m, colat_rad, lon_rad, decimal_year, g, h, epochs, nmax,
 @njit(cache=True)
 def igrf_potential_k(r_m, colat_rad, lon_rad, decimal_year, g, h, epochs, nmax):
     """IGRF scalar potential V [T m] (B = -grad V) at geocentric (r, colat, lon)."""
-    tmp = np.empty(3)
+    tmp = stack_empty(3)
     return _igrf_synth_k(r_m, colat_rad, lon_rad, decimal_year, g, h, epochs, nmax, tmp)
 
 
@@ -388,7 +390,7 @@ def _dipole_field_k(m_t, r_m, out):
 @njit(cache=True)
 def dipole_e_k(r_e, decimal_year, g, h, epochs, out):
     """Centred tilted dipole of the IGRF degree-1 terms at r_e [m]: out = B_e [T] (ECEF)."""
-    m_e = np.empty(3)
+    m_e = stack_empty(3)
     _dipole_moment_e_k(decimal_year, g, h, epochs, m_e)
     _dipole_field_k(m_e, r_e, out)
 
@@ -446,14 +448,14 @@ def mag_field_i_k(r_i, jd_utc, model, g, h, epochs, nmax, out):
     0.19 deg.) The dipole takes a shortcut with the same result: m = (g11, h11, g10) is rotated
     to ECI and B_i = (a/r)^3 (3 (m . r_hat) r_hat - m) is evaluated there.
     """
-    work = np.empty((6, 3))
+    work = stack_empty((6, 3))
     _mag_field_i_work_k(r_i, jd_utc, model, g, h, epochs, nmax, work, out)
 
 
 @njit(cache=True)
 def mag_field_i_batch(r_i, jd_utc, model, g, h, epochs, nmax, out):
     """Batched :func:`mag_field_i_k`: r_i (N, 3) [m], jd_utc (N,) [day] -> out (N, 3) [T]."""
-    work = np.empty((6, 3))
+    work = stack_empty((6, 3))
     for n in range(r_i.shape[0]):
         _mag_field_i_work_k(r_i[n], jd_utc[n], model, g, h, epochs, nmax, work, out[n])
 

@@ -45,6 +45,7 @@ import numpy as np
 from numba import guvectorize, njit, vectorize
 from numpy.typing import ArrayLike, NDArray
 
+from ._stack import stack_empty, stack_zeros
 from .constants import J2_EARTH, MU_EARTH_M3_S2, R_EARTH_EQ_M
 from .gravity import accel_gravity_k
 from .rotations import cross_k
@@ -246,30 +247,30 @@ def state_to_elements_k(r_i, v_i, mu_m3_s2, out):
     atan2 of two projections, so none loses precision near 0 or pi. Allocates small
     scratch arrays: a conversion kernel, not for the integrator's inner loop.
     """
-    h = np.empty(3)
+    h = stack_empty(3)
     cross_k(r_i, v_i, h)
     h_mag = math.sqrt(_dot3(h, h))
     r_mag = math.sqrt(_dot3(r_i, r_i))
-    vxh = np.empty(3)
+    vxh = stack_empty(3)
     cross_k(v_i, h, vxh)
-    e_vec = np.empty(3)
+    e_vec = stack_empty(3)
     for k in range(3):
         e_vec[k] = vxh[k] / mu_m3_s2 - r_i[k] / r_mag
     ecc = math.sqrt(_dot3(e_vec, e_vec))
     a_m = -0.5 * mu_m3_s2 / specific_energy_k(r_i, v_i, mu_m3_s2)
     n_xy = math.hypot(h[0], h[1])  # |z x h| = |h| sin i
     inc = math.atan2(n_xy, h[2])
-    node = np.empty(3)  # unit vector to the ascending node (ECI +x if equatorial)
+    node = stack_empty(3)  # unit vector to the ascending node (ECI +x if equatorial)
     if n_xy <= EQUATORIAL_TOL * h_mag:
         raan = 0.0
         node[0], node[1], node[2] = 1.0, 0.0, 0.0
     else:
         raan = math.atan2(h[0], -h[1])
         node[0], node[1], node[2] = -h[1] / n_xy, h[0] / n_xy, 0.0
-    h_hat = np.empty(3)
+    h_hat = stack_empty(3)
     for k in range(3):
         h_hat[k] = h[k] / h_mag
-    ahead = np.empty(3)  # in-plane unit vector 90 deg past the node, in the direction of motion
+    ahead = stack_empty(3)  # in-plane unit vector 90 deg past the node, in the direction of motion
     cross_k(h_hat, node, ahead)
     arg_lat = math.atan2(_dot3(r_i, ahead), _dot3(r_i, node))
     argp = 0.0 if ecc <= CIRCULAR_TOL else math.atan2(_dot3(e_vec, ahead), _dot3(e_vec, node))
@@ -287,7 +288,7 @@ def kepler_propagate_k(r_i, v_i, t_s, mu_m3_s2, r_out, v_out):
 
     Elliptic orbits only; a hyperbolic or parabolic state gives NaN.
     """
-    coe = np.empty(6)
+    coe = stack_empty(6)
     state_to_elements_k(r_i, v_i, mu_m3_s2, coe)
     a_m, ecc = coe[0], coe[1]
     if not (a_m > 0.0 and ecc < 1.0):
@@ -409,8 +410,8 @@ def orbit_rk4_propagate(r_i, v_i, mass_kg, dry_mass_kg, a_extra_i, force_i, mdot
     mu_m3_s2 is the central body's mu (0 gives free space). Results go to r_out, v_out
     (N, 3), m_out (N,), which may be the input arrays themselves (in-place update).
     """
-    work = np.empty((6, 7))
-    no_force = np.zeros(3)
+    work = stack_empty((6, 7))
+    no_force = stack_zeros(3)
     for n in range(r_i.shape[0]):
         for k in range(3):
             work[0, k] = r_i[n, k]

@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 from numba import guvectorize, njit
 
+from ._stack import stack_empty
+
 __all__ = [
     "skew",
     "quat_mul",
@@ -154,7 +156,9 @@ def dcm_to_quat_k(c, out):
     if out[0] < 0.0:
         for i in range(4):
             out[i] = -out[i]
-    quat_normalize_k(out.copy(), out)
+    tmp = stack_empty(4)
+    tmp[:] = out
+    quat_normalize_k(tmp, out)
 
 
 @njit(cache=True)
@@ -264,7 +268,7 @@ def prv_to_quat_k(prv, out):
 @njit(cache=True)
 def prv_to_dcm_k(prv, out):
     """dcm_bi of the principal rotation phi*e_hat (Leung 5.1, through the quaternion)."""
-    q = np.empty(4)
+    q = stack_empty(4)
     prv_to_quat_k(prv, q)
     quat_to_dcm_k(q, out)
 
@@ -272,7 +276,7 @@ def prv_to_dcm_k(prv, out):
 @njit(cache=True)
 def dcm_to_prv_k(c, out):
     """Principal rotation vector of dcm_bi; robust at 0 and 180 degrees (via Sheppard)."""
-    q = np.empty(4)
+    q = stack_empty(4)
     dcm_to_quat_k(c, q)
     quat_to_prv_k(q, out)
 
@@ -386,7 +390,7 @@ def omega_bar_matrix_k(w, dt, out):
     The exact propagator for constant omega: q_{k+1} = Omega-bar q_k.
     """
     c, s = _half_angle_terms(w, dt)
-    psi = np.empty(3)
+    psi = stack_empty(3)
     for i in range(3):
         psi[i] = s * w[i]
     omega_matrix_k(psi, out)
@@ -398,7 +402,7 @@ def omega_bar_matrix_k(w, dt, out):
 def quat_propagate_exact_k(q, w, dt, out):
     """q_{k+1} = Omega-bar(w, dt) q_k = q_k (x) [cos(|w|dt/2), sin(|w|dt/2) w/|w|]."""
     c, s = _half_angle_terms(w, dt)
-    dq = np.empty(4)
+    dq = stack_empty(4)
     dq[0] = c
     for i in range(3):
         dq[i + 1] = s * w[i]
@@ -413,7 +417,7 @@ def quat_error_k(q_bi, q_ri, out):
     error of Montalvo eq 38 (q (x) q_ref^* there: the same rotation seen in ECI axes; the
     printed scalar part has a sign slip) taken about the body axes, as a controller wants it.
     """
-    c = np.empty(4)
+    c = stack_empty(4)
     quat_conj_k(q_ri, c)
     quat_mul_k(c, q_bi, out)
     if out[0] < 0.0:

@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 from . import dynamics
+from ._stack import stack_empty
 from .atmosphere import ATMOSPHERE_MODELS, air_velocity_rel_i_k, density_k
 from .constants import DAY_S, MU_EARTH_M3_S2
 from .disturbances import Facets, disturbance_flags, disturbance_torque_force_k, tile_facets
@@ -240,7 +241,7 @@ def _environment_one(n, state, params, models, out, work):
 @njit(cache=True)
 def sim_reset_env(state, params, models, out):
     """Evaluate the environment of every spacecraft at its current state (after a reset)."""
-    work = np.empty((10, 3))
+    work = stack_empty((10, 3))
     for n in range(state.t_s.shape[0]):
         state.ephem_jd_utc[n] = -np.inf
         _environment_one(n, state, params, models, out, work)
@@ -258,11 +259,11 @@ def sim_step(state, params, models, torque_ctrl_b, wheel_torque, force_thrust_b,
     attitude and orbit are left as they were (the front end raises).
     """
     nw = state.wheel_rate.shape[1]
-    work = np.empty((10, 3))
+    work = stack_empty((10, 3))
     x, y = np.empty(7 + nw), np.empty(7 + nw)
     att_work = np.empty((5, 7 + nw))
-    tau = np.empty(3)
-    r_new, v_new, m_new = np.empty((1, 3)), np.empty((1, 3)), np.empty(1)
+    tau = stack_empty(3)
+    r_new, v_new, m_new = stack_empty((1, 3)), stack_empty((1, 3)), stack_empty(1)
     for n in range(state.t_s.shape[0]):
         for j in range(3):
             tau[j] = torque_ctrl_b[n, j] + out.torque_dist_b[n, j]
@@ -292,7 +293,7 @@ def sim_propagate(state, params, models, torque_ctrl_b, wheel_torque, force_thru
 @njit(cache=True)
 def sim_reset_env_lanes(state, params, models, out, lanes):
     """:func:`sim_reset_env` for the given lane indices only (a vector env's auto-reset)."""
-    work = np.empty((10, 3))
+    work = stack_empty((10, 3))
     for k in range(lanes.shape[0]):
         n = lanes[k]
         state.ephem_jd_utc[n] = -np.inf
@@ -310,9 +311,12 @@ def _attitude_lane(n, state, params, torque_b, wheel_torque, dt_s, method, x, y,
     total external torque, wheel_torque (W,) the motor torques; x (7 + W,) and work
     (5, 7 + W) scratch. Returns False if the result is non-finite."""
     nw = state.wheel_rate.shape[1]
-    x[:4] = state.q_bi[n]
-    x[4:7] = state.omega_bi_b[n]
-    x[7:] = state.wheel_rate[n]
+    for j in range(4):
+        x[j] = state.q_bi[n, j]
+    for j in range(3):
+        x[4 + j] = state.omega_bi_b[n, j]
+    for j in range(nw):
+        x[7 + j] = state.wheel_rate[n, j]
     dynamics._step_one(x, params.inertia_b[n], params.inertia_rate_b[n], params.wheel_axis_b[n],
                        params.wheel_inertia[n], torque_b, wheel_torque, dt_s, method, work, y)
     for j in range(7 + nw):
@@ -323,9 +327,12 @@ def _attitude_lane(n, state, params, torque_b, wheel_torque, dt_s, method, x, y,
 
 @njit(cache=True, inline="always")
 def _commit_attitude(n, state, y):
-    state.q_bi[n] = y[:4]
-    state.omega_bi_b[n] = y[4:7]
-    state.wheel_rate[n] = y[7:]
+    for j in range(4):
+        state.q_bi[n, j] = y[j]
+    for j in range(3):
+        state.omega_bi_b[n, j] = y[4 + j]
+    for j in range(state.wheel_rate.shape[1]):
+        state.wheel_rate[n, j] = y[7 + j]
 
 
 @njit(cache=True, inline="always")
@@ -344,15 +351,15 @@ def orbit_lane(n, state, params, models, out, force_thrust_b, mdot_kg_s, dt_s, r
     gravity, the held disturbance force and the thrust force_thrust_b (3,) [N], rotated to ECI
     with the attitude at the start of the step, and the propellant flow mdot_kg_s. Returns
     False if the result is non-finite."""
-    qc = np.empty(4)
+    qc = stack_empty(4)
     q = state.q_bi[n]
     qc[0], qc[1], qc[2], qc[3] = q[0], -q[1], -q[2], -q[3]  # dcm_bi^T v = rotate(conj(q), v)
-    a_extra, f_i = np.empty((1, 3)), np.empty((1, 3))
+    a_extra, f_i = stack_empty((1, 3)), stack_empty((1, 3))
     quat_rotate_k(qc, out.force_dist_b[n], a_extra[0])
     quat_rotate_k(qc, force_thrust_b, f_i[0])
     for j in range(3):
         a_extra[0, j] /= state.mass_kg[n]
-    mdot = np.empty(1)
+    mdot = stack_empty(1)
     mdot[0] = mdot_kg_s
     orbit_rk4_step(state.r_i[n:n + 1], state.v_i[n:n + 1], state.mass_kg[n:n + 1],
                    params.dry_mass_kg[n:n + 1], a_extra, f_i, mdot, dt_s, models.gravity,
@@ -367,8 +374,9 @@ def orbit_lane(n, state, params, models, out, force_thrust_b, mdot_kg_s, dt_s, r
 def commit_orbit_env(n, state, params, models, out, dt_s, r_new, v_new, m_new, work):
     """Store lane n's new orbit, advance its clock by dt_s and evaluate the environment at the
     new state (work (10, 3) scratch)."""
-    state.r_i[n] = r_new[0]
-    state.v_i[n] = v_new[0]
+    for j in range(3):
+        state.r_i[n, j] = r_new[0, j]
+        state.v_i[n, j] = v_new[0, j]
     state.mass_kg[n] = m_new[0]
     state.t_s[n] += dt_s
     _environment_one(n, state, params, models, out, work)

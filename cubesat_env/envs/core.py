@@ -52,6 +52,13 @@ def _random_unit(gen: np.random.Generator, shape=()) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
+# :meth:`BatchCore.info` reads these info-row columns by their literal index (a module
+# attribute lookup per key costs more than the copy of the row)
+if (K.I_T, K.I_RATE, K.I_SUN_FRACTION, K.I_TERMS, K.I_SUCCESS, K.I_POWER, K.I_ATT_ERR,
+        K.I_ST_VALID, K.I_EST_ERR, K.I_MTM_VALID, K.I_EST_RATE_ERR) != (
+        0, 8, 15, 16, 19, 20, 24, 29, 30, 27, 28):
+    raise ImportError("kernels.I_* changed: update BatchCore.info")
+
 #: From this many lanes on, the step spreads lanes over the cores (numba prange).
 PARALLEL_MIN_LANES = 64
 
@@ -152,6 +159,7 @@ class BatchCore:
         self.episode_return, self.episode_steps = self.stats[:, 0], self.stats[:, 1]
         self.inf = z((n, K.info_size(spec.task, n_w)))  # info rows (kernels.I_*)
         self._entry = None
+        self._info: tuple | None = None  # info row layout (:meth:`_info_layout`)
 
     # ---------------------------------------------------------------------------- set-up
     def _task_params(self) -> np.ndarray:
@@ -377,48 +385,62 @@ class BatchCore:
             raise FloatingPointError(f"lanes {bad.tolist()}: the physics produced a non-finite "
                                      "state; it was kept at its last finite value")
 
+    def _info_layout(self) -> tuple:
+        """Slices and indices of the info row (kernels.I_*), resolved once per core."""
+        nw, w0 = self.n_wheels, K.I_P_WHEEL
+        est = self.spec.observation_source == "estimate"
+        sl = slice
+        if self.is_pointing:
+            vectors = (("wheel_rate_rad_s", sl(w0, w0 + nw)), ("q_ri", sl(K.I_Q_RI, K.I_Q_RI + 4)))
+            if est:
+                vectors += (("est_att_3sigma_deg", sl(K.I_EST_3SIG, K.I_EST_3SIG + 3)),
+                            ("est_bias_rad_s", sl(K.I_EST_BIAS, K.I_EST_BIAS + 3)))
+            if self.is_mission:
+                vectors += (("dipole_b_am2", sl(w0 + 3 * nw, w0 + 3 * nw + 3)),)
+        else:
+            vectors = (("wheel_rate_rad_s", sl(K.I_D_WHEEL, K.I_D_WHEEL + nw)),
+                       ("dipole_b_am2", sl(K.I_DIPOLE, K.I_DIPOLE + 3)))
+        return (sl(K.I_Q, K.I_Q + 4), sl(K.I_W, K.I_W + 3), sl(K.I_R, K.I_R + 3),
+                sl(K.I_MAG_B, K.I_MAG_B + 3), sl(K.I_SUN_B, K.I_SUN_B + 3), vectors, est)
+
     def info(self, k: int) -> dict[str, Any]:
         """The true state and diagnostics of lane k (what `info` carries); built from the
         lane's info row (kernels.I_*): one copy, its arrays are views of that copy."""
+        lay = self._info
+        if lay is None:
+            lay = self._info = self._info_layout()
+        sl_q, sl_w, sl_r, sl_mag, sl_sun, vectors, est = lay
         row = self.inf[k].copy()
         v = row.tolist()
-        nw = self.n_wheels
         d = {
-            "t_s": v[K.I_T],
-            "q_bi": row[K.I_Q:K.I_Q + 4],
-            "omega_bi_b": row[K.I_W:K.I_W + 3],
-            "rate_deg_s": v[K.I_RATE],
-            "r_i": row[K.I_R:K.I_R + 3],
-            "mag_b_t": row[K.I_MAG_B:K.I_MAG_B + 3],
-            "sun_hat_b": row[K.I_SUN_B:K.I_SUN_B + 3],
-            "sun_fraction": v[K.I_SUN_FRACTION],
-            "reward_terms": {"state": v[K.I_TERMS], "effort": v[K.I_TERMS + 1],
-                             "terminal": v[K.I_TERMS + 2]},
-            "success": v[K.I_SUCCESS] > 0.5,
-            "power_w": v[K.I_POWER],
+            "t_s": v[0],  # kernels.I_T
+            "q_bi": row[sl_q],
+            "omega_bi_b": row[sl_w],
+            "rate_deg_s": v[8],  # I_RATE
+            "r_i": row[sl_r],
+            "mag_b_t": row[sl_mag],
+            "sun_hat_b": row[sl_sun],
+            "sun_fraction": v[15],  # I_SUN_FRACTION
+            "reward_terms": {"state": v[16], "effort": v[17], "terminal": v[18]},  # I_TERMS
+            "success": v[19] > 0.5,  # I_SUCCESS
+            "power_w": v[20],  # I_POWER
         }
+        for name, s in vectors:
+            d[name] = row[s]
         if self.is_pointing:
-            w0 = K.I_P_WHEEL
-            d["wheel_rate_rad_s"] = row[w0:w0 + nw]
-            d["att_err_deg"] = v[K.I_ATT_ERR]
+            d["att_err_deg"] = v[24]  # I_ATT_ERR
             d["target"] = TARGET_KINDS[int(self.task[k, K.T_KIND])]
-            d["q_ri"] = row[K.I_Q_RI:K.I_Q_RI + 4]
             d["wheel_torque_saturated"] = self.tsat[k].copy()  # = the row's flags, as bool
             d["wheel_speed_saturated"] = self.ssat[k].copy()
-            d["star_tracker_valid"] = v[K.I_ST_VALID] > 0.5
-            d["star_tracker_fixes"] = int(v[K.I_ST_VALID])
-            if self.spec.observation_source == "estimate":
-                d["est_att_err_deg"] = v[K.I_EST_ERR]
-                d["est_att_3sigma_deg"] = row[K.I_EST_3SIG:K.I_EST_3SIG + 3]
-                d["est_bias_rad_s"] = row[K.I_EST_BIAS:K.I_EST_BIAS + 3]
-            if self.is_mission:
-                d["dipole_b_am2"] = row[w0 + 3 * nw:w0 + 3 * nw + 3]
+            n_fix = int(v[29])  # I_ST_VALID
+            d["star_tracker_valid"] = n_fix > 0
+            d["star_tracker_fixes"] = n_fix
+            if est:
+                d["est_att_err_deg"] = v[30]  # I_EST_ERR
         else:
-            d["wheel_rate_rad_s"] = row[K.I_D_WHEEL:K.I_D_WHEEL + nw]
-            d["dipole_b_am2"] = row[K.I_DIPOLE:K.I_DIPOLE + 3]
-            d["magnetometer_valid"] = v[K.I_MTM_VALID] > 0.5
-            if self.spec.observation_source == "estimate":
-                d["est_rate_err_deg_s"] = v[K.I_EST_RATE_ERR]
+            d["magnetometer_valid"] = v[27] > 0.5  # I_MTM_VALID
+            if est:
+                d["est_rate_err_deg_s"] = v[28]  # I_EST_RATE_ERR
         return d
 
 

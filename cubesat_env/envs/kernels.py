@@ -31,6 +31,7 @@ import numpy as np
 from numba import literally, njit, prange
 
 from .._packed import unpack
+from .._stack import stack_empty, stack_zeros
 from ..actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from ..actuators.wheels import reaction_wheel_k
 from ..estimation.mekf import (
@@ -117,9 +118,16 @@ def info_size(task: str, n_wheels: int) -> int:
 
 MAG_SCALE_T = 5.0e-5  # observation scale of the field (LEO field magnitude)
 KIND_INERTIAL, KIND_NADIR, KIND_SUN = 0, 1, 2
+#: lanes per chunk (each chunk runs stage by stage; its per-lane scratch is on the stack)
+CHUNK_LANES = 32
+#: most reaction wheels and magnetorquer coils a task kernel takes (stack scratch sizes;
+#: checked when a task is resolved)
+MAX_WHEELS = 8
+MAX_COILS = 8
+_MAX_X = 7 + MAX_WHEELS  # attitude state [q, omega, wheel rates]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _norm3(v):
     return np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
 
@@ -218,7 +226,7 @@ def _detumble_info_lane(n, state, out, gyro_out, dipole_b, mtm_valid, beta_hat, 
         row[I_DIPOLE + j] = dipole_b[n, j]
     row[I_MTM_VALID] = 1.0 if mtm_valid[n] else 0.0
     if tp[TP_SOURCE] == SRC_ESTIMATE:
-        e = np.empty(3)
+        e = stack_empty(3)
         for j in range(3):
             e[j] = gyro_out[n, j] - beta_hat[n, j] - state.omega_bi_b[n, j]
         row[I_EST_RATE_ERR] = np.degrees(_norm3(e))
@@ -248,7 +256,7 @@ def detumble_first_samples(lanes, state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng,
     """First sensor readings, estimator start and observation of freshly reset lanes (no
     previous field yet: the field finite difference starts at zero). The MEKF starts at
     q_start (N, 4): the attitude handed over at separation (the deployer's, 1 deg off)."""
-    zero = np.zeros(3)
+    zero = stack_zeros(3)
     for k in range(lanes.shape[0]):
         n = lanes[k]
         t = state.t_s[n]
@@ -271,7 +279,7 @@ def _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m
     """Stage 1 of lanes lo..hi-1: the orbit over the period into r_new, v_new (hi - lo, 3),
     m_new (hi - lo,), the force held from its start (rotated by the attitude at the start);
     committed by :func:`_commit_stage` after the attitude substeps. ok[n]: finite."""
-    zero3 = np.zeros(3)
+    zero3 = stack_zeros(3)
     for n in range(lo, hi):
         i = n - lo
         ok[n] = orbit_lane(n, state, params, models, out, zero3, 0.0, period, r_new[i:i + 1],
@@ -282,7 +290,7 @@ def _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m
 def _commit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new):
     """Stage 3: commit the orbit of the good lanes, advance their clock, evaluate their
     environment."""
-    env_work = np.empty((10, 3))
+    env_work = stack_empty((10, 3))
     for n in range(lo, hi):
         i = n - lo
         if ok[n]:
@@ -308,28 +316,29 @@ def _coils_substep(n, cmd, state, out, mtq, m_coil, dipole_b, torque_b, current_
     return energy
 
 
-@njit(cache=True)
-def _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
-                    current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                    gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task, tp,
-                    obs, reward, terminated, truncated, terms, ok, stats, inf):
-    """Lanes lo..hi-1 of one control period, stage by stage (each stage's code stays hot in
-    the instruction cache across the lanes); returns the number of non-finite lanes."""
+@njit(cache=True, _nrt=False)
+def _detumble_lanes(lo, hi, action, table, layout):
+    """Lanes lo..hi-1 (at most CHUNK_LANES) of one control period, stage by stage (each
+    stage's code stays hot in the instruction cache across the lanes); the arrays come packed
+    in table (:func:`detumble_step`). Returns the number of non-finite lanes."""
+    (state, params, models, out, mtq, m_coil, dipole_b, torque_b, current_a, power_w, gyro_p,
+     gyro_s, mtm_p, mtm_s, rng, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat,
+     est_work, task, tp, obs, reward, terminated, truncated, terms, ok, stats,
+     inf) = unpack(table, literally(layout))
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
     k = action.shape[1]
     nw = state.wheel_rate.shape[1]
-    m = hi - lo
-    r_new, v_new, m_new = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
-    effort = np.zeros(m)
-    cmd = np.empty(k)
-    x, y = np.empty(7 + nw), np.empty(7 + nw)
-    work = np.empty((5, 7 + nw))
-    wheel_u = np.zeros(nw)
-    tau = np.empty(3)
-    mag_b = np.empty(3)
-    dipole_sum = np.empty(3)
+    r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
+    m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
+    cmd = stack_empty(MAX_COILS)[:k]
+    x, y = stack_empty(_MAX_X)[:7 + nw], stack_empty(_MAX_X)[:7 + nw]
+    work = stack_empty((5, _MAX_X))  # rows used up to 7 + nw
+    wheel_u = stack_zeros(MAX_WHEELS)[:nw]
+    tau = stack_empty(3)
+    mag_b = stack_empty(3)
+    dipole_sum = stack_empty(3)
     _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
     # 2. coils and attitude in substeps
     for n in range(lo, hi):
@@ -413,55 +422,42 @@ def _finite(action):
 
 
 @njit(cache=True, inline="always")
-def _count_bad(ok):
+def _count_bad(bad_per_chunk):
     bad = 0
-    for good in ok:
-        bad += 0 if good else 1
+    for b in bad_per_chunk:
+        bad += b
     return bad
 
-
-#: lanes per chunk of the parallel drivers (each chunk runs stage by stage)
-CHUNK_LANES = 32
 
 
 @njit(cache=True)
 def detumble_step(action, table, layout):
     """Advance all lanes by one control period with normalised dipole commands action (N, K);
-    the other arguments of :func:`_detumble_lanes` come packed in table under layout
+    the other arrays of :func:`_detumble_lanes` come packed in table under layout
     (:func:`cubesat_env._packed.pack`: one array to unbox per call). Returns the number of
     lanes whose physics went non-finite (kept at their last state), or -1 (nothing moved) if
     an action is not finite."""
     if not _finite(action):
         return -1
-    return _detumble_lanes(0, action.shape[0], action, *unpack(table, literally(layout)))
-
-
-@njit(cache=True)
-def detumble_step_parallel(action, table, layout):
-    """:func:`detumble_step` with chunks of CHUNK_LANES lanes spread over the cores."""
-    if not _finite(action):
-        return -1
-    return _detumble_chunks_parallel(action, *unpack(table, literally(layout)))
+    n = action.shape[0]
+    bad = 0
+    for lo in range(0, n, CHUNK_LANES):
+        bad += _detumble_lanes(lo, min(n, lo + CHUNK_LANES), action, table, layout)
+    return bad
 
 
 @njit(cache=True, parallel=True)
-def _detumble_chunks_parallel(action, state, params, models, out, mtq, m_coil, dipole_b, torque_b,
-                              current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                              gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work,
-                              task, tp, obs, reward, terminated, truncated, terms, ok, stats, inf):
-    """The chunks of :func:`detumble_step_parallel` over the cores (a parallel loop takes its
-    tuples as arguments: numba cannot pass ones unpacked in the same function)."""
+def detumble_step_parallel(action, table, layout):
+    """:func:`detumble_step` with the chunks of CHUNK_LANES lanes spread over the cores."""
+    if not _finite(action):
+        return -1
     n = action.shape[0]
     n_chunks = (n + CHUNK_LANES - 1) // CHUNK_LANES
+    bad = np.zeros(n_chunks, dtype=np.int64)
     for c in prange(n_chunks):
         lo = c * CHUNK_LANES
-        hi = min(n, lo + CHUNK_LANES)
-        _detumble_lanes(lo, hi, action, state, params, models, out, mtq, m_coil, dipole_b,
-                        torque_b, current_a, power_w, gyro_p, gyro_s, mtm_p, mtm_s, rng,
-                        gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat,
-                        est_work, task, tp, obs, reward, terminated, truncated, terms, ok,
-                        stats, inf)
-    return _count_bad(ok)  # after the loop: a prange reduction here costs ~8 ms per call
+        bad[c] = _detumble_lanes(lo, min(n, lo + CHUNK_LANES), action, table, layout)
+    return _count_bad(bad)  # after the loop: a prange reduction here costs ~8 ms per call
 
 
 @njit(cache=True, inline="always")
@@ -477,15 +473,24 @@ def _update_target_lane(n, state, task, dcm):
         task[n, T_W_REF + 1] = (r[2] * v[0] - r[0] * v[2]) / r2
         task[n, T_W_REF + 2] = (r[0] * v[1] - r[1] * v[0]) / r2
     elif kind == KIND_SUN:
-        s = state.sun_i[n] - r
-        z = s / _norm3(s)
+        z = stack_empty(3)
+        for j in range(3):
+            z[j] = state.sun_i[n, j] - r[j]
+        s_norm = _norm3(z)
+        for j in range(3):
+            z[j] /= s_norm
         # x perpendicular to z and ECI z (ECI x if z is along ECI z)
-        x = np.array([-z[1], z[0], 0.0])
+        x = stack_empty(3)
+        x[0], x[1], x[2] = -z[1], z[0], 0.0
         if _norm3(x) < 1e-6:
-            x = np.array([1.0, 0.0, 0.0])
-        x = x / _norm3(x)
-        y = np.array([z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2],
-                      z[0] * x[1] - z[1] * x[0]])
+            x[0], x[1], x[2] = 1.0, 0.0, 0.0
+        x_norm = _norm3(x)
+        for j in range(3):
+            x[j] /= x_norm
+        y = stack_empty(3)
+        y[0] = z[1] * x[2] - z[2] * x[1]
+        y[1] = z[2] * x[0] - z[0] * x[2]
+        y[2] = z[0] * x[1] - z[1] * x[0]
         for j in range(3):
             dcm[0, j], dcm[1, j], dcm[2, j] = x[j], y[j], z[j]
         dcm_to_quat_k(dcm, task[n, T_Q_REF:T_Q_REF + 4])
@@ -496,7 +501,7 @@ def _update_target_lane(n, state, task, dcm):
 @njit(cache=True)
 def update_targets(lanes, state, task):
     """Refresh moving targets (nadir: LVLH; sun: +z to the Sun) of the given lanes."""
-    dcm = np.empty((3, 3))
+    dcm = stack_empty((3, 3))
     for k in range(lanes.shape[0]):
         _update_target_lane(lanes[k], state, task, dcm)
 
@@ -506,21 +511,23 @@ def _pointing_obs_lane(n, state, gyro_out, wheel_max, task, tp, q_hat, beta_hat,
     """Observation of lane n: [q_err (4, q0 >= 0), (omega - omega_ref)/scale (3),
     omega_ref/scale (3), wheel/max (W)], rates in body axes."""
     scale = tp[TP_RATE_SCALE]
-    q_err = np.empty(4)
-    w_ref_b = np.empty(3)
-    w_obs = np.empty(3)
+    q_err = stack_empty(4)
+    w_ref_b = stack_empty(3)
+    w_obs = stack_empty(3)
     q_ref = task[n, T_Q_REF:T_Q_REF + 4]
     src = tp[TP_SOURCE]
     if src == SRC_TRUTH:
         q_obs = state.q_bi[n]
-        w_obs[:] = state.omega_bi_b[n]
+        for j in range(3):
+            w_obs[j] = state.omega_bi_b[n, j]
     elif src == SRC_ESTIMATE:
         q_obs = q_hat[n]
         for j in range(3):
             w_obs[j] = gyro_out[n, j] - beta_hat[n, j]
     else:
         q_obs = task[n, T_Q_OBS:T_Q_OBS + 4]
-        w_obs[:] = gyro_out[n]
+        for j in range(3):
+            w_obs[j] = gyro_out[n, j]
     quat_error_k(q_obs, q_ref, q_err)
     quat_rotate_k(q_obs, task[n, T_W_REF:T_W_REF + 3], w_ref_b)
     for j in range(4):
@@ -548,7 +555,7 @@ def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat
         n_fix += 1 if st_valid[n * n_heads + h] else 0
     row[I_ST_VALID] = n_fix
     if tp[TP_SOURCE] == SRC_ESTIMATE:
-        q_err = np.empty(4)
+        q_err = stack_empty(4)
         quat_error_k(q_hat[n], state.q_bi[n], q_err)
         row[I_EST_ERR] = np.degrees(quat_angle_k(q_err))
     else:
@@ -588,8 +595,8 @@ def _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, first):
         q_obs = q_hat[n]
     else:
         q_obs = task[n, T_Q_OBS:T_Q_OBS + 4]
-    s_i = np.empty(3)
-    s_b = np.empty(3)
+    s_i = stack_empty(3)
+    s_b = stack_empty(3)
     for j in range(3):
         s_i[j] = state.sun_i[n, j] - state.r_i[n, j]
     quat_rotate_k(q_obs, s_i, s_b)
@@ -681,34 +688,34 @@ def _vector_sensors_lane(n, state, out, vec, rng, t, dipole_b):
                                       v.fs_clock[n], v.fs_held[n], rng[n, 3], t, v.fs_out[n])
 
 
-@njit(cache=True)
-def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net, wheel_u_motor,
-                    tsat, ssat, power_w, mtq, m_coil, dipole_b, torque_b, current_a, gyro_p,
-                    gyro_s, st_p, st_s, rng, gyro_out, gyro_valid, st_out, st_valid, q_hat,
-                    beta_hat, p_hat, est_work, st_cov, vec, task, tp, obs, reward, terminated,
-                    truncated, terms, err_rad, ok, stats, inf):
-    """Lanes lo..hi-1 of one control period, stage by stage (each stage's code stays hot in
-    the instruction cache across the lanes); returns the number of non-finite lanes."""
+@njit(cache=True, _nrt=False)
+def _pointing_lanes(lo, hi, action, table, layout):
+    """Lanes lo..hi-1 (at most CHUNK_LANES) of one control period, stage by stage; the arrays
+    come packed in table (:func:`pointing_step`). Returns the number of non-finite lanes."""
+    (state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat, ssat, power_w, mtq,
+     m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
+     gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp, obs,
+     reward, terminated, truncated, terms, err_rad, ok, stats,
+     inf) = unpack(table, literally(layout))
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
     nw = tsat.shape[1]
     k_coils = m_coil.shape[1]  # 0 for pointing; the mission adds magnetorquers
     n_heads = st_out.shape[0] // state.q_bi.shape[0]
-    m = hi - lo
-    cmd = np.empty(k_coils)
-    tau = np.empty(3)
-    mag_b = np.empty(3)
-    dipole_sum = np.empty(3)
-    r_new, v_new, m_new = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
-    effort = np.zeros(m)
-    u_cmd = np.empty(nw)
-    x, y = np.empty(7 + nw), np.empty(7 + nw)
-    work = np.empty((5, 7 + nw))
-    q_tmp = np.empty(4)
-    s_i = np.empty(3)
-    sig = np.empty(3)
-    dcm = np.empty((3, 3))
+    cmd = stack_empty(MAX_COILS)[:k_coils]
+    tau = stack_empty(3)
+    mag_b = stack_empty(3)
+    dipole_sum = stack_empty(3)
+    r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
+    m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
+    u_cmd = stack_empty(MAX_WHEELS)[:nw]
+    x, y = stack_empty(_MAX_X)[:7 + nw], stack_empty(_MAX_X)[:7 + nw]
+    work = stack_empty((5, _MAX_X))  # rows used up to 7 + nw
+    q_tmp = stack_empty(4)
+    s_i = stack_empty(3)
+    sig = stack_empty(3)
+    dcm = stack_empty((3, 3))
     _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
     # 2. wheels (and coils) and attitude in substeps; action = [wheels (W), coils (K)]
     for n in range(lo, hi):
@@ -753,7 +760,8 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
         gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
         first = _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
         if first >= 0:
-            task[n, T_Q_OBS:T_Q_OBS + 4] = st_out[n * n_heads + first]
+            for j in range(4):
+                task[n, T_Q_OBS + j] = st_out[n * n_heads + first, j]
         else:
             quat_propagate_exact_k(task[n, T_Q_OBS:T_Q_OBS + 4], gyro_out[n], period, q_tmp)
             qn = np.sqrt(q_tmp[0] ** 2 + q_tmp[1] ** 2 + q_tmp[2] ** 2 + q_tmp[3] ** 2)
@@ -840,40 +848,28 @@ def _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
 @njit(cache=True)
 def pointing_step(action, table, layout):
     """Advance all lanes by one control period with normalised actions action (N, W [+ K]):
-    wheel torques [, coil dipoles]; the other arguments of :func:`_pointing_lanes` come packed
+    wheel torques [, coil dipoles]; the other arrays of :func:`_pointing_lanes` come packed
     in table under layout (as :func:`detumble_step`). Returns the number of lanes whose physics
     went non-finite (kept at their last state), or -1 (nothing moved) if an action is not
     finite."""
     if not _finite(action):
         return -1
-    return _pointing_lanes(0, action.shape[0], action, *unpack(table, literally(layout)))
-
-
-@njit(cache=True)
-def pointing_step_parallel(action, table, layout):
-    """:func:`pointing_step` with chunks of CHUNK_LANES lanes spread over the cores."""
-    if not _finite(action):
-        return -1
-    return _pointing_chunks_parallel(action, *unpack(table, literally(layout)))
+    n = action.shape[0]
+    bad = 0
+    for lo in range(0, n, CHUNK_LANES):
+        bad += _pointing_lanes(lo, min(n, lo + CHUNK_LANES), action, table, layout)
+    return bad
 
 
 @njit(cache=True, parallel=True)
-def _pointing_chunks_parallel(action, state, params, models, out, rw, wheel_u_net, wheel_u_motor,
-                              tsat, ssat, power_w, mtq, m_coil, dipole_b, torque_b, current_a,
-                              gyro_p, gyro_s, st_p, st_s, rng, gyro_out, gyro_valid, st_out,
-                              st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp,
-                              obs, reward, terminated, truncated, terms, err_rad, ok, stats, inf):
-    """The chunks of :func:`pointing_step_parallel` over the cores (a parallel loop takes its
-    tuples as arguments: numba cannot pass ones unpacked in the same function)."""
+def pointing_step_parallel(action, table, layout):
+    """:func:`pointing_step` with the chunks of CHUNK_LANES lanes spread over the cores."""
+    if not _finite(action):
+        return -1
     n = action.shape[0]
     n_chunks = (n + CHUNK_LANES - 1) // CHUNK_LANES
+    bad = np.zeros(n_chunks, dtype=np.int64)
     for c in prange(n_chunks):
         lo = c * CHUNK_LANES
-        hi = min(n, lo + CHUNK_LANES)
-        _pointing_lanes(lo, hi, action, state, params, models, out, rw, wheel_u_net,
-                        wheel_u_motor, tsat, ssat, power_w, mtq, m_coil, dipole_b, torque_b,
-                        current_a, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, gyro_valid,
-                        st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec,
-                        task, tp, obs, reward, terminated, truncated, terms, err_rad, ok,
-                        stats, inf)
-    return _count_bad(ok)  # after the loop: a prange reduction here costs ~8 ms per call
+        bad[c] = _pointing_lanes(lo, min(n, lo + CHUNK_LANES), action, table, layout)
+    return _count_bad(bad)  # after the loop: a prange reduction here costs ~8 ms per call

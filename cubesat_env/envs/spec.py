@@ -20,6 +20,7 @@ from ..eclipse import SHADOW_MODELS
 from ..gravity import GRAVITY_MODELS
 from ..magnetic import MAG_MODELS
 from ..timescale import jd_from_datetime
+from .kernels import MAX_COILS, MAX_WHEELS
 
 OBSERVATION_SOURCES = ("estimate", "sensors", "truth")
 TARGET_KINDS = ("inertial", "nadir", "sun")
@@ -236,10 +237,17 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
         if sc_spec.wheels is None:
             raise ConfigError(f"{sc_src}: spacecraft.reaction_wheels: the {task} task needs "
                               "reaction wheels")
+    if sc_spec.wheels is not None and sc_spec.wheels.axes_b.shape[0] > MAX_WHEELS:
+        raise ConfigError(f"{sc_src}: spacecraft.reaction_wheels.axes_b: "
+                          f"{sc_spec.wheels.axes_b.shape[0]} wheels; the task kernels take 1 to "
+                          f"{MAX_WHEELS}")
     if task in ("detumble", "mission"):
         if sc_spec.magnetorquers is None:
             raise ConfigError(f"{sc_src}: spacecraft.magnetorquers: the {task} task needs "
                               "magnetorquers")
+        if sc_spec.magnetorquers.n_coils > MAX_COILS:
+            raise ConfigError(f"{sc_src}: spacecraft.magnetorquers: {sc_spec.magnetorquers.n_coils}"
+                              f" coils; the task kernels take 1 to {MAX_COILS}")
         if numbers["initial_rate_min_deg_s"] > numbers["initial_rate_max_deg_s"]:
             raise t.error("initial_rate_min_deg_s", "must be <= initial_rate_max_deg_s")
     models = _models(t.sub("environment"))

@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._stack import stack_empty
 from ..rotations import quat_error_k, quat_to_prv_k
 from ._linalg import chol_k, chol_quad_k, inv3_k, quad3_k, symmetrize_k
 
@@ -128,7 +129,7 @@ def linear_update_k(q, beta, p, y, h_att, r, gate, work):
 @njit(cache=True)
 def estimation_error_k(q_true, beta_true, q_hat, beta_hat, out):
     """Error state (6,) = [prv(quat_error(q_true, q_hat)), beta_true - beta_hat] [rad, rad/s]."""
-    dq = np.empty(4)
+    dq = stack_empty(4)
     quat_error_k(q_true, q_hat, dq)
     quat_to_prv_k(dq, out[0:3])
     for i in range(3):
@@ -164,7 +165,7 @@ def estimation_error_b(q_true, beta_true, q_hat, beta_hat, out):
 def nees_b(q_true, beta_true, q_hat, beta_hat, p, out, out_att):
     """(N,) NEES of the full 6-state and (N,) of the attitude block (3 dof)."""
     work = np.empty((WORK_ROWS, 6))
-    e = np.empty(6)
+    e = stack_empty(6)
     for n in range(q_true.shape[0]):
         estimation_error_k(q_true[n], beta_true[n], q_hat[n], beta_hat[n], e)
         out[n] = nees_k(e, p[n], work)

@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._stack import stack_empty
 from ..rng import normal_k
 
 CLK_NEXT = 0
@@ -172,8 +173,8 @@ def perturb_direction_k(u, sigma_rad, rng_state, out):
     :func:`tangent_basis_k`, so each tangent-plane angle component has std ``sigma_rad`` and
     the total angle |d| is Rayleigh distributed. Draws exactly two normals.
     """
-    e1 = np.empty(3)
-    e2 = np.empty(3)
+    e1 = stack_empty(3)
+    e2 = stack_empty(3)
     tangent_basis_k(u, e1, e2)
     d1 = sigma_rad * normal_k(rng_state)
     d2 = sigma_rad * normal_k(rng_state)

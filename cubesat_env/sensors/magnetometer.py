@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._stack import stack_empty
 from ..rng import normal_k
 from ._common import (
     SensorState,
@@ -129,9 +130,9 @@ def magnetometer_sample_k(mag_b_t, dipole_b_am2, enabled, period_s, noise_std_t,
     """
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
-    b_mtq = np.empty(3)
+    b_mtq = stack_empty(3)
     mat3_vec_k(coupling_t_per_am2, dipole_b_am2, b_mtq)
-    total = np.empty(3)
+    total = stack_empty(3)
     for j in range(3):
         total[j] = mag_b_t[j] + b_mtq[j]
     scale_misalign_k(scale_factor, misalignment_rad, total, out)

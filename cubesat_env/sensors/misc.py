@@ -32,6 +32,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._stack import stack_empty
 from ..constants import R_EARTH_EQ_M
 from ..rng import normal_k
 from ..rotations import quat_rotate_k
@@ -127,13 +128,13 @@ def direction_sensor_state(n: int, first_sample_t_s: ArrayLike = 0.0) -> SensorS
 def _direction_sample_k(dir_i, visible, q_bi, enabled, period_s, dcm_sb, fov_half_angle_rad,
                         noise_std_rad, clock, held, rng_state, t_s, out):
     """Shared body of the horizon and Moon sensors: dir_i (3,) any-length true direction."""
-    u = np.empty(3)
+    u = stack_empty(3)
     quat_rotate_k(q_bi, dir_i, u)
     un = norm3_k(u)
     for j in range(3):
         u[j] /= un
     perturb_direction_k(u, noise_std_rad, rng_state, out)
-    bore_b = np.empty(3)
+    bore_b = stack_empty(3)
     for j in range(3):
         bore_b[j] = dcm_sb[2, j]  # dcm_sb^T e_z
     ok = enabled and visible and angle_between_k(bore_b, u) <= fov_half_angle_rad
@@ -149,7 +150,7 @@ def horizon_sample_k(q_bi, r_i, enabled, period_s, dcm_sb, fov_half_angle_rad, n
     """
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
-    d = np.empty(3)
+    d = stack_empty(3)
     for j in range(3):
         d[j] = -r_i[j]
     return _direction_sample_k(d, True, q_bi, enabled, period_s, dcm_sb, fov_half_angle_rad,
@@ -165,8 +166,8 @@ def moon_sensor_sample_k(q_bi, r_i, moon_i, enabled, period_s, dcm_sb, fov_half_
     """
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
-    d = np.empty(3)
-    nadir = np.empty(3)
+    d = stack_empty(3)
+    nadir = stack_empty(3)
     for j in range(3):
         d[j] = moon_i[j] - r_i[j]
         nadir[j] = -r_i[j]

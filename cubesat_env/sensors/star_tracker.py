@@ -45,6 +45,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._stack import stack_empty
 from ..constants import R_EARTH_EQ_M
 from ..rng import normal_k
 from ..rotations import prv_to_quat_k, quat_conj_k, quat_mul_k, quat_rotate_k
@@ -165,14 +166,14 @@ def star_tracker_blinded_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, dcm_sb, fov_hal
     high (module docstring); positions [m] in ECI, geocentric Sun and Moon."""
     if norm3_k(omega_bi_b) > max_rate_rad_s:
         return True
-    bore_b = np.empty(3)
+    bore_b = stack_empty(3)
     for j in range(3):
         bore_b[j] = dcm_sb[2, j]  # dcm_sb^T e_z
-    qc = np.empty(4)
+    qc = stack_empty(4)
     quat_conj_k(q_bi, qc)
-    bore_i = np.empty(3)
+    bore_i = stack_empty(3)
     quat_rotate_k(qc, bore_b, bore_i)  # dcm_bi^T bore_b
-    d = np.empty(3)
+    d = stack_empty(3)
     for j in range(3):
         d[j] = sun_i[j] - r_i[j]
     if angle_between_k(bore_i, d) < max(sun_exclusion_rad, fov_half_angle_rad):
@@ -199,7 +200,7 @@ def star_tracker_sample_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, enabled, period_
     """
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
-    th_s = np.empty(3)
+    th_s = stack_empty(3)
     th_s[0] = misalignment_rad[0] + sigma_cross_rad * normal_k(rng_state)
     th_s[1] = misalignment_rad[1] + sigma_cross_rad * normal_k(rng_state)
     th_s[2] = misalignment_rad[2] + sigma_roll_rad * normal_k(rng_state)
@@ -207,9 +208,9 @@ def star_tracker_sample_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, enabled, period_
         q_bi, omega_bi_b, r_i, sun_i, moon_i, dcm_sb, fov_half_angle_rad, sun_exclusion_rad,
         moon_exclusion_rad, earth_exclusion_rad, max_rate_rad_s)
     if ok:
-        th_b = np.empty(3)
+        th_b = stack_empty(3)
         mat3t_vec_k(dcm_sb, th_s, th_b)
-        dq = np.empty(4)
+        dq = stack_empty(4)
         prv_to_quat_k(th_b, dq)
         quat_mul_k(q_bi, dq, out)
         qn = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)

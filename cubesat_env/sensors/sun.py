@@ -46,6 +46,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._stack import stack_empty, stack_zeros
 from ..rng import normal_k
 from ._common import (
     SensorState,
@@ -236,8 +237,8 @@ def coarse_sun_vector_k(readings, normals_b, threshold, min_eigenvalue, out):
     Uses the sensors with reading > threshold; invalid (out zeros) unless their normals span
     3-D (smallest eigenvalue of sum n n^T > min_eigenvalue) and the solution is non-zero.
     """
-    a = np.zeros((3, 3))
-    b = np.zeros(3)
+    a = stack_zeros((3, 3))
+    b = stack_zeros(3)
     for k in range(readings.shape[0]):
         if readings[k] > threshold:
             for r in range(3):
@@ -366,7 +367,7 @@ def fine_sun_sample_k(sun_b, nu, enabled, period_s, dcm_sb, fov_half_angle_rad, 
     """Fine sun sensor at t_s: out (5,) = [alpha, beta [rad], u_b (3,)]; returns valid."""
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
-    s_s = np.empty(3)
+    s_s = stack_empty(3)
     mat3_vec_k(dcm_sb, sun_b, s_s)
     n0 = noise_std_rad[0] * normal_k(rng_state)
     n1 = noise_std_rad[1] * normal_k(rng_state)
@@ -382,14 +383,14 @@ def fine_sun_sample_k(sun_b, nu, enabled, period_s, dcm_sb, fov_half_angle_rad, 
         ca, cb = math.cos(alpha), math.cos(beta)
         ok = ca > 0.0 and cb > 0.0
         if ok:
-            v = np.empty(3)
+            v = stack_empty(3)
             v[0] = math.sin(alpha) / ca
             v[1] = math.sin(beta) / cb
             v[2] = 1.0
             vn = norm3_k(v)
             for j in range(3):
                 v[j] /= vn
-            u = np.empty(3)
+            u = stack_empty(3)
             mat3t_vec_k(dcm_sb, v, u)
             out[2] = u[0]
             out[3] = u[1]
