@@ -150,7 +150,7 @@ def attitude_deriv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, d
                                               + axes[i, 2] * wd2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _step_one(x, inertia, inertia_rate, axes, js, torque, wheel_torque, dt, method, work, out):
     """Advance one spacecraft's packed state x by dt into out; work is (5, len(x)) scratch."""
     n = x.shape[0]

@@ -92,7 +92,7 @@ def _cross_accurate_k(a, b, out):
     out[0], out[1], out[2] = x, y, z
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def magnetorquer_k(cmd, mode, axes_b, dipole_per_amp_am2_a, resistance_ohm, max_current_a,
                    max_dipole_am2, tau_s, dt_s, mag_b_t, m_coil_am2, dipole_b, torque_b,
                    current_a):

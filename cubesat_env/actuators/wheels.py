@@ -147,7 +147,7 @@ def wheel_friction_torque_k(wheel_rate, coulomb_nm, viscous_nms, omega_eps_rad_s
     return -(coulomb_nm * sgn + viscous_nms * wheel_rate)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reaction_wheel_k(u_cmd_nm, wheel_rate, max_torque_nm, max_speed_rad_s, knee_speed_rad_s,
                      coulomb_nm, viscous_nms, omega_eps_rad_s, efficiency, winding_loss_w_nm2,
                      idle_power_w, accel_gain_rad_s2_nm, guard_band_rad_s2, dt_s, u_net_nm,
