@@ -87,12 +87,34 @@ def total_inertia(inertia_bus_b, wheel_axis_b, wheel_mass_kg, wheel_radius_m, wh
 
 
 @njit(cache=True, inline="always")
-def attitude_deriv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, dx):
-    """Time derivative of one spacecraft's state x = [q(4), omega(3), wheel_rate(W)].
+def _effective_inertia_inverse_k(inertia, axes, js):
+    """Cofactors and 1/det of the effective inertia M = J - sum Js a a^T (symmetric):
+    (c00, c01, c02, c11, c12, c22, inv_det), M^-1 = inv_det [c]. Constant over a step (the
+    inertia rate enters the right-hand side only), so the RK4 stages share it."""
+    j = inertia
+    m00, m01, m02 = j[0, 0], j[0, 1], j[0, 2]
+    m11, m12, m22 = j[1, 1], j[1, 2], j[2, 2]
+    for i in range(js.shape[0]):
+        a0, a1, a2 = axes[i, 0], axes[i, 1], axes[i, 2]
+        m00 -= js[i] * a0 * a0
+        m01 -= js[i] * a0 * a1
+        m02 -= js[i] * a0 * a2
+        m11 -= js[i] * a1 * a1
+        m12 -= js[i] * a1 * a2
+        m22 -= js[i] * a2 * a2
+    c00 = m11 * m22 - m12 * m12
+    c01 = m12 * m02 - m01 * m22
+    c02 = m01 * m12 - m11 * m02
+    c11 = m00 * m22 - m02 * m02
+    c12 = m01 * m02 - m00 * m12
+    c22 = m00 * m11 - m01 * m01
+    inv_det = 1.0 / (m00 * c00 + m01 * c01 + m02 * c02)
+    return c00, c01, c02, c11, c12, c22, inv_det
 
-    Writes dx (same shape as x). The q part is 0.5 q (x) [0, omega]. Scalar arithmetic only
-    (no temporaries), as this is the innermost loop of every step.
-    """
+
+@njit(cache=True, inline="always")
+def _attitude_deriv_minv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, minv, dx):
+    """:func:`attitude_deriv_k` given minv = :func:`_effective_inertia_inverse_k`."""
     nw = js.shape[0]
     q0, q1, q2, q3 = x[0], x[1], x[2], x[3]
     w0, w1, w2 = x[4], x[5], x[6]
@@ -105,9 +127,6 @@ def attitude_deriv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, d
     r0 = torque[0] - (jd[0, 0] * w0 + jd[0, 1] * w1 + jd[0, 2] * w2)
     r1 = torque[1] - (jd[1, 0] * w0 + jd[1, 1] * w1 + jd[1, 2] * w2)
     r2 = torque[2] - (jd[2, 0] * w0 + jd[2, 1] * w1 + jd[2, 2] * w2)
-    # effective inertia M = J - sum Js a a^T (symmetric)
-    m00, m01, m02 = j[0, 0], j[0, 1], j[0, 2]
-    m11, m12, m22 = j[1, 1], j[1, 2], j[2, 2]
     for i in range(nw):
         a0, a1, a2 = axes[i, 0], axes[i, 1], axes[i, 2]
         hw = js[i] * x[7 + i]
@@ -118,23 +137,11 @@ def attitude_deriv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, d
         r0 -= u * a0
         r1 -= u * a1
         r2 -= u * a2
-        m00 -= js[i] * a0 * a0
-        m01 -= js[i] * a0 * a1
-        m02 -= js[i] * a0 * a2
-        m11 -= js[i] * a1 * a1
-        m12 -= js[i] * a1 * a2
-        m22 -= js[i] * a2 * a2
     r0 -= w1 * h2 - w2 * h1
     r1 -= w2 * h0 - w0 * h2
     r2 -= w0 * h1 - w1 * h0
     # omega_dot = M^-1 rhs by cofactors of the symmetric M
-    c00 = m11 * m22 - m12 * m12
-    c01 = m12 * m02 - m01 * m22
-    c02 = m01 * m12 - m11 * m02
-    c11 = m00 * m22 - m02 * m02
-    c12 = m01 * m02 - m00 * m12
-    c22 = m00 * m11 - m01 * m01
-    inv_det = 1.0 / (m00 * c00 + m01 * c01 + m02 * c02)
+    c00, c01, c02, c11, c12, c22, inv_det = minv
     wd0 = (c00 * r0 + c01 * r1 + c02 * r2) * inv_det
     wd1 = (c01 * r0 + c11 * r1 + c12 * r2) * inv_det
     wd2 = (c02 * r0 + c12 * r1 + c22 * r2) * inv_det
@@ -151,24 +158,39 @@ def attitude_deriv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, d
 
 
 @njit(cache=True, inline="always")
+def attitude_deriv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, dx):
+    """Time derivative of one spacecraft's state x = [q(4), omega(3), wheel_rate(W)].
+
+    Writes dx (same shape as x). The q part is 0.5 q (x) [0, omega]. Scalar arithmetic only
+    (no temporaries), as this is the innermost loop of every step.
+    """
+    minv = _effective_inertia_inverse_k(inertia, axes, js)
+    _attitude_deriv_minv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, minv, dx)
+
+
+@njit(cache=True, inline="always")
 def _step_one(x, inertia, inertia_rate, axes, js, torque, wheel_torque, dt, method, work, out):
     """Advance one spacecraft's packed state x by dt into out; work is (5, len(x)) scratch."""
     n = x.shape[0]
     k1, k2, k3, k4, xt = work[0], work[1], work[2], work[3], work[4]
-    attitude_deriv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, k1)
+    minv = _effective_inertia_inverse_k(inertia, axes, js)  # shared by the stages
+    _attitude_deriv_minv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, minv, k1)
     if method == EULER:
         for j in range(n):
             out[j] = x[j] + dt * k1[j]
     else:
         for j in range(n):
             xt[j] = x[j] + 0.5 * dt * k1[j]
-        attitude_deriv_k(xt, inertia, inertia_rate, axes, js, torque, wheel_torque, k2)
+        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, torque, wheel_torque, minv,
+                               k2)
         for j in range(n):
             xt[j] = x[j] + 0.5 * dt * k2[j]
-        attitude_deriv_k(xt, inertia, inertia_rate, axes, js, torque, wheel_torque, k3)
+        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, torque, wheel_torque, minv,
+                               k3)
         for j in range(n):
             xt[j] = x[j] + dt * k3[j]
-        attitude_deriv_k(xt, inertia, inertia_rate, axes, js, torque, wheel_torque, k4)
+        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, torque, wheel_torque, minv,
+                               k4)
         for j in range(n):
             out[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         if method == RK4_EXACT_QUAT:
