@@ -23,13 +23,16 @@ import argparse
 import time
 
 import numpy as np
-from numba import njit
+from numba import literally, njit, types
 
 from cubesat_env import simulator as S
+from cubesat_env._packed import pack, unpack
+from cubesat_env._stack import stack_empty, stack_zeros
 from cubesat_env.actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from cubesat_env.actuators.wheels import reaction_wheel_k
 from cubesat_env.envs import kernels as K
 from cubesat_env.envs.core import BatchCore
+from cubesat_env.envs.kernels import MAX_ATT_STATE, MAX_COILS, MAX_WHEELS
 from cubesat_env.envs.spec import resolve
 from cubesat_env.estimation.mekf import (
     mekf_propagate_k,
@@ -37,19 +40,27 @@ from cubesat_env.estimation.mekf import (
     mekf_update_vector_k,
 )
 
+# Each part runs in its own compiled loop over the lanes under the step's own conditions: the
+# arrays packed into one table and rebuilt without an owner (cubesat_env._packed), scratch on the
+# stack, no numba runtime (so no reference counts), the per-lane helpers inlined.
 
-@njit(cache=True)
-def _attitude(state, params, wheel_u, dt, reps):
+
+@njit(cache=True, _nrt=False)
+def _attitude(table, layout, dt, reps):
+    state, params, wheel_u = unpack(table, literally(layout))
     nw = state.wheel_rate.shape[1]
-    x, y, work, tau = np.empty(7 + nw), np.empty(7 + nw), np.empty((5, 7 + nw)), np.zeros(3)
+    x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
+    work, tau = stack_empty((5, MAX_ATT_STATE)), stack_zeros(3)
     for _ in range(reps):
         for n in range(state.q_bi.shape[0]):
             S._attitude_lane(n, state, params, tau, wheel_u[n], dt, 0, x, y, work)
 
 
-@njit(cache=True)
-def _magnetorquers(out, mtq, m_coil, dipole_b, torque_b, current_a, dt, reps):
-    cmd = np.full(m_coil.shape[1], 0.5)
+@njit(cache=True, _nrt=False)
+def _magnetorquers(table, layout, dt, reps):
+    out, mtq, m_coil, dipole_b, torque_b, current_a = unpack(table, literally(layout))
+    cmd = stack_empty(MAX_COILS)[:m_coil.shape[1]]
+    cmd[:] = 0.5
     for _ in range(reps):
         for n in range(out.mag_b.shape[0]):
             magnetorquer_k(cmd, MTQ_CMD_NORMALIZED, mtq.axes_b[n], mtq.dipole_per_amp_am2_a[n],
@@ -58,9 +69,11 @@ def _magnetorquers(out, mtq, m_coil, dipole_b, torque_b, current_a, dt, reps):
                            current_a[n])
 
 
-@njit(cache=True)
-def _wheels(state, rw, u_net, u_mot, tsat, ssat, dt, reps):
-    u = np.full(state.wheel_rate.shape[1], 1e-4)
+@njit(cache=True, _nrt=False)
+def _wheels(table, layout, dt, reps):
+    state, rw, u_net, u_mot, tsat, ssat = unpack(table, literally(layout))
+    u = stack_empty(MAX_WHEELS)[:state.wheel_rate.shape[1]]
+    u[:] = 1e-4
     for _ in range(reps):
         for n in range(state.q_bi.shape[0]):
             reaction_wheel_k(u, state.wheel_rate[n], rw.max_torque_nm[n], rw.max_speed_rad_s[n],
@@ -70,26 +83,30 @@ def _wheels(state, rw, u_net, u_mot, tsat, ssat, dt, reps):
                              rw.guard_band_rad_s2[n], dt, u_net[n], u_mot[n], tsat[n], ssat[n])
 
 
-@njit(cache=True)
-def _orbit(state, params, models, out, period, reps):
-    r_new, v_new, m_new, z3 = np.empty((1, 3)), np.empty((1, 3)), np.empty(1), np.zeros(3)
+@njit(cache=True, _nrt=False)
+def _orbit(table, layout, period, reps):
+    state, params, models, out = unpack(table, literally(layout))
+    r_new, v_new, m_new = stack_empty((1, 3)), stack_empty((1, 3)), stack_empty(1)
+    z3 = stack_zeros(3)
     for _ in range(reps):
         for n in range(state.q_bi.shape[0]):
             S.orbit_lane(n, state, params, models, out, z3, 0.0, period, r_new, v_new, m_new)
 
 
-@njit(cache=True)
-def _environment(state, params, models, out, reps):
-    work = np.empty((10, 3))
+@njit(cache=True, _nrt=False)
+def _environment(table, layout, reps):
+    state, params, models, out = unpack(table, literally(layout))
+    work = stack_empty((10, 3))
     for _ in range(reps):
         for n in range(state.q_bi.shape[0]):
             S._environment_one(n, state, params, models, out, work)
 
 
-@njit(cache=True)
-def _detumble_sensors(state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out, mtm_out, period,
-                      reps):
-    z3 = np.zeros(3)
+@njit(cache=True, _nrt=False)
+def _detumble_sensors(table, layout, period, reps):
+    state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out, mtm_out = unpack(
+        table, literally(layout))
+    z3 = stack_zeros(3)
     for r in range(reps):
         for n in range(state.q_bi.shape[0]):
             t = state.t_s[n] + (r + 1) * period
@@ -97,20 +114,23 @@ def _detumble_sensors(state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out, m
             K._magnetometer_lane(n, out.mag_b[n], z3, mtm_p, mtm_s, rng, t, mtm_out)
 
 
-@njit(cache=True)
-def _pointing_sensors(state, out, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, st_out, st_valid,
-                      vec, period, reps):
+@njit(cache=True, _nrt=False)
+def _pointing_sensors(table, layout, period, reps):
+    state, out, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, st_out, st_valid, vec = unpack(
+        table, literally(layout))
+    z3 = stack_zeros(3)
     for r in range(reps):
         for n in range(state.q_bi.shape[0]):
             t = state.t_s[n] + (r + 1) * period
             K._gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
             K._star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
-            K._vector_sensors_lane(n, state, out, vec, rng, t, np.zeros(3))
+            K._vector_sensors_lane(n, state, out, vec, rng, t, z3)
 
 
-@njit(cache=True)
-def _mekf(state, out, q_hat, beta_hat, p_hat, gyro_out, gyro_p, est_work, mtm_out, mtm_std,
-          st_out, st_cov, n_heads, period, reps):
+@njit(cache=True, _nrt=False)
+def _mekf(table, layout, n_heads, period, reps):
+    (state, out, q_hat, beta_hat, p_hat, gyro_out, gyro_p, est_work, mtm_out, mtm_std, st_out,
+     st_cov) = unpack(table, literally(layout))
     for _ in range(reps):
         for n in range(state.q_bi.shape[0]):
             w = est_work[n]
@@ -125,11 +145,20 @@ def _mekf(state, out, q_hat, beta_hat, p_hat, gyro_out, gyro_p, est_work, mtm_ou
                                  mtm_std[n], np.inf, w)
 
 
-def _per_lane_us(f, args, n: int, reps: int) -> float:
-    f(*args, 1)
-    t0 = time.perf_counter()
-    f(*args, reps)
-    return (time.perf_counter() - t0) / reps / n * 1e6
+def _per_lane_us(f, arrays: tuple, scalars: tuple, n: int, reps: int) -> float:
+    """Best of 5 timings of f(table, layout, *scalars, reps) [us per lane]."""
+    table, layout = pack(arrays)
+    sig = (f.typeof_pyval(table), types.literal(layout),
+           *(f.typeof_pyval(x) for x in scalars), types.int64)
+    f.compile(sig)
+    entry = f.overloads[sig].entry_point
+    entry(table, layout, *scalars, 1)
+    best = np.inf
+    for _ in range(5):
+        t0 = time.perf_counter()
+        entry(table, layout, *scalars, reps)
+        best = min(best, time.perf_counter() - t0)
+    return best / reps / n * 1e6
 
 
 def parts(task: str, n: int, reps: int) -> list[tuple[str, float]]:
@@ -139,42 +168,44 @@ def parts(task: str, n: int, reps: int) -> list[tuple[str, float]]:
     c.step(a)
     spec = c.spec
     dt, period, n_sub = spec.physics_dt_s, spec.control_period_s, spec.n_substeps
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        c.step(a)
-    whole = (time.perf_counter() - t0) / reps / n * 1e6
+    whole = np.inf
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            c.step(a)
+        whole = min(whole, (time.perf_counter() - t0) / reps / n * 1e6)
     wheel_u = np.zeros((n, c.n_wheels))
     rows = [("attitude RK4 substeps", n_sub * _per_lane_us(
-        _attitude, (c.state, c.params, wheel_u, dt), n, reps))]
+        _attitude, (c.state, c.params, wheel_u), (dt,), n, reps))]
     if c.is_pointing:
         rows.append(("reaction wheels (per substep)", n_sub * _per_lane_us(
-            _wheels, (c.state, c.rw, c.wheel_u_net, c.wheel_u_motor, c.tsat, c.ssat, dt), n,
+            _wheels, (c.state, c.rw, c.wheel_u_net, c.wheel_u_motor, c.tsat, c.ssat), (dt,), n,
             reps)))
     else:
         rows.append(("magnetorquers (per substep)", n_sub * _per_lane_us(
-            _magnetorquers, (c.out, c.mtq, c.m_coil, c.dipole_b, c.torque_b, c.current_a, dt),
-            n, reps)))
-    rows.append(("orbit RK4 step", _per_lane_us(_orbit, (c.state, c.params, c.models, c.out,
-                                                         period), n, reps)))
+            _magnetorquers, (c.out, c.mtq, c.m_coil, c.dipole_b, c.torque_b, c.current_a),
+            (dt,), n, reps)))
+    rows.append(("orbit RK4 step", _per_lane_us(_orbit, (c.state, c.params, c.models, c.out),
+                                                (period,), n, reps)))
     rows.append(("environment", _per_lane_us(_environment, (c.state, c.params, c.models, c.out),
-                                             n, reps)))
+                                             (), n, reps)))
     if c.is_pointing:
         rows.append(("sensors", _per_lane_us(_pointing_sensors, (
             c.state, c.out, c.gyro_p, c.gyro_s, c.st_p, c.st_s, c.rng, c.gyro_out, c.st_out,
-            c.st_valid, c.vec, period), n, reps)))
+            c.st_valid, c.vec), (period,), n, reps)))
         mtm_out, mtm_std, n_heads = c.vec.mtm_out, c.vec.mtm_noise_std_t, c.n_heads
         st_out, st_cov = c.st_out, c.st_cov
     else:
         rows.append(("sensors", _per_lane_us(_detumble_sensors, (
             c.state, c.out, c.gyro_p, c.gyro_s, c.mtm_p, c.mtm_s, c.rng, c.gyro_out,
-            c.mtm_out, period), n, reps)))
+            c.mtm_out), (period,), n, reps)))
         mtm_out, mtm_std, n_heads = c.mtm_out, c.mtm_p.noise_std_t, 0
         st_out, st_cov = np.zeros((n, 4)), np.zeros((n, 3, 3))
     if spec.observation_source == "estimate":
         q_hat, beta_hat, p_hat = c.q_hat.copy(), c.beta_hat.copy(), c.p_hat.copy()
         rows.append(("MEKF", _per_lane_us(_mekf, (
             c.state, c.out, q_hat, beta_hat, p_hat, c.gyro_out, c.gyro_p, c.est_work, mtm_out,
-            mtm_std, st_out, st_cov, n_heads, period), n, reps)))
+            mtm_std, st_out, st_cov), (n_heads, period), n, reps)))
     rows.append(("rest (task logic, obs, reward, info rows, calls)",
                  whole - sum(t for _, t in rows)))
     rows.append(("whole compiled step", whole))

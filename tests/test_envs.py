@@ -196,6 +196,11 @@ def test_config_errors_name_file_key_and_range():
         DetumbleEnv(spacecraft="2U")
     with pytest.raises(ConfigError, match="observation_source"):
         DetumbleEnv(observation_source="oracle")
+    # the kernels' stack scratch holds at most 8 wheels and 8 coils
+    nine = [[np.cos(k) / np.sqrt(2), np.sin(k) / np.sqrt(2), np.sqrt(0.5)] for k in range(9)]
+    with pytest.raises(ConfigError, match=r"3U\.yaml: spacecraft\.reaction_wheels\.axes_b: 9 "
+                                          "wheels; the task kernels take 1 to 8"):
+        PointingEnv(overrides={"spacecraft": {"reaction_wheels": {"axes_b": nine}}})
 
 
 def test_rate_feedback_detumbles_through_the_env():

@@ -124,7 +124,7 @@ CHUNK_LANES = 32
 #: checked when a task is resolved)
 MAX_WHEELS = 8
 MAX_COILS = 8
-_MAX_X = 7 + MAX_WHEELS  # attitude state [q, omega, wheel rates]
+MAX_ATT_STATE = 7 + MAX_WHEELS  # attitude state [q, omega, wheel rates]
 
 
 @njit(cache=True, inline="always")
@@ -333,8 +333,8 @@ def _detumble_lanes(lo, hi, action, table, layout):
     r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
     m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
     cmd = stack_empty(MAX_COILS)[:k]
-    x, y = stack_empty(_MAX_X)[:7 + nw], stack_empty(_MAX_X)[:7 + nw]
-    work = stack_empty((5, _MAX_X))  # rows used up to 7 + nw
+    x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
+    work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
     wheel_u = stack_zeros(MAX_WHEELS)[:nw]
     tau = stack_empty(3)
     mag_b = stack_empty(3)
@@ -710,8 +710,8 @@ def _pointing_lanes(lo, hi, action, table, layout):
     r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
     m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
     u_cmd = stack_empty(MAX_WHEELS)[:nw]
-    x, y = stack_empty(_MAX_X)[:7 + nw], stack_empty(_MAX_X)[:7 + nw]
-    work = stack_empty((5, _MAX_X))  # rows used up to 7 + nw
+    x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
+    work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
     q_tmp = stack_empty(4)
     s_i = stack_empty(3)
     sig = stack_empty(3)

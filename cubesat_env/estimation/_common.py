@@ -63,15 +63,16 @@ def linear_update_k(q, beta, p, y, h_att, r, gate, work):
     Joseph form ``P+ = (I - K H) P (I - K H)^T + K R K^T``, evaluated as
     ``T = P - K (P H^T)^T``, ``P+ = T + (K R - T H^T) K^T`` (Bucy & Joseph 1968; Markley &
     Crassidis 2014 eq 6.27b), then symmetrised. The correction ``dx = K y`` is left in
-    ``work[24]`` (not folded in: the caller resets with its own attitude parametrisation).
+    ``work[24]``, the only row of work used (not folded in: the caller resets with its own
+    attitude parametrisation).
     Returns the normalised innovation squared ``y^T S^-1 y``; the update is skipped (P
     unchanged, dx = 0) when it exceeds ``gate`` or S is singular (NaN returned).
     """
-    pht = work[6:12, 0:3]
-    k = work[6:12, 3:6]
-    s = work[12:15, 0:3]
-    si = work[12:15, 3:6]
-    t = work[0:6, :]
+    pht = stack_empty((6, 3))  # temporaries on the stack: constant shapes, no aliasing
+    k = stack_empty((6, 3))
+    s = stack_empty((3, 3))
+    si = stack_empty((3, 3))
+    t = stack_empty((6, 6))
     dx = work[24]
     for i in range(6):
         dx[i] = 0.0

@@ -60,6 +60,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._stack import stack_empty
 from ..rotations import quat_error_k, quat_propagate_exact_k, quat_rotate_k, quat_to_prv_k
 from ._common import (
     WORK_ROWS,
@@ -180,10 +181,10 @@ def mekf_propagate_k(q, beta, p, omega_meas, dt, sigma_v, sigma_u, work):
     nrm = math.sqrt(qn[0] ** 2 + qn[1] ** 2 + qn[2] ** 2 + qn[3] ** 2)
     for i in range(4):
         q[i] = qn[i] / nrm
-    a = work[18:21, 0:3]
-    b = work[18:21, 3:6]
-    m1 = work[21:24, 0:3]
-    m2 = work[21:24, 3:6]
+    a = stack_empty((3, 3))
+    b = stack_empty((3, 3))
+    m1 = stack_empty((3, 3))
+    m2 = stack_empty((3, 3))
     _phi_blocks_k(w, dt, a, b)
     # M1 = A Paa + B Pba, M2 = A Pab + B Pbb
     for i in range(3):
@@ -230,8 +231,8 @@ def mekf_update_vector_k(q, beta, p, b, r, sigma, gate, work):
     quat_rotate_k(q, r, h)
     for i in range(3):
         y[i] = b[i] - h[i]
-    hm = work[15:18, 0:3]
-    rm = work[15:18, 3:6]
+    hm = stack_empty((3, 3))
+    rm = stack_empty((3, 3))
     # H_att = [h x]
     hm[0, 0] = 0.0
     hm[0, 1] = -h[2]
@@ -260,7 +261,7 @@ def mekf_update_star_tracker_k(q, beta, p, q_meas, r_cov, gate, work):
     quat_error_k(q_meas, q, dq)
     y = work[25, 0:3]
     quat_to_prv_k(dq, y)
-    hm = work[15:18, 0:3]
+    hm = stack_empty((3, 3))
     for i in range(3):
         for j in range(3):
             hm[i, j] = 1.0 if i == j else 0.0
