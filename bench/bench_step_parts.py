@@ -95,11 +95,11 @@ def _orbit(table, layout, period, reps):
 
 @njit(cache=True, _nrt=False)
 def _environment(table, layout, reps):
-    state, params, models, out = unpack(table, literally(layout))
-    work = stack_empty((10, 3))
+    state, params, models, out, ok = unpack(table, literally(layout))
+    n = state.q_bi.shape[0]
     for _ in range(reps):
-        for n in range(state.q_bi.shape[0]):
-            S._environment_one(n, state, params, models, out, work)
+        for lo in range(0, n, K.CHUNK_LANES):
+            K.environment_stage(lo, min(n, lo + K.CHUNK_LANES), state, params, models, out, ok)
 
 
 @njit(cache=True, _nrt=False)
@@ -187,8 +187,9 @@ def parts(task: str, n: int, reps: int) -> list[tuple[str, float]]:
             (dt,), n, reps)))
     rows.append(("orbit RK4 step", _per_lane_us(_orbit, (c.state, c.params, c.models, c.out),
                                                 (period,), n, reps)))
-    rows.append(("environment", _per_lane_us(_environment, (c.state, c.params, c.models, c.out),
-                                             (), n, reps)))
+    rows.append(("environment", _per_lane_us(
+        _environment, (c.state, c.params, c.models, c.out, np.ones(n, dtype=np.bool_)), (), n,
+        reps)))
     if c.is_pointing:
         rows.append(("sensors", _per_lane_us(_pointing_sensors, (
             c.state, c.out, c.gyro_p, c.gyro_s, c.st_p, c.st_s, c.rng, c.gyro_out, c.st_out,

@@ -53,13 +53,13 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from cubesat_env.frames import (
+    _rz_apply_k,
     dcm_ned_e_k,
     ecef_to_eci_k,
-    eci_to_ecef_k,
     geodetic_to_ecef_k,
     spherical_from_cartesian_k,
 )
-from cubesat_env.timescale import decimal_year, decimal_year_k
+from cubesat_env.timescale import decimal_year, decimal_year_k, gmst_rad_k
 
 from ._stack import stack_empty
 
@@ -238,53 +238,101 @@ def _epoch_weight_k(decimal_year, epochs):
     return k, (decimal_year - epochs[k]) / (epochs[k + 1] - epochs[k])
 
 
-@njit(cache=True)
-def _igrf_synth_k(r_m, colat_rad, lon_rad, decimal_year, g, h, epochs, nmax, out):
-    """Spherical-harmonic synthesis: out = (B_r, B_theta, B_phi) [T]; returns V [T m]."""
-    k, w = _epoch_weight_k(decimal_year, epochs)
-    w0 = 1.0 - w
+#: Most lanes of one :func:`igrf_synth_lanes_k` call (its per-lane recursion state lives on the
+#: stack).
+IGRF_LANES = 32
+
+
+@njit(cache=True, inline="always")
+def igrf_synth_lanes_k(count, r_m, colat_rad, lon_rad, decimal_year, g, h, epochs, nmax, out,
+                       v_out):
+    """Spherical-harmonic synthesis of lanes 0..count-1 (count <= IGRF_LANES): out[l] =
+    (B_r, B_theta, B_phi) [T] and v_out[l] = V [T m] at geocentric r_m[l] [m], colat_rad[l],
+    lon_rad[l] [rad] and decimal_year[l] (all (>= count,) arrays).
+
+    Every lane does exactly the arithmetic of a lane computed alone, in the same order (the
+    results do not depend on the other lanes); the loop over the lanes is the innermost one,
+    so that one step of the Legendre recursion and of the sums serves all lanes at once (SIMD,
+    and independent dependency chains) instead of one serial chain per lane. Inlined: called
+    with a constant count of 1 (:func:`_igrf_synth_k`) it compiles to the scalar recursion.
+    """
     nmax = min(nmax, g.shape[1] - 1)
-    ct = math.cos(colat_rad)
-    st = math.sin(colat_rad)
-    c1 = math.cos(lon_rad)
-    s1 = math.sin(lon_rad)
-    ar = IGRF_R_REF_M / r_m
-    v = 0.0
-    br = 0.0
-    bt = 0.0
-    bp = 0.0
+    kk = stack_empty(IGRF_LANES)  # epoch segment (exact small integers)
+    w1 = stack_empty(IGRF_LANES)
+    w0 = stack_empty(IGRF_LANES)
+    ct = stack_empty(IGRF_LANES)
+    st = stack_empty(IGRF_LANES)
+    c1 = stack_empty(IGRF_LANES)
+    s1 = stack_empty(IGRF_LANES)
+    ar = stack_empty(IGRF_LANES)
+    v = stack_empty(IGRF_LANES)
+    br = stack_empty(IGRF_LANES)
+    bt = stack_empty(IGRF_LANES)
+    bp = stack_empty(IGRF_LANES)
     # sectoral P_m^m, dP_m^m/dtheta, Q_m^m = P_m^m / sin(theta); cos(m phi), sin(m phi);
-    # (a/r)^(m+2)
-    p_mm = 1.0
-    dp_mm = 0.0
-    q_mm = 0.0
-    cm = 1.0
-    sm = 0.0
-    ar_m = ar * ar
+    # (a/r)^(m+2); then the recursion in n: P_{n-1}, P_{n-2} (p1, p2 ...), (a/r)^(n+2)
+    p_mm = stack_empty(IGRF_LANES)
+    dp_mm = stack_empty(IGRF_LANES)
+    q_mm = stack_empty(IGRF_LANES)
+    cm = stack_empty(IGRF_LANES)
+    sm = stack_empty(IGRF_LANES)
+    ar_m = stack_empty(IGRF_LANES)
+    p1 = stack_empty(IGRF_LANES)
+    dp1 = stack_empty(IGRF_LANES)
+    q1 = stack_empty(IGRF_LANES)
+    p2 = stack_empty(IGRF_LANES)
+    dp2 = stack_empty(IGRF_LANES)
+    q2 = stack_empty(IGRF_LANES)
+    arn = stack_empty(IGRF_LANES)
+    for lane in range(count):
+        k, w = _epoch_weight_k(decimal_year[lane], epochs)
+        kk[lane] = k
+        w1[lane] = w
+        w0[lane] = 1.0 - w
+        ct[lane] = math.cos(colat_rad[lane])
+        st[lane] = math.sin(colat_rad[lane])
+        c1[lane] = math.cos(lon_rad[lane])
+        s1[lane] = math.sin(lon_rad[lane])
+        ar[lane] = IGRF_R_REF_M / r_m[lane]
+        v[lane] = 0.0
+        br[lane] = 0.0
+        bt[lane] = 0.0
+        bp[lane] = 0.0
+        p_mm[lane] = 1.0
+        dp_mm[lane] = 0.0
+        q_mm[lane] = 0.0
+        cm[lane] = 1.0
+        sm[lane] = 0.0
+        ar_m[lane] = ar[lane] * ar[lane]
     for m in range(nmax + 1):
-        if m == 1:
-            p_mm = st
-            dp_mm = ct
-            q_mm = 1.0
-        elif m > 1:
+        km = 0.0
+        if m > 1:
             if m <= IGRF_NMAX:
                 km = _REC_KM[m]
             else:
                 km = math.sqrt((2.0 * m - 1.0) / (2.0 * m))
-            dp_mm = km * (ct * p_mm + st * dp_mm)
-            p_mm = km * st * p_mm
-            q_mm = km * st * q_mm
-        if m > 0:
-            cm, sm = cm * c1 - sm * s1, sm * c1 + cm * s1
-            ar_m *= ar
-        # degree n = m, then the recursion in n (P_{n-2} term vanishes at n = m + 1)
-        p1 = p_mm
-        dp1 = dp_mm
-        q1 = q_mm
-        p2 = 0.0
-        dp2 = 0.0
-        q2 = 0.0
-        arn = ar_m
+        for lane in range(count):
+            if m == 1:
+                p_mm[lane] = st[lane]
+                dp_mm[lane] = ct[lane]
+                q_mm[lane] = 1.0
+            elif m > 1:
+                dp_mm[lane] = km * (ct[lane] * p_mm[lane] + st[lane] * dp_mm[lane])
+                p_mm[lane] = km * st[lane] * p_mm[lane]
+                q_mm[lane] = km * st[lane] * q_mm[lane]
+            if m > 0:
+                c_new = cm[lane] * c1[lane] - sm[lane] * s1[lane]
+                sm[lane] = sm[lane] * c1[lane] + cm[lane] * s1[lane]
+                cm[lane] = c_new
+                ar_m[lane] *= ar[lane]
+            # degree n = m, then the recursion in n (P_{n-2} term vanishes at n = m + 1)
+            p1[lane] = p_mm[lane]
+            dp1[lane] = dp_mm[lane]
+            q1[lane] = q_mm[lane]
+            p2[lane] = 0.0
+            dp2[lane] = 0.0
+            q2[lane] = 0.0
+            arn[lane] = ar_m[lane]
         for n in range(m, nmax + 1):
             if n > m:
                 if n <= IGRF_NMAX:
@@ -294,29 +342,51 @@ def _igrf_synth_k(r_m, colat_rad, lon_rad, decimal_year, g, h, epochs, nmax, out
                     rn = 1.0 / math.sqrt(float(n * n - m * m))
                     a1 = (2.0 * n - 1.0) * rn
                     a2 = math.sqrt(float((n - 1) * (n - 1) - m * m)) * rn
-                pn = a1 * ct * p1 - a2 * p2
-                dpn = a1 * (ct * dp1 - st * p1) - a2 * dp2
-                qn = a1 * ct * q1 - a2 * q2
-                p2 = p1
-                dp2 = dp1
-                q2 = q1
-                p1 = pn
-                dp1 = dpn
-                q1 = qn
-                arn *= ar
+                for lane in range(count):
+                    pn = a1 * ct[lane] * p1[lane] - a2 * p2[lane]
+                    dpn = a1 * (ct[lane] * dp1[lane] - st[lane] * p1[lane]) - a2 * dp2[lane]
+                    qn = a1 * ct[lane] * q1[lane] - a2 * q2[lane]
+                    p2[lane] = p1[lane]
+                    dp2[lane] = dp1[lane]
+                    q2[lane] = q1[lane]
+                    p1[lane] = pn
+                    dp1[lane] = dpn
+                    q1[lane] = qn
+                    arn[lane] *= ar[lane]
             if n == 0:
                 continue
-            gnm = w0 * g[k, n, m] + w * g[k + 1, n, m]
-            hnm = w0 * h[k, n, m] + w * h[k + 1, n, m]
-            t1 = arn * (gnm * cm + hnm * sm)
-            v += t1 * p1
-            br += (n + 1.0) * t1 * p1
-            bt -= t1 * dp1
-            bp += m * arn * (gnm * sm - hnm * cm) * q1
-    out[0] = br
-    out[1] = bt
-    out[2] = bp
-    return v * r_m
+            for lane in range(count):
+                k = int(kk[lane])
+                gnm = w0[lane] * g[k, n, m] + w1[lane] * g[k + 1, n, m]
+                hnm = w0[lane] * h[k, n, m] + w1[lane] * h[k + 1, n, m]
+                t1 = arn[lane] * (gnm * cm[lane] + hnm * sm[lane])
+                v[lane] += t1 * p1[lane]
+                br[lane] += (n + 1.0) * t1 * p1[lane]
+                bt[lane] -= t1 * dp1[lane]
+                bp[lane] += m * arn[lane] * (gnm * sm[lane] - hnm * cm[lane]) * q1[lane]
+    for lane in range(count):
+        out[lane, 0] = br[lane]
+        out[lane, 1] = bt[lane]
+        out[lane, 2] = bp[lane]
+        v_out[lane] = v[lane] * r_m[lane]
+
+
+@njit(cache=True)
+def _igrf_synth_k(r_m, colat_rad, lon_rad, decimal_year, g, h, epochs, nmax, out):
+    """Spherical-harmonic synthesis at one point: out = (B_r, B_theta, B_phi) [T]; returns
+    V [T m] (:func:`igrf_synth_lanes_k` with one lane)."""
+    x = stack_empty((4, 1))
+    x[0, 0] = r_m
+    x[1, 0] = colat_rad
+    x[2, 0] = lon_rad
+    x[3, 0] = decimal_year
+    b = stack_empty((1, 3))
+    v = stack_empty(1)
+    igrf_synth_lanes_k(1, x[0], x[1], x[2], x[3], g, h, epochs, nmax, b, v)
+    out[0] = b[0, 0]
+    out[1] = b[0, 1]
+    out[2] = b[0, 2]
+    return v[0]
 
 
 @njit(cache=True)
@@ -395,32 +465,60 @@ def dipole_e_k(r_e, decimal_year, g, h, epochs, out):
     _dipole_field_k(m_e, r_e, out)
 
 
-@njit(cache=True)
-def _mag_field_i_work_k(r_i, jd_utc, model, g, h, epochs, nmax, work, out):
-    """:func:`mag_field_i_k` with caller-provided scratch ``work`` (6, 3)."""
-    dy = decimal_year_k(jd_utc)
-    if model == MAG_DIPOLE:
-        _dipole_moment_e_k(dy, g, h, epochs, work[0])
-        ecef_to_eci_k(work[0], jd_utc, work[1])
-        _dipole_field_k(work[1], r_i, out)
-        return
-    r_e = work[0]
-    b_ned = work[1]
-    b_e = work[2]
-    dcm_ned_e = work[3:6]
-    eci_to_ecef_k(r_i, jd_utc, r_e)
+@njit(cache=True, inline="always")
+def field_geometry_k(r_i, jd_utc, geo, lane):
+    """Where the field of ECI r_i [m] at UTC jd_utc is evaluated, into column lane of geo
+    (6, L): geocentric radius [m], colatitude and longitude [rad] of r_e = R3(GMST) r_i, the
+    decimal year, cos and sin of GMST (rows 0-5; rows 0-3 are the inputs of
+    :func:`igrf_synth_lanes_k`)."""
+    t = gmst_rad_k(jd_utc)
+    c = math.cos(t)
+    s = math.sin(t)
+    r_e = stack_empty(3)
+    _rz_apply_k(c, s, r_i, r_e)  # eci_to_ecef_k
     rho, colat, lon = spherical_from_cartesian_k(r_e)
-    _igrf_synth_k(rho, colat, lon, dy, g, h, epochs, nmax, out)
-    # ENV = (B_phi, -B_theta, B_r) and NED = dcm_ned_env @ ENV (Montalvo eq 53)
-    b_ned[0] = -out[1]
-    b_ned[1] = out[2]
-    b_ned[2] = -out[0]
-    dcm_ned_e_k(_HALF_PI - colat, lon, dcm_ned_e)
+    geo[0, lane] = rho
+    geo[1, lane] = colat
+    geo[2, lane] = lon
+    geo[3, lane] = decimal_year_k(jd_utc)
+    geo[4, lane] = c
+    geo[5, lane] = s
+
+
+@njit(cache=True, inline="always")
+def field_to_eci_k(geo, lane, b_sph, out):
+    """ECI field out (3,) [T] from the synthesis b_sph = (B_r, B_theta, B_phi) at column lane
+    of geo (:func:`field_geometry_k`): ENV = (B_phi, -B_theta, B_r), NED = dcm_ned_env @ ENV
+    (Montalvo eq 53), B_e = dcm_ned_e^T B_ned (eq 54), B_i = R3(GMST)^T B_e."""
+    b_ned = stack_empty(3)
+    b_e = stack_empty(3)
+    dcm_ned_e = stack_empty((3, 3))
+    b_ned[0] = -b_sph[1]
+    b_ned[1] = b_sph[2]
+    b_ned[2] = -b_sph[0]
+    dcm_ned_e_k(_HALF_PI - geo[1, lane], geo[2, lane], dcm_ned_e)
     for j in range(3):  # b_e = dcm_ned_e.T @ b_ned
         b_e[j] = (
             dcm_ned_e[0, j] * b_ned[0] + dcm_ned_e[1, j] * b_ned[1] + dcm_ned_e[2, j] * b_ned[2]
         )
-    ecef_to_eci_k(b_e, jd_utc, out)
+    _rz_apply_k(geo[4, lane], -geo[5, lane], b_e, out)  # ecef_to_eci_k
+
+
+@njit(cache=True)
+def _mag_field_i_work_k(r_i, jd_utc, model, g, h, epochs, nmax, work, out):
+    """:func:`mag_field_i_k` with caller-provided scratch ``work`` (6, 3)."""
+    if model == MAG_DIPOLE:
+        dy = decimal_year_k(jd_utc)
+        _dipole_moment_e_k(dy, g, h, epochs, work[0])
+        ecef_to_eci_k(work[0], jd_utc, work[1])
+        _dipole_field_k(work[1], r_i, out)
+        return
+    geo = stack_empty((6, 1))
+    field_geometry_k(r_i, jd_utc, geo, 0)
+    b_sph = stack_empty((1, 3))
+    v = stack_empty(1)
+    igrf_synth_lanes_k(1, geo[0], geo[1], geo[2], geo[3], g, h, epochs, nmax, b_sph, v)
+    field_to_eci_k(geo, 0, b_sph[0], out)
 
 
 @njit(cache=True)

@@ -203,6 +203,16 @@ def make_env_outputs(n: int) -> EnvOutputs:
 def _environment_one(n, state, params, models, out, work):
     """Evaluate the environment of spacecraft n at its current state into out[n]."""
     jd = state.epoch_jd_utc[n] + state.t_s[n] / DAY_S
+    _mag_field_i_work_k(state.r_i[n], jd, models.magnetic, models.mag_g_t, models.mag_h_t,
+                        models.mag_epochs_yr, models.mag_nmax, work[:6], out.mag_i[n])
+    environment_after_field(n, state, params, models, out, work)
+
+
+@njit(cache=True, inline="always")
+def environment_after_field(n, state, params, models, out, work):
+    """:func:`_environment_one` once out.mag_i[n] holds the field (the task steps synthesise
+    the field of a chunk of lanes at once: :func:`magnetic.igrf_synth_lanes_k`)."""
+    jd = state.epoch_jd_utc[n] + state.t_s[n] / DAY_S
     r_i = state.r_i[n]
     q = state.q_bi[n]
     if abs(jd - state.ephem_jd_utc[n]) * DAY_S > models.sun_update_s:
@@ -211,8 +221,6 @@ def _environment_one(n, state, params, models, out, work):
         state.ephem_jd_utc[n] = jd
     sun_i = state.sun_i[n]
     nu = shadow_fraction_k(r_i, sun_i, models.shadow)
-    _mag_field_i_work_k(r_i, jd, models.magnetic, models.mag_g_t, models.mag_h_t,
-                        models.mag_epochs_yr, models.mag_nmax, work[:6], out.mag_i[n])
     quat_rotate_k(q, out.mag_i[n], out.mag_b[n])
     rho = density_k(r_i, jd, models.atmosphere)
     p = solar_pressure_k(r_i, sun_i, nu)
@@ -374,9 +382,15 @@ def orbit_lane(n, state, params, models, out, force_thrust_b, mdot_kg_s, dt_s, r
 def commit_orbit_env(n, state, params, models, out, dt_s, r_new, v_new, m_new, work):
     """Store lane n's new orbit, advance its clock by dt_s and evaluate the environment at the
     new state (work (10, 3) scratch)."""
+    commit_orbit(n, state, dt_s, r_new, v_new, m_new)
+    _environment_one(n, state, params, models, out, work)
+
+
+@njit(cache=True, inline="always")
+def commit_orbit(n, state, dt_s, r_new, v_new, m_new):
+    """Store lane n's new orbit (r_new, v_new (1, 3), m_new (1,)) and advance its clock."""
     for j in range(3):
         state.r_i[n, j] = r_new[0, j]
         state.v_i[n, j] = v_new[0, j]
     state.mass_kg[n] = m_new[0]
     state.t_s[n] += dt_s
-    _environment_one(n, state, params, models, out, work)

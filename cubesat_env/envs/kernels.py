@@ -34,12 +34,20 @@ from .._packed import unpack
 from .._stack import stack_empty, stack_zeros
 from ..actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from ..actuators.wheels import reaction_wheel_k
+from ..constants import DAY_S
 from ..estimation.mekf import (
     mekf_propagate_k,
     mekf_update_star_tracker_k,
     mekf_update_vector_k,
 )
 from ..frames import dcm_lvlh_i_k
+from ..magnetic import (
+    IGRF_LANES,
+    MAG_IGRF,
+    field_geometry_k,
+    field_to_eci_k,
+    igrf_synth_lanes_k,
+)
 from ..rotations import (
     dcm_to_quat_k,
     quat_angle_k,
@@ -51,7 +59,13 @@ from ..sensors.gyro import gyro_sample_k
 from ..sensors.magnetometer import magnetometer_sample_k
 from ..sensors.star_tracker import star_tracker_sample_k
 from ..sensors.sun import fine_sun_sample_k
-from ..simulator import attitude_lane_step, commit_orbit_env, orbit_lane
+from ..simulator import (
+    _environment_one,
+    attitude_lane_step,
+    commit_orbit,
+    environment_after_field,
+    orbit_lane,
+)
 
 # task-state columns
 T_TIMER = 0  # time spent inside the success region [s]
@@ -120,6 +134,8 @@ MAG_SCALE_T = 5.0e-5  # observation scale of the field (LEO field magnitude)
 KIND_INERTIAL, KIND_NADIR, KIND_SUN = 0, 1, 2
 #: lanes per chunk (each chunk runs stage by stage; its per-lane scratch is on the stack)
 CHUNK_LANES = 32
+if CHUNK_LANES > IGRF_LANES:
+    raise ImportError("CHUNK_LANES must not exceed magnetic.IGRF_LANES")
 #: most reaction wheels and magnetorquer coils a task kernel takes (stack scratch sizes;
 #: checked when a task is resolved)
 MAX_WHEELS = 8
@@ -290,12 +306,36 @@ def _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m
 def _commit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new):
     """Stage 3: commit the orbit of the good lanes, advance their clock, evaluate their
     environment."""
-    env_work = stack_empty((10, 3))
     for n in range(lo, hi):
         i = n - lo
         if ok[n]:
-            commit_orbit_env(n, state, params, models, out, period, r_new[i:i + 1],
-                             v_new[i:i + 1], m_new[i:i + 1], env_work)
+            commit_orbit(n, state, period, r_new[i:i + 1], v_new[i:i + 1], m_new[i:i + 1])
+    environment_stage(lo, hi, state, params, models, out, ok)
+
+
+@njit(cache=True, inline="always")
+def environment_stage(lo, hi, state, params, models, out, ok):
+    """The environment of the good lanes lo..hi-1 (at most CHUNK_LANES) at their current
+    state; the IGRF synthesis runs over the lanes at once
+    (:func:`cubesat_env.magnetic.igrf_synth_lanes_k`: per lane the same arithmetic)."""
+    env_work = stack_empty((10, 3))
+    geo = stack_empty((6, CHUNK_LANES))
+    b_sph = stack_empty((CHUNK_LANES, 3))
+    v_pot = stack_empty(CHUNK_LANES)
+    if models.magnetic != MAG_IGRF or hi - lo == 1:  # one lane: the scalar synthesis
+        for n in range(lo, hi):
+            if ok[n]:
+                _environment_one(n, state, params, models, out, env_work)
+        return
+    for n in range(lo, hi):  # a lane that is not ok keeps its last (finite) state: unused
+        field_geometry_k(state.r_i[n], state.epoch_jd_utc[n] + state.t_s[n] / DAY_S, geo,
+                         n - lo)
+    igrf_synth_lanes_k(hi - lo, geo[0], geo[1], geo[2], geo[3], models.mag_g_t, models.mag_h_t,
+                       models.mag_epochs_yr, models.mag_nmax, b_sph, v_pot)
+    for n in range(lo, hi):
+        if ok[n]:
+            field_to_eci_k(geo, n - lo, b_sph[n - lo], out.mag_i[n])
+            environment_after_field(n, state, params, models, out, env_work)
 
 
 @njit(cache=True, inline="always")
