@@ -299,9 +299,14 @@ def stack_params(params_cls: type, configs: Any, n: int | None, config_cls: type
 
 def new_clock(n: int, first_sample_t_s: ArrayLike = 0.0) -> NDArray[np.float64]:
     """(n, 3) clock rows: first sample due at ``first_sample_t_s`` (scalar or (n,)) [s]."""
-    t0 = np.broadcast_to(np.asarray(first_sample_t_s, dtype=np.float64), (n,))
-    if not np.all(np.isfinite(t0)):
-        raise ValueError("first_sample_t_s must be finite")
+    if isinstance(first_sample_t_s, (int, float)):  # the common case, without numpy calls
+        if not math.isfinite(first_sample_t_s):
+            raise ValueError("first_sample_t_s must be finite")
+        t0 = float(first_sample_t_s)
+    else:
+        t0 = np.broadcast_to(np.asarray(first_sample_t_s, dtype=np.float64), (n,))
+        if not np.all(np.isfinite(t0)):
+            raise ValueError("first_sample_t_s must be finite")
     clock = np.empty((n, CLOCK_SIZE))
     clock[:, CLK_NEXT] = t0
     clock[:, CLK_LAST] = np.nan
