@@ -526,7 +526,9 @@ def tile_facets(facets: Facets, n: int) -> Facets:
         raise ValueError("tile_facets takes a single facet set with area_m2 of shape (F,)")
     if int(n) < 0:
         raise ValueError(f"n must be >= 0, got {n}")
-    return Facets(*(np.ascontiguousarray(np.broadcast_to(a, (int(n), *a.shape))) for a in f))
+    # always a copy: for n = 1 ascontiguousarray would return the read-only broadcast view, and
+    # read-only arrays are another numba type (a second compilation of every kernel)
+    return Facets(*(np.array(np.broadcast_to(a, (int(n), *a.shape)), order="C") for a in f))
 
 
 # ------------------------------------------------------------------------------------------

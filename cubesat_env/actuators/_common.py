@@ -75,7 +75,9 @@ def tile(arr: NDArray[np.float64], n_spacecraft: int) -> NDArray[np.float64]:
     """arr repeated along a new leading batch axis of length n_spacecraft (C-contiguous)."""
     if n_spacecraft < 1:
         raise ValueError(f"n_spacecraft must be >= 1, got {n_spacecraft}")
-    return np.ascontiguousarray(np.broadcast_to(arr, (n_spacecraft, *arr.shape)))
+    # always a writable copy (for n = 1 ascontiguousarray returns the read-only broadcast view:
+    # another numba type, so a second compilation of every kernel)
+    return np.array(np.broadcast_to(arr, (n_spacecraft, *arr.shape)), order="C")
 
 
 def stack_params(params: list[_T]) -> _T:

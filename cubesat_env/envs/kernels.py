@@ -17,10 +17,14 @@ start of the period, as in ``simulator.sim_step``). Each lane is independent: th
 drivers spread lanes over the cores (numba prange), the serial ones serve small batches.
 
 The step drivers take (action, table, layout): everything after the action comes packed in one
-int64 table (:mod:`cubesat_env._packed`), so a call unboxes two arrays instead of ~100 and the
-kernels use the rebuilt arrays without reference counting. The per-lane helpers are inlined
-(``inline="always"``): a call that passes NamedTuples of arrays copies every field of every
-array. Both were measured with ``perf`` (docs/benchmarks.md, "Where the time goes").
+int64 table (:mod:`cubesat_env._packed`), so a call unboxes two arrays instead of ~100, and the
+lanes function rebuilds the arrays from the table itself, without owners. Both drivers run
+chunks of CHUNK_LANES lanes, so every scratch array has a fixed size and lives on the stack
+(:mod:`cubesat_env._stack`); the lanes functions compile without numba's runtime
+(``_nrt=False``: no allocation, no reference counts) and the per-lane and per-substep helpers
+are inlined (``inline="always"``: a call that passes NamedTuples of arrays copies every field
+of every array). All of this was measured with ``perf`` (docs/benchmarks.md, "Where the time
+goes").
 """
 
 from __future__ import annotations
