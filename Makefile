@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 EXTRAS ?= dev,train,viz
 
-.PHONY: demo test test-slow bench bench-basilisk lint venv clean
+.PHONY: demo test test-slow bench bench-basilisk lint venv clean clean-cache
 
 $(STAMP): pyproject.toml constraints.txt Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -48,5 +48,9 @@ bench-basilisk: $(STAMP)
 lint: $(STAMP)
 	$(PY) -m ruff check cubesat_env tests bench agents train.py
 
-clean:
+clean: clean-cache
 	rm -rf $(VENV) build *.egg-info
+
+clean-cache:  # numba's compiled kernels (recompiled on first use)
+	find cubesat_env bench tests agents -name '*.nbi' -delete -o -name '*.nbc' -delete
+	rm -rf .numba_cache

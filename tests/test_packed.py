@@ -8,6 +8,8 @@ from numba import literally, njit
 from numba.core.errors import TypingError
 
 from cubesat_env._packed import pack, unpack
+from cubesat_env.envs.core import BatchCore
+from cubesat_env.envs.spec import resolve
 
 
 class Leaves(NamedTuple):
@@ -80,3 +82,13 @@ def test_unknown_layouts_and_leaves_are_refused():
         _echo(table, "layout_0000000000000000")
     with pytest.raises(TypeError, match="cannot pack a str"):
         pack((np.zeros(2), "text"))
+
+
+@pytest.mark.parametrize("task", ["detumble", "pointing", "mission"])
+def test_one_compilation_serves_every_lane_count(task):
+    """The step arguments of 1, 2 and 70 lanes have the same numba types, so a single env and
+    any vector env share one compiled kernel (a read-only view at N = 1 once made the single
+    env compile every task kernel again)."""
+    spec = resolve(task)
+    keys = {pack(BatchCore(spec, n)._step_args())[1] for n in (1, 2, 70)}
+    assert len(keys) == 1
