@@ -402,3 +402,33 @@ def test_validation():
         M.igrf_ned(np.nan, 0.0, 5e5, 2020.0)
     # the ends of the range are valid
     assert np.all(np.isfinite(M.igrf_ned(0.0, 0.0, 5e5, [1900.0, 2030.0])))
+
+
+@njit
+def _synth_lanes(r, colat, lon, year, g, h, epochs, out, v):
+    M.igrf_synth_lanes_k(r.shape[0], r, colat, lon, year, g, h, epochs, 13, out, v)
+
+
+@njit
+def _synth_one_by_one(r, colat, lon, year, g, h, epochs, out, v):
+    for i in range(r.shape[0]):
+        v[i] = M._igrf_synth_k(r[i], colat[i], lon[i], year[i], g, h, epochs, 13, out[i])
+
+
+def test_lanes_synthesis_equals_the_single_point_one_bit_for_bit():
+    """The chunked synthesis of the task steps (lanes innermost) does each lane's arithmetic
+    exactly as one point alone: 29 points over different epoch segments, poles included."""
+    rng = np.random.default_rng(5)
+    n = 29
+    r = 6.371e6 + rng.uniform(2e5, 2e6, n)
+    colat = rng.uniform(0.0, np.pi, n)
+    colat[:2] = 0.0, np.pi
+    lon = rng.uniform(-np.pi, np.pi, n)
+    year = rng.uniform(1950.0, 2029.0, n)
+    m = M.IGRF14
+    a, va = np.empty((n, 3)), np.empty(n)
+    b, vb = np.empty((n, 3)), np.empty(n)
+    _synth_lanes(r, colat, lon, year, m.g_t, m.h_t, m.epochs_yr, a, va)
+    _synth_one_by_one(r, colat, lon, year, m.g_t, m.h_t, m.epochs_yr, b, vb)
+    assert np.array_equal(a, b) and np.array_equal(va, vb)
+    assert np.all(np.linalg.norm(a, axis=1) > 1e-5)  # a real field: > 10,000 nT everywhere
