@@ -205,14 +205,14 @@ def _environment_one(n, state, params, models, out, work):
     jd = state.epoch_jd_utc[n] + state.t_s[n] / DAY_S
     _mag_field_i_work_k(state.r_i[n], jd, models.magnetic, models.mag_g_t, models.mag_h_t,
                         models.mag_epochs_yr, models.mag_nmax, work[:6], out.mag_i[n])
-    environment_after_field(n, state, params, models, out, work)
+    environment_after_field(n, jd, state, params, models, out, work)
 
 
 @njit(cache=True, inline="always")
-def environment_after_field(n, state, params, models, out, work):
-    """:func:`_environment_one` once out.mag_i[n] holds the field (the task steps synthesise
-    the field of a chunk of lanes at once: :func:`magnetic.igrf_synth_lanes_k`)."""
-    jd = state.epoch_jd_utc[n] + state.t_s[n] / DAY_S
+def environment_after_field(n, jd, state, params, models, out, work):
+    """:func:`_environment_one` at UTC Julian date jd (the lane's clock) once out.mag_i[n]
+    holds the field (the task steps synthesise the field of a chunk of lanes at once:
+    :func:`magnetic.igrf_synth_lanes_k`)."""
     r_i = state.r_i[n]
     q = state.q_bi[n]
     if abs(jd - state.ephem_jd_utc[n]) * DAY_S > models.sun_update_s:

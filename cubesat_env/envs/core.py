@@ -52,13 +52,6 @@ def _random_unit(gen: np.random.Generator, shape=()) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-# :meth:`BatchCore.info` reads these info-row columns by their literal index (a module
-# attribute lookup per key costs more than the copy of the row)
-if (K.I_T, K.I_RATE, K.I_SUN_FRACTION, K.I_TERMS, K.I_SUCCESS, K.I_POWER, K.I_ATT_ERR,
-        K.I_ST_VALID, K.I_EST_ERR, K.I_MTM_VALID, K.I_EST_RATE_ERR) != (
-        0, 8, 15, 16, 19, 20, 24, 29, 30, 27, 28):
-    raise ImportError("kernels.I_* changed: update BatchCore.info")
-
 #: From this many lanes on, the step spreads lanes over the cores (numba prange).
 PARALLEL_MIN_LANES = 64
 
@@ -159,7 +152,7 @@ class BatchCore:
         self.episode_return, self.episode_steps = self.stats[:, 0], self.stats[:, 1]
         self.inf = z((n, K.info_size(spec.task, n_w)))  # info rows (kernels.I_*)
         self._entry = None
-        self._info: tuple | None = None  # info row layout (:meth:`_info_layout`)
+        self._info = self._info_layout()
 
     # ---------------------------------------------------------------------------- set-up
     def _task_params(self) -> np.ndarray:
@@ -386,7 +379,8 @@ class BatchCore:
                                      "state; it was kept at its last finite value")
 
     def _info_layout(self) -> tuple:
-        """Slices and indices of the info row (kernels.I_*), resolved once per core."""
+        """Slices and indices of the info row (kernels.I_*), resolved once per core (a module
+        attribute lookup per key would cost more than the copy of the row)."""
         nw, w0 = self.n_wheels, K.I_P_WHEEL
         est = self.spec.observation_source == "estimate"
         sl = slice
@@ -400,47 +394,49 @@ class BatchCore:
         else:
             vectors = (("wheel_rate_rad_s", sl(K.I_D_WHEEL, K.I_D_WHEEL + nw)),
                        ("dipole_b_am2", sl(K.I_DIPOLE, K.I_DIPOLE + 3)))
+        task_cols = ((K.I_ATT_ERR, K.I_ST_VALID, K.I_EST_ERR) if self.is_pointing
+                     else (K.I_MTM_VALID, K.I_EST_RATE_ERR, -1))
         return (sl(K.I_Q, K.I_Q + 4), sl(K.I_W, K.I_W + 3), sl(K.I_R, K.I_R + 3),
-                sl(K.I_MAG_B, K.I_MAG_B + 3), sl(K.I_SUN_B, K.I_SUN_B + 3), vectors, est)
+                sl(K.I_MAG_B, K.I_MAG_B + 3), sl(K.I_SUN_B, K.I_SUN_B + 3), vectors, est,
+                K.I_T, K.I_RATE, K.I_SUN_FRACTION, K.I_TERMS, K.I_SUCCESS, K.I_POWER, *task_cols)
 
     def info(self, k: int) -> dict[str, Any]:
         """The true state and diagnostics of lane k (what `info` carries); built from the
         lane's info row (kernels.I_*): one copy, its arrays are views of that copy."""
-        lay = self._info
-        if lay is None:
-            lay = self._info = self._info_layout()
-        sl_q, sl_w, sl_r, sl_mag, sl_sun, vectors, est = lay
+        (sl_q, sl_w, sl_r, sl_mag, sl_sun, vectors, est, i_t, i_rate, i_sun, i_terms, i_ok,
+         i_power, i_a, i_b, i_c) = self._info
         row = self.inf[k].copy()
         v = row.tolist()
         d = {
-            "t_s": v[0],  # kernels.I_T
+            "t_s": v[i_t],
             "q_bi": row[sl_q],
             "omega_bi_b": row[sl_w],
-            "rate_deg_s": v[8],  # I_RATE
+            "rate_deg_s": v[i_rate],
             "r_i": row[sl_r],
             "mag_b_t": row[sl_mag],
             "sun_hat_b": row[sl_sun],
-            "sun_fraction": v[15],  # I_SUN_FRACTION
-            "reward_terms": {"state": v[16], "effort": v[17], "terminal": v[18]},  # I_TERMS
-            "success": v[19] > 0.5,  # I_SUCCESS
-            "power_w": v[20],  # I_POWER
+            "sun_fraction": v[i_sun],
+            "reward_terms": {"state": v[i_terms], "effort": v[i_terms + 1],
+                             "terminal": v[i_terms + 2]},
+            "success": v[i_ok] > 0.5,
+            "power_w": v[i_power],
         }
         for name, s in vectors:
             d[name] = row[s]
         if self.is_pointing:
-            d["att_err_deg"] = v[24]  # I_ATT_ERR
+            d["att_err_deg"] = v[i_a]  # I_ATT_ERR, I_ST_VALID, I_EST_ERR
             d["target"] = TARGET_KINDS[int(self.task[k, K.T_KIND])]
             d["wheel_torque_saturated"] = self.tsat[k].copy()  # = the row's flags, as bool
             d["wheel_speed_saturated"] = self.ssat[k].copy()
-            n_fix = int(v[29])  # I_ST_VALID
+            n_fix = int(v[i_b])
             d["star_tracker_valid"] = n_fix > 0
             d["star_tracker_fixes"] = n_fix
             if est:
-                d["est_att_err_deg"] = v[30]  # I_EST_ERR
+                d["est_att_err_deg"] = v[i_c]
         else:
-            d["magnetometer_valid"] = v[27] > 0.5  # I_MTM_VALID
+            d["magnetometer_valid"] = v[i_a] > 0.5  # I_MTM_VALID, I_EST_RATE_ERR
             if est:
-                d["est_rate_err_deg_s"] = v[28]  # I_EST_RATE_ERR
+                d["est_rate_err_deg_s"] = v[i_b]
         return d
 
 

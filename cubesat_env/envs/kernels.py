@@ -326,20 +326,21 @@ def environment_stage(lo, hi, state, params, models, out, ok):
     geo = stack_empty((6, CHUNK_LANES))
     b_sph = stack_empty((CHUNK_LANES, 3))
     v_pot = stack_empty(CHUNK_LANES)
+    jd = stack_empty(CHUNK_LANES)
     if models.magnetic != MAG_IGRF or hi - lo == 1:  # one lane: the scalar synthesis
         for n in range(lo, hi):
             if ok[n]:
                 _environment_one(n, state, params, models, out, env_work)
         return
     for n in range(lo, hi):  # a lane that is not ok keeps its last (finite) state: unused
-        field_geometry_k(state.r_i[n], state.epoch_jd_utc[n] + state.t_s[n] / DAY_S, geo,
-                         n - lo)
+        jd[n - lo] = state.epoch_jd_utc[n] + state.t_s[n] / DAY_S
+        field_geometry_k(state.r_i[n], jd[n - lo], geo, n - lo)
     igrf_synth_lanes_k(hi - lo, geo[0], geo[1], geo[2], geo[3], models.mag_g_t, models.mag_h_t,
                        models.mag_epochs_yr, models.mag_nmax, b_sph, v_pot)
     for n in range(lo, hi):
         if ok[n]:
             field_to_eci_k(geo, n - lo, b_sph[n - lo], out.mag_i[n])
-            environment_after_field(n, state, params, models, out, env_work)
+            environment_after_field(n, jd[n - lo], state, params, models, out, env_work)
 
 
 @njit(cache=True, inline="always")
