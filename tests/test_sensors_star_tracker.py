@@ -171,3 +171,42 @@ def test_update_rate_and_hold():
     outs = np.array(outs)
     changes = np.flatnonzero(np.any(np.diff(outs, axis=0) != 0, axis=1)) + 1
     np.testing.assert_array_equal(changes, np.arange(10, 100, 10))
+
+
+def test_blinding_matches_angles_on_random_geometry():
+    """2,000 random boresights, Sun, Moon and orbit radii against the cone rules evaluated
+    here with arccos-free angles (numpy atan2); geometries within 1e-12 rad of an edge skipped."""
+    gen = np.random.default_rng(17)
+    cfg = _config(fov_half_angle_rad=math.radians(12.0), sun_exclusion_rad=math.radians(40.0),
+                  moon_exclusion_rad=math.radians(5.0), earth_exclusion_rad=math.radians(100.0))
+    p = S.star_tracker_params(cfg, 1)
+    dcm_bi = rotations.quat_to_dcm(_Q_BI)
+    b = dcm_bi.T @ _DCM_SB.T @ np.array([0.0, 0.0, 1.0])
+
+    def ang(u, v):
+        return math.atan2(np.linalg.norm(np.cross(u, v)), np.dot(u, v))
+
+    checked = blinded_count = 0
+    for _ in range(2000):
+        r_i = gen.normal(size=3)
+        r_i *= gen.uniform(R_EARTH_EQ_M * 1.001, 5 * R_EARTH_EQ_M) / np.linalg.norm(r_i)
+        sun_i = r_i + AU_M * _unit(gen.normal(size=3))
+        moon_i = r_i + 3.844e8 * _unit(gen.normal(size=3))
+        rho = math.asin(R_EARTH_EQ_M / np.linalg.norm(r_i))
+        margins = (ang(b, sun_i - r_i) - math.radians(40.0),
+                   ang(b, moon_i - r_i) - math.radians(12.0),
+                   ang(b, -r_i) - rho - math.radians(100.0))
+        if min(abs(m) for m in margins) < 1e-12:
+            continue
+        expected = min(margins) < 0.0
+        got = S.star_tracker_blinded_k(_Q_BI, np.zeros(3), r_i, sun_i, moon_i, _DCM_SB,
+                                       p.cos_sun_cone[0], p.cos_moon_cone[0],
+                                       p.cos_earth_cone[0], p.sin_earth_cone[0], 1.0)
+        assert got == expected
+        checked += 1
+        blinded_count += expected
+    assert checked > 1990 and 200 < blinded_count < checked - 200
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)

@@ -199,10 +199,10 @@ def _star_tracker_lane(n, h, state, st_p, st_s, rng, t, st_out):
     stream = 2 if h == 0 else 3 + h
     return star_tracker_sample_k(
         state.q_bi[n], state.omega_bi_b[n], state.r_i[n], state.sun_i[n], state.moon_i[n],
-        st_p.enabled[r], st_p.period_s[r], st_p.dcm_sb[r], st_p.fov_half_angle_rad[r],
-        st_p.sigma_cross_rad[r], st_p.sigma_roll_rad[r], st_p.misalignment_rad[r],
-        st_p.sun_exclusion_rad[r], st_p.moon_exclusion_rad[r], st_p.earth_exclusion_rad[r],
-        st_p.max_rate_rad_s[r], st_s.clock[r], st_s.held[r], rng[n, stream], t, st_out[r])
+        st_p.enabled[r], st_p.period_s[r], st_p.dcm_sb[r], st_p.sigma_cross_rad[r],
+        st_p.sigma_roll_rad[r], st_p.misalignment_rad[r], st_p.max_rate_rad_s[r],
+        st_p.cos_sun_cone[r], st_p.cos_moon_cone[r], st_p.cos_earth_cone[r],
+        st_p.sin_earth_cone[r], st_s.clock[r], st_s.held[r], rng[n, stream], t, st_out[r])
 
 
 @njit(cache=True, inline="always")

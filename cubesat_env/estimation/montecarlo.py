@@ -138,9 +138,9 @@ def _mc_loop(state, params, models, env, dt, n_steps, method,
             stv = star_tracker_sample_k(
                 state.q_bi[n], state.omega_bi_b[n], state.r_i[n], state.sun_i[n],
                 state.moon_i[n], stp.enabled[n], stp.period_s[n], stp.dcm_sb[n],
-                stp.fov_half_angle_rad[n], stp.sigma_cross_rad[n], stp.sigma_roll_rad[n],
-                stp.misalignment_rad[n], stp.sun_exclusion_rad[n], stp.moon_exclusion_rad[n],
-                stp.earth_exclusion_rad[n], stp.max_rate_rad_s[n], sts.clock[n], sts.held[n],
+                stp.sigma_cross_rad[n], stp.sigma_roll_rad[n], stp.misalignment_rad[n],
+                stp.max_rate_rad_s[n], stp.cos_sun_cone[n], stp.cos_moon_cone[n],
+                stp.cos_earth_cone[n], stp.sin_earth_cone[n], sts.clock[n], sts.held[n],
                 st_rng[n], t, qm)
             mv = magnetometer_sample_k(env.mag_b[n], zero3, mp.enabled[n], mp.period_s[n],
                                        mp.noise_std_t[n], mp.bias_t[n], mp.scale_factor[n],

@@ -31,7 +31,7 @@ child seed), so that switching one sensor off leaves the others' noise unchanged
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import fields
 from typing import Any, NamedTuple
 
@@ -263,12 +263,14 @@ def check_config_fields(obj: Any, spec: dict[str, dict[str, Any]]) -> None:
         object.__setattr__(obj, name, val)
 
 
-def stack_params(params_cls: type, configs: Any, n: int | None, config_cls: type) -> Any:
+def stack_params(params_cls: type, configs: Any, n: int | None, config_cls: type,
+                 derive: Callable[[dict[str, Any]], dict[str, Any]] | None = None) -> Any:
     """Stack per-spacecraft configs into a NamedTuple of arrays with the batch axis first.
 
     ``configs`` is one config (repeated ``n`` times, default 1) or a sequence of them (whose
     length must equal ``n`` when ``n`` is given). Field names of ``params_cls`` are the config
-    field names; ``enabled`` becomes a bool array, everything else float64.
+    field names; ``enabled`` becomes a bool array, everything else float64. ``derive`` maps the
+    stacked fields to the params' further (derived) fields.
     """
     if isinstance(configs, config_cls):
         cfgs: Sequence[Any] = [configs] * (1 if n is None else int(n))
@@ -294,6 +296,8 @@ def stack_params(params_cls: type, configs: Any, n: int | None, config_cls: type
             except ValueError as exc:
                 raise ValueError(f"{config_cls.__name__}.{name} has different shapes across "
                                  "the batch") from exc
+    if derive is not None:
+        out.update(derive(out))
     return params_cls(**out)
 
 

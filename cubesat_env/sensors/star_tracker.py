@@ -30,8 +30,11 @@ taken from the spacecraft (geocentric sun_i, moon_i minus r_i; nadir = -r_i):
 
 A body inside the field of view always blinds (hence the max with the FOV half-angle). The
 Sun exclusion ignores eclipses (an occulted Sun behind a limb in the cone still counts; in LEO
-the Earth exclusion then fires as well). Angles are computed as atan2(|a x b|, a . b), exact
-to ~1e-16 rad at the cone edges. Three normals per sample. Sample clock, hold and
+the Earth exclusion then fires as well). Each test compares cosines, a . b > |a| |b| cos(cone),
+with the cones' cosines computed once in :func:`star_tracker_params` (the Earth's as
+cos(cone + rho) = cos(cone) cos(rho) - sin(cone) sin(rho), sin(rho) = R_E / |r|): the decision
+is exact to ~1e-16 / sin(cone) rad at the edges, no trigonometry per sample. Three normals per
+sample. Sample clock, hold and
 invalid-sample rules: :mod:`cubesat_env.sensors._common`.
 """
 
@@ -51,13 +54,13 @@ from ..rng import normal_k
 from ..rotations import prv_to_quat_k, quat_conj_k, quat_mul_k, quat_rotate_k
 from ._common import (
     SensorState,
-    angle_between_k,
     batch_size,
     check_config_fields,
     check_input,
     check_rng,
     check_state,
     check_time,
+    dot3_k,
     finish_sample_k,
     hold_k,
     mat3t_vec_k,
@@ -145,12 +148,26 @@ class StarTrackerParams(NamedTuple):
     moon_exclusion_rad: NDArray[np.float64]  # (N,)
     earth_exclusion_rad: NDArray[np.float64]  # (N,)
     max_rate_rad_s: NDArray[np.float64]  # (N,)
+    # derived by star_tracker_params: cosines of the blinding cones (module docstring)
+    cos_sun_cone: NDArray[np.float64]  # (N,) cos(max(sun_exclusion_rad, fov_half_angle_rad))
+    cos_moon_cone: NDArray[np.float64]  # (N,) the same for the Moon
+    cos_earth_cone: NDArray[np.float64]  # (N,) cos(max(earth_exclusion_rad, fov_half_angle_rad))
+    sin_earth_cone: NDArray[np.float64]  # (N,) its sine
+
+
+def _cone_cosines(p: dict[str, NDArray[np.float64]]) -> dict[str, NDArray[np.float64]]:
+    fov = p["fov_half_angle_rad"]
+    earth = np.maximum(p["earth_exclusion_rad"], fov)
+    return {"cos_sun_cone": np.cos(np.maximum(p["sun_exclusion_rad"], fov)),
+            "cos_moon_cone": np.cos(np.maximum(p["moon_exclusion_rad"], fov)),
+            "cos_earth_cone": np.cos(earth), "sin_earth_cone": np.sin(earth)}
 
 
 def star_tracker_params(configs: StarTrackerConfig | list[StarTrackerConfig],
                         n: int | None = None) -> StarTrackerParams:
-    """Stack one config (repeated n times) or a list of configs into batched parameters."""
-    return stack_params(StarTrackerParams, configs, n, StarTrackerConfig)
+    """Stack one config (repeated n times) or a list of configs into batched parameters
+    (with the cones' cosines derived from them)."""
+    return stack_params(StarTrackerParams, configs, n, StarTrackerConfig, derive=_cone_cosines)
 
 
 def star_tracker_state(n: int, first_sample_t_s: ArrayLike = 0.0) -> SensorState:
@@ -158,12 +175,18 @@ def star_tracker_state(n: int, first_sample_t_s: ArrayLike = 0.0) -> SensorState
     return new_state(n, 4, first_sample_t_s)
 
 
+@njit(cache=True, inline="always")
+def _inside_cone_k(a, d, cos_cone):
+    """angle(a, d) < cone for non-zero 3-vectors a, d, given cos(cone): a . d > |a| |d| cos."""
+    return dot3_k(a, d) > math.sqrt(dot3_k(a, a) * dot3_k(d, d)) * cos_cone
+
+
 @njit(cache=True)
-def star_tracker_blinded_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, dcm_sb, fov_half_angle_rad,
-                           sun_exclusion_rad, moon_exclusion_rad, earth_exclusion_rad,
-                           max_rate_rad_s):
+def star_tracker_blinded_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, dcm_sb, cos_sun_cone,
+                           cos_moon_cone, cos_earth_cone, sin_earth_cone, max_rate_rad_s):
     """True when the Sun, Moon or Earth limb violates its exclusion cone or the rate is too
-    high (module docstring); positions [m] in ECI, geocentric Sun and Moon."""
+    high (module docstring); positions [m] in ECI, geocentric Sun and Moon; the cones'
+    cosines from :func:`star_tracker_params`."""
     if norm3_k(omega_bi_b) > max_rate_rad_s:
         return True
     bore_b = stack_empty(3)
@@ -176,27 +199,31 @@ def star_tracker_blinded_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, dcm_sb, fov_hal
     d = stack_empty(3)
     for j in range(3):
         d[j] = sun_i[j] - r_i[j]
-    if angle_between_k(bore_i, d) < max(sun_exclusion_rad, fov_half_angle_rad):
+    if _inside_cone_k(bore_i, d, cos_sun_cone):
         return True
     for j in range(3):
         d[j] = moon_i[j] - r_i[j]
-    if angle_between_k(bore_i, d) < max(moon_exclusion_rad, fov_half_angle_rad):
+    if _inside_cone_k(bore_i, d, cos_moon_cone):
         return True
     for j in range(3):
         d[j] = -r_i[j]
-    rho = math.asin(min(1.0, R_EARTH_EQ_M / norm3_k(r_i)))
-    return angle_between_k(bore_i, d) - rho < max(earth_exclusion_rad, fov_half_angle_rad)
+    # Earth: angle(b, nadir) < cone + rho, rho = asin(R_E / |r|) the limb's angular radius
+    sin_rho = min(1.0, R_EARTH_EQ_M / norm3_k(r_i))
+    cos_rho = math.sqrt(1.0 - sin_rho * sin_rho)
+    if cos_earth_cone <= -cos_rho:  # cone + rho >= pi: every direction is inside
+        return True
+    return _inside_cone_k(bore_i, d, cos_earth_cone * cos_rho - sin_earth_cone * sin_rho)
 
 
 @njit(cache=True)
 def star_tracker_sample_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, enabled, period_s, dcm_sb,
-                          fov_half_angle_rad, sigma_cross_rad, sigma_roll_rad,
-                          misalignment_rad, sun_exclusion_rad, moon_exclusion_rad,
-                          earth_exclusion_rad, max_rate_rad_s, clock, held, rng_state, t_s,
-                          out):
+                          sigma_cross_rad, sigma_roll_rad, misalignment_rad, max_rate_rad_s,
+                          cos_sun_cone, cos_moon_cone, cos_earth_cone, sin_earth_cone, clock,
+                          held, rng_state, t_s, out):
     """Star tracker at t_s: measured q_bi (4,) (scalar first, q0 >= 0) into out; returns valid.
 
-    q_bi (4,) true attitude; omega_bi_b (3,) [rad/s]; r_i, sun_i, moon_i (3,) [m] ECI.
+    q_bi (4,) true attitude; omega_bi_b (3,) [rad/s]; r_i, sun_i, moon_i (3,) [m] ECI; the
+    cones' cosines as in :class:`StarTrackerParams`.
     """
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
@@ -205,8 +232,8 @@ def star_tracker_sample_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, enabled, period_
     th_s[1] = misalignment_rad[1] + sigma_cross_rad * normal_k(rng_state)
     th_s[2] = misalignment_rad[2] + sigma_roll_rad * normal_k(rng_state)
     ok = enabled and not star_tracker_blinded_k(
-        q_bi, omega_bi_b, r_i, sun_i, moon_i, dcm_sb, fov_half_angle_rad, sun_exclusion_rad,
-        moon_exclusion_rad, earth_exclusion_rad, max_rate_rad_s)
+        q_bi, omega_bi_b, r_i, sun_i, moon_i, dcm_sb, cos_sun_cone, cos_moon_cone,
+        cos_earth_cone, sin_earth_cone, max_rate_rad_s)
     if ok:
         th_b = stack_empty(3)
         mat3t_vec_k(dcm_sb, th_s, th_b)
@@ -224,16 +251,17 @@ def star_tracker_sample_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, enabled, period_
 def star_tracker_sample_b(q_bi, omega_bi_b, r_i, sun_i, moon_i, enabled, period_s, dcm_sb,
                           fov_half_angle_rad, sigma_cross_rad, sigma_roll_rad,
                           misalignment_rad, sun_exclusion_rad, moon_exclusion_rad,
-                          earth_exclusion_rad, max_rate_rad_s, clock, held, rng_states, t_s,
-                          out, valid):
-    """N star trackers: batched arrays of :func:`star_tracker_sample_k`; out (N, 4)."""
+                          earth_exclusion_rad, max_rate_rad_s, cos_sun_cone, cos_moon_cone,
+                          cos_earth_cone, sin_earth_cone, clock, held, rng_states, t_s, out,
+                          valid):
+    """N star trackers: batched arrays of :func:`star_tracker_sample_k` (the fields of
+    :class:`StarTrackerParams` in order); out (N, 4)."""
     for n in range(q_bi.shape[0]):
         valid[n] = star_tracker_sample_k(
             q_bi[n], omega_bi_b[n], r_i[n], sun_i[n], moon_i[n], enabled[n], period_s[n],
-            dcm_sb[n], fov_half_angle_rad[n], sigma_cross_rad[n], sigma_roll_rad[n],
-            misalignment_rad[n], sun_exclusion_rad[n], moon_exclusion_rad[n],
-            earth_exclusion_rad[n], max_rate_rad_s[n], clock[n], held[n], rng_states[n],
-            t_s[n], out[n])
+            dcm_sb[n], sigma_cross_rad[n], sigma_roll_rad[n], misalignment_rad[n],
+            max_rate_rad_s[n], cos_sun_cone[n], cos_moon_cone[n], cos_earth_cone[n],
+            sin_earth_cone[n], clock[n], held[n], rng_states[n], t_s[n], out[n])
 
 
 def star_tracker_sample(
