@@ -127,9 +127,9 @@ def _closed_loop_mc(state, params, models, env, dt, n_steps, gp, gs, g_rng, stp,
             stv = star_tracker_sample_k(
                 state.q_bi[n], state.omega_bi_b[n], state.r_i[n], state.sun_i[n],
                 state.moon_i[n], stp.enabled[n], stp.period_s[n], stp.dcm_sb[n],
-                stp.fov_half_angle_rad[n], stp.sigma_cross_rad[n], stp.sigma_roll_rad[n],
-                stp.misalignment_rad[n], stp.sun_exclusion_rad[n], stp.moon_exclusion_rad[n],
-                stp.earth_exclusion_rad[n], stp.max_rate_rad_s[n], sts.clock[n], sts.held[n],
+                stp.sigma_cross_rad[n], stp.sigma_roll_rad[n], stp.misalignment_rad[n],
+                stp.max_rate_rad_s[n], stp.cos_sun_cone[n], stp.cos_moon_cone[n],
+                stp.cos_earth_cone[n], stp.sin_earth_cone[n], sts.clock[n], sts.held[n],
                 st_rng[n], t, qm)
             steady_state_propagate_k(q_hat[n], beta_hat[n], wm, dt)
             if stv:
