@@ -244,10 +244,13 @@ def dcm_ned_e_k(lat_rad, lon_rad, out):
     Geodetic ``lat_rad`` gives the WGS-84 NED (down along the ellipsoid normal); geocentric
     latitude gives the spherical NED (down to the Earth's centre).
     """
-    sl = math.sin(lat_rad)
-    cl = math.cos(lat_rad)
-    so = math.sin(lon_rad)
-    co = math.cos(lon_rad)
+    dcm_ned_e_trig_k(math.sin(lat_rad), math.cos(lat_rad), math.sin(lon_rad),
+                     math.cos(lon_rad), out)
+
+
+@njit(cache=True, inline="always")
+def dcm_ned_e_trig_k(sl, cl, so, co, out):
+    """:func:`dcm_ned_e_k` from sin and cos of latitude (sl, cl) and longitude (so, co)."""
     out[0, 0] = -sl * co
     out[0, 1] = -sl * so
     out[0, 2] = cl

@@ -54,7 +54,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from cubesat_env.frames import (
     _rz_apply_k,
-    dcm_ned_e_k,
+    dcm_ned_e_trig_k,
     ecef_to_eci_k,
     geodetic_to_ecef_k,
     spherical_from_cartesian_k,
@@ -244,11 +244,13 @@ IGRF_LANES = 32
 
 
 @njit(cache=True, inline="always")
-def igrf_synth_lanes_k(count, r_m, colat_rad, lon_rad, decimal_year, g, h, epochs, nmax, out,
-                       v_out):
+def igrf_synth_lanes_k(count, r_m, cos_colat, sin_colat, cos_lon, sin_lon, decimal_year, g, h,
+                       epochs, nmax, out, v_out):
     """Spherical-harmonic synthesis of lanes 0..count-1 (count <= IGRF_LANES): out[l] =
-    (B_r, B_theta, B_phi) [T] and v_out[l] = V [T m] at geocentric r_m[l] [m], colat_rad[l],
-    lon_rad[l] [rad] and decimal_year[l] (all (>= count,) arrays).
+    (B_r, B_theta, B_phi) [T] and v_out[l] = V [T m] at geocentric r_m[l] [m], the cosine and
+    sine of colatitude and longitude of lane l and decimal_year[l] (all (>= count,) arrays;
+    the trigonometric values, not the angles: :func:`field_geometry_k` forms them from the
+    position without any trigonometric call).
 
     Every lane does exactly the arithmetic of a lane computed alone, in the same order (the
     results do not depend on the other lanes); the loop over the lanes is the innermost one,
@@ -260,10 +262,7 @@ def igrf_synth_lanes_k(count, r_m, colat_rad, lon_rad, decimal_year, g, h, epoch
     kk = stack_empty(IGRF_LANES)  # epoch segment (exact small integers)
     w1 = stack_empty(IGRF_LANES)
     w0 = stack_empty(IGRF_LANES)
-    ct = stack_empty(IGRF_LANES)
-    st = stack_empty(IGRF_LANES)
-    c1 = stack_empty(IGRF_LANES)
-    s1 = stack_empty(IGRF_LANES)
+    ct, st, c1, s1 = cos_colat, sin_colat, cos_lon, sin_lon
     ar = stack_empty(IGRF_LANES)
     v = stack_empty(IGRF_LANES)
     br = stack_empty(IGRF_LANES)
@@ -289,10 +288,6 @@ def igrf_synth_lanes_k(count, r_m, colat_rad, lon_rad, decimal_year, g, h, epoch
         kk[lane] = k
         w1[lane] = w
         w0[lane] = 1.0 - w
-        ct[lane] = math.cos(colat_rad[lane])
-        st[lane] = math.sin(colat_rad[lane])
-        c1[lane] = math.cos(lon_rad[lane])
-        s1[lane] = math.sin(lon_rad[lane])
         ar[lane] = IGRF_R_REF_M / r_m[lane]
         v[lane] = 0.0
         br[lane] = 0.0
@@ -375,14 +370,16 @@ def igrf_synth_lanes_k(count, r_m, colat_rad, lon_rad, decimal_year, g, h, epoch
 def _igrf_synth_k(r_m, colat_rad, lon_rad, decimal_year, g, h, epochs, nmax, out):
     """Spherical-harmonic synthesis at one point: out = (B_r, B_theta, B_phi) [T]; returns
     V [T m] (:func:`igrf_synth_lanes_k` with one lane)."""
-    x = stack_empty((4, 1))
+    x = stack_empty((6, 1))
     x[0, 0] = r_m
-    x[1, 0] = colat_rad
-    x[2, 0] = lon_rad
-    x[3, 0] = decimal_year
+    x[1, 0] = math.cos(colat_rad)
+    x[2, 0] = math.sin(colat_rad)
+    x[3, 0] = math.cos(lon_rad)
+    x[4, 0] = math.sin(lon_rad)
+    x[5, 0] = decimal_year
     b = stack_empty((1, 3))
     v = stack_empty(1)
-    igrf_synth_lanes_k(1, x[0], x[1], x[2], x[3], g, h, epochs, nmax, b, v)
+    igrf_synth_lanes_k(1, x[0], x[1], x[2], x[3], x[4], x[5], g, h, epochs, nmax, b, v)
     out[0] = b[0, 0]
     out[1] = b[0, 1]
     out[2] = b[0, 2]
@@ -468,40 +465,55 @@ def dipole_e_k(r_e, decimal_year, g, h, epochs, out):
 @njit(cache=True, inline="always")
 def field_geometry_k(r_i, jd_utc, geo, lane):
     """Where the field of ECI r_i [m] at UTC jd_utc is evaluated, into column lane of geo
-    (6, L): geocentric radius [m], colatitude and longitude [rad] of r_e = R3(GMST) r_i, the
-    decimal year, cos and sin of GMST (rows 0-5; rows 0-3 are the inputs of
-    :func:`igrf_synth_lanes_k`)."""
+    (GEO_ROWS, L): of r_e = R3(GMST) r_i the geocentric radius [m] and the cosine and sine of
+    colatitude and longitude (cos = z / rho, sin = sqrt(x^2 + y^2) / rho; x / rxy, y / rxy, and
+    longitude 0 on the polar axis, as atan2(0, 0)), the decimal year, cos and sin of GMST
+    (rows 0-7; rows 0-5 are the inputs of :func:`igrf_synth_lanes_k`). No trigonometric call
+    but GMST's."""
     t = gmst_rad_k(jd_utc)
     c = math.cos(t)
     s = math.sin(t)
     r_e = stack_empty(3)
     _rz_apply_k(c, s, r_i, r_e)  # eci_to_ecef_k
-    rho, colat, lon = spherical_from_cartesian_k(r_e)
+    rxy2 = r_e[0] * r_e[0] + r_e[1] * r_e[1]
+    rxy = math.sqrt(rxy2)
+    rho = math.sqrt(rxy2 + r_e[2] * r_e[2])
     geo[0, lane] = rho
-    geo[1, lane] = colat
-    geo[2, lane] = lon
-    geo[3, lane] = decimal_year_k(jd_utc)
-    geo[4, lane] = c
-    geo[5, lane] = s
+    geo[1, lane] = r_e[2] / rho
+    geo[2, lane] = rxy / rho
+    if rxy > 0.0:
+        geo[3, lane] = r_e[0] / rxy
+        geo[4, lane] = r_e[1] / rxy
+    else:
+        geo[3, lane] = 1.0
+        geo[4, lane] = 0.0
+    geo[5, lane] = decimal_year_k(jd_utc)
+    geo[6, lane] = c
+    geo[7, lane] = s
+
+
+#: Rows of the geometry array of :func:`field_geometry_k`.
+GEO_ROWS = 8
 
 
 @njit(cache=True, inline="always")
 def field_to_eci_k(geo, lane, b_sph, out):
     """ECI field out (3,) [T] from the synthesis b_sph = (B_r, B_theta, B_phi) at column lane
     of geo (:func:`field_geometry_k`): ENV = (B_phi, -B_theta, B_r), NED = dcm_ned_env @ ENV
-    (Montalvo eq 53), B_e = dcm_ned_e^T B_ned (eq 54), B_i = R3(GMST)^T B_e."""
+    (Montalvo eq 53), B_e = dcm_ned_e^T B_ned (eq 54; geocentric latitude: sin lat = cos
+    colat), B_i = R3(GMST)^T B_e."""
     b_ned = stack_empty(3)
     b_e = stack_empty(3)
     dcm_ned_e = stack_empty((3, 3))
     b_ned[0] = -b_sph[1]
     b_ned[1] = b_sph[2]
     b_ned[2] = -b_sph[0]
-    dcm_ned_e_k(_HALF_PI - geo[1, lane], geo[2, lane], dcm_ned_e)
+    dcm_ned_e_trig_k(geo[1, lane], geo[2, lane], geo[4, lane], geo[3, lane], dcm_ned_e)
     for j in range(3):  # b_e = dcm_ned_e.T @ b_ned
         b_e[j] = (
             dcm_ned_e[0, j] * b_ned[0] + dcm_ned_e[1, j] * b_ned[1] + dcm_ned_e[2, j] * b_ned[2]
         )
-    _rz_apply_k(geo[4, lane], -geo[5, lane], b_e, out)  # ecef_to_eci_k
+    _rz_apply_k(geo[6, lane], -geo[7, lane], b_e, out)  # ecef_to_eci_k
 
 
 @njit(cache=True)
@@ -513,11 +525,12 @@ def _mag_field_i_work_k(r_i, jd_utc, model, g, h, epochs, nmax, work, out):
         ecef_to_eci_k(work[0], jd_utc, work[1])
         _dipole_field_k(work[1], r_i, out)
         return
-    geo = stack_empty((6, 1))
+    geo = stack_empty((GEO_ROWS, 1))
     field_geometry_k(r_i, jd_utc, geo, 0)
     b_sph = stack_empty((1, 3))
     v = stack_empty(1)
-    igrf_synth_lanes_k(1, geo[0], geo[1], geo[2], geo[3], g, h, epochs, nmax, b_sph, v)
+    igrf_synth_lanes_k(1, geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], g, h, epochs, nmax,
+                       b_sph, v)
     field_to_eci_k(geo, 0, b_sph[0], out)
 
 

@@ -1,6 +1,8 @@
 """Reaction wheels: speed limit in closed loop with the dynamics, envelope, friction, power,
 pyramid geometry and torque distribution."""
 
+import math
+
 import numpy as np
 import pytest
 from numba import njit
@@ -350,3 +352,14 @@ def test_functions_reject():
         WH.reaction_wheel_step(p, np.zeros((1, 3)), np.zeros((1, 3)), 0.0)
     with pytest.raises(ValueError, match=r"wheel_rate must have shape \(1, 3\)"):
         WH.reaction_wheel_step(p, np.zeros((1, 3)), np.zeros((1, 4)), 0.1)
+
+
+def test_friction_saturation_fast_path_equals_tanh():
+    """The friction's tanh is skipped where it rounds to +-1: same value as math.tanh, bit for
+    bit, on both sides of the switch (|w / w_eps| = 20) and across it."""
+    from cubesat_env.actuators.wheels import wheel_friction_torque_k
+    eps = 0.1
+    for x in np.concatenate([np.linspace(-60, 60, 20001), [19.999999, 20.0, 20.000001]]):
+        w = x * eps
+        expected = -(1e-6 * math.tanh(w / eps) + 1e-9 * w)
+        assert wheel_friction_torque_k(w, 1e-6, 1e-9, eps) == expected

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as dtm
+import math
 import pathlib
 import warnings
 
@@ -406,7 +407,12 @@ def test_validation():
 
 @njit
 def _synth_lanes(r, colat, lon, year, g, h, epochs, out, v):
-    M.igrf_synth_lanes_k(r.shape[0], r, colat, lon, year, g, h, epochs, 13, out, v)
+    n = r.shape[0]
+    ct, st, cl, sl = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        ct[i], st[i] = math.cos(colat[i]), math.sin(colat[i])
+        cl[i], sl[i] = math.cos(lon[i]), math.sin(lon[i])
+    M.igrf_synth_lanes_k(n, r, ct, st, cl, sl, year, g, h, epochs, 13, out, v)
 
 
 @njit

@@ -137,7 +137,9 @@ def wheel_available_torque_k(wheel_rate, max_torque_nm, max_speed_rad_s, knee_sp
 def wheel_friction_torque_k(wheel_rate, coulomb_nm, viscous_nms, omega_eps_rad_s):
     """Friction torque on the wheel [N m]: -(c tanh(w / w_eps) + b w); w_eps = 0: sign(w)."""
     if omega_eps_rad_s > 0.0:
-        sgn = math.tanh(wheel_rate / omega_eps_rad_s)
+        x = wheel_rate / omega_eps_rad_s
+        # tanh(x) rounds to +-1 exactly for |x| > 19.1; skip the libm call there
+        sgn = 1.0 if x > 20.0 else -1.0 if x < -20.0 else math.tanh(x)
     elif wheel_rate > 0.0:
         sgn = 1.0
     elif wheel_rate < 0.0:

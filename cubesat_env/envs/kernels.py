@@ -46,6 +46,7 @@ from ..estimation.mekf import (
 )
 from ..frames import dcm_lvlh_i_k
 from ..magnetic import (
+    GEO_ROWS,
     IGRF_LANES,
     MAG_IGRF,
     field_geometry_k,
@@ -323,7 +324,7 @@ def environment_stage(lo, hi, state, params, models, out, ok):
     state; the IGRF synthesis runs over the lanes at once
     (:func:`cubesat_env.magnetic.igrf_synth_lanes_k`: per lane the same arithmetic)."""
     env_work = stack_empty((10, 3))
-    geo = stack_empty((6, CHUNK_LANES))
+    geo = stack_empty((GEO_ROWS, CHUNK_LANES))
     b_sph = stack_empty((CHUNK_LANES, 3))
     v_pot = stack_empty(CHUNK_LANES)
     jd = stack_empty(CHUNK_LANES)
@@ -335,8 +336,8 @@ def environment_stage(lo, hi, state, params, models, out, ok):
     for n in range(lo, hi):  # a lane that is not ok keeps its last (finite) state: unused
         jd[n - lo] = state.epoch_jd_utc[n] + state.t_s[n] / DAY_S
         field_geometry_k(state.r_i[n], jd[n - lo], geo, n - lo)
-    igrf_synth_lanes_k(hi - lo, geo[0], geo[1], geo[2], geo[3], models.mag_g_t, models.mag_h_t,
-                       models.mag_epochs_yr, models.mag_nmax, b_sph, v_pot)
+    igrf_synth_lanes_k(hi - lo, geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], models.mag_g_t,
+                       models.mag_h_t, models.mag_epochs_yr, models.mag_nmax, b_sph, v_pot)
     for n in range(lo, hi):
         if ok[n]:
             field_to_eci_k(geo, n - lo, b_sph[n - lo], out.mag_i[n])
