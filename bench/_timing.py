@@ -20,3 +20,9 @@ def seconds_per_call(fn, seconds: float) -> float:
             fn()
         best = min(best, (time.perf_counter() - t) / block)
     return best
+
+
+def with_resets(rate: float, reset_s: float, episode_steps: float) -> float:
+    """Sustained env-steps/s of a vector env measured at `rate` with no reset in its window,
+    once every lane resets (reset_s of serial Python each) once per episode of episode_steps."""
+    return 1.0 / (1.0 / rate + reset_s / episode_steps)

@@ -21,6 +21,7 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -29,6 +30,9 @@ import cubesat_env  # noqa: F401  (registers the ids)
 from cubesat_env import dynamics as D
 from cubesat_env.envs import DetumbleVectorEnv, PointingVectorEnv
 from cubesat_env.envs.core import BatchCore
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import seconds_per_call, with_resets  # noqa: E402  (bench/ helper)
 
 IDS = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv}
 LANES = (1, 64, 1024, 8192)
@@ -107,6 +111,16 @@ def kernel_floor(env_id: str, n: int, seconds: float) -> tuple[float, float]:
     return r_core, r_bare
 
 
+def lane_reset_s(env_id: str, n: int = 256) -> float:
+    """Wall time of one lane's auto-reset [s] (BatchCore.reset_lanes of n lanes, unseeded,
+    best of 3, per lane): Python work that a vector env adds once per episode and lane."""
+    spec = gym.make(env_id).unwrapped.task_spec
+    core = BatchCore(spec, n)
+    lanes = np.arange(n)
+    core.reset_lanes(lanes, list(range(n)))
+    return seconds_per_call(lambda: core.reset_lanes(lanes, [None] * n), 0.3) / n
+
+
 def run(quick: bool = False, seconds: float | None = None, progress: bool = True) -> dict:
     """All figures as a nested dict (rates in steps per wall second)."""
     sec = seconds if seconds is not None else (0.3 if quick else 1.0)
@@ -116,8 +130,10 @@ def run(quick: bool = False, seconds: float | None = None, progress: bool = True
     for env_id in IDS:
         period = gym.make(env_id).unwrapped.task_spec.control_period_s
         say(f"[throughput] {env_id} single env ...")
+        spec = gym.make(env_id).unwrapped.task_spec
         d = {"control_period_s": period, "single_steps_s": single_env_rate(env_id, sec),
-             "vector": {}, "sb3": {}, "floor": {}}
+             "vector": {}, "sb3": {}, "floor": {}, "lane_reset_s": lane_reset_s(env_id),
+             "episode_steps": spec.max_episode_s / period}
         for n in LANES:
             say(f"[throughput] {env_id} N = {n} ...")
             d["vector"][n] = vector_rate(env_id, n, sec)
@@ -137,14 +153,18 @@ def report(res: dict) -> str:
         s = d["single_steps_s"]
         out.append(f"{env_id} (control period {p:g} s) single env: {s:,.0f} steps/s = "
                    f"{s / cart:.2f}x CartPole, {s * p:,.0f} simulated s per wall s")
-        out.append(f"  {'N':>5} {'vector env-steps/s':>19} {'SB3 env-steps/s':>16} "
-                   f"{'sim s/wall s':>13} {'core steps/s':>13} {'bare RK4 steps/s':>17} "
-                   f"{'core cost / bare':>16}")
+        rs, ep = d["lane_reset_s"], d["episode_steps"]
+        out.append(f"  {'N':>5} {'vector env-steps/s':>19} {'with resets':>12} "
+                   f"{'SB3 env-steps/s':>16} {'sim s/wall s':>13} {'core steps/s':>13} "
+                   f"{'bare RK4 steps/s':>17} {'core cost / bare':>16}")
         for n in d["vector"]:
             v, b, f = d["vector"][n], d["sb3"][n], d["floor"][n]
             sb3 = f"{b:>16,.0f}" if b is not None else f"{'n/a':>16}"
-            out.append(f"  {n:>5} {v:>19,.0f} {sb3} {v * p:>13,.0f} {f['core_steps_s']:>13,.0f} "
+            out.append(f"  {n:>5} {v:>19,.0f} {with_resets(v, rs, ep):>12,.0f} {sb3} "
+                       f"{v * p:>13,.0f} {f['core_steps_s']:>13,.0f} "
                        f"{f['bare_rk4_steps_s']:>17,.0f} {f['ratio']:>15.1f}x")
+        out.append(f"  with resets: each lane's auto-reset ({rs * 1e6:.0f} us of Python) once per "
+                   f"episode of {ep:,.0f} steps (the time limit; earlier ends reset more often)")
     return "\n".join(out)
 
 

@@ -27,6 +27,8 @@ import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from _timing import with_resets  # noqa: E402  (bench/ helper, no heavy imports)
 
 MODULE_SCRIPTS = ("bench_dynamics.py", "bench_simulator.py", "bench_magnetic.py",
                   "bench_determination.py", "bench_estimation.py", "bench_envs.py")
@@ -98,6 +100,12 @@ def table_rows(thr: dict, mem: dict, bsk: dict) -> list[tuple[str, str, str]]:
             sb3 = f"; SB3 {b:,.0f}" if b is not None else ""
             rows.append((f"{env_id} N={n} vector env{' / SB3' if b is not None else ''}",
                          f"{v:,.0f}{sb3} env-steps/s", f"{v / s:.1f}x single env"))
+            if int(n) >= 1024:
+                sus = with_resets(v, d["lane_reset_s"], d["episode_steps"])
+                rows.append((f"{env_id} N={n} vector env, resets amortised",
+                             f"{sus:,.0f} env-steps/s",
+                             f"{d['lane_reset_s'] * 1e6:.0f} us per lane reset, once per "
+                             f"{d['episode_steps']:,.0f} steps"))
             rows.append((f"{env_id} N={n} kernel floor",
                          f"core {f['core_steps_s']:,.0f} vs bare RK4 "
                          f"{f['bare_rk4_steps_s']:,.0f} steps/s", f"core costs {f['ratio']:.1f}x"))

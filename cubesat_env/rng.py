@@ -42,6 +42,20 @@ def seed_states(seed: int | None, n_lanes: int) -> np.ndarray:
     return states
 
 
+def stream_states(seed: int, n_streams: int) -> np.ndarray:
+    """(n_streams, 4) uint64 states of one lane's independent streams (one per sensor), all
+    from a single SeedSequence(seed) draw: ~8 us against ~100 us for spawning a child per
+    stream (:func:`seed_states`), which dominated a lane reset."""
+    if n_streams < 1:
+        raise ValueError(f"n_streams must be >= 1, got {n_streams}")
+    states = np.random.SeedSequence(seed).generate_state(4 * n_streams, np.uint64)
+    states = states.reshape(n_streams, 4)
+    zero = ~states.any(axis=1)  # the all-zero state is the one fixed point of xoshiro
+    if zero.any():
+        states[zero, 0] = 1
+    return states
+
+
 def lane_state(seed: int | None, lane: int) -> np.ndarray:
     """(1, 4) state of one lane of ``seed_states(seed, n)``, for a single env replaying lane k."""
     return seed_states(seed, lane + 1)[lane:lane + 1].copy()

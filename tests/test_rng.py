@@ -1,6 +1,7 @@
 """Statistical and reference tests of the per-lane xoshiro256** streams."""
 
 import numpy as np
+import pytest
 from scipy import stats
 
 from cubesat_env import rng
@@ -99,3 +100,21 @@ def test_ziggurat_tables_close_the_layers():
     assert abs(rng.ZIG_R * np.exp(-0.5 * rng.ZIG_R**2) + tail - rng.ZIG_V) < 1e-12
     np.testing.assert_allclose(k / 2.0**52, np.append(x[1:] / x[:-1], 0.0)[:256], rtol=1e-15,
                                atol=2.0**-52)
+
+
+def test_stream_states_of_one_lane():
+    """One lane's streams from one seed: deterministic, distinct, never the all-zero state,
+    the first rows independent of how many streams are asked for, and their normals
+    uncorrelated across streams (5-sigma bound on 20k draws)."""
+    a = rng.stream_states(99, 6)
+    assert a.shape == (6, 4) and a.dtype == np.uint64 and a.flags.c_contiguous
+    assert np.array_equal(a, rng.stream_states(99, 6))
+    assert np.array_equal(a[:3], rng.stream_states(99, 3))
+    assert len({tuple(r) for r in a}) == 6 and a.any(axis=1).all()
+    assert not np.array_equal(a, rng.stream_states(100, 6))
+    x = np.empty((6, 20_000))
+    rng.fill_normal(a.copy(), x)
+    c = np.corrcoef(x)
+    assert np.abs(c - np.eye(6)).max() < 5 / np.sqrt(20_000)
+    with pytest.raises(ValueError, match="n_streams"):
+        rng.stream_states(1, 0)

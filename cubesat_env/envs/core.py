@@ -23,22 +23,25 @@ from ..actuators.magnetorquers import MagnetorquerParams
 from ..constants import WGS84_A_M
 from ..estimation._common import WORK_ROWS
 from ..estimation.mekf import star_tracker_covariance_b
-from ..rng import seed_states
+from ..rng import seed_states, stream_states
 from ..rotations import prv_to_quat, quat_mul, quat_normalize
 from ..sensors import (
     FineSunConfig,
     GyroConfig,
     MagnetometerConfig,
+    SensorState,
     StarTrackerConfig,
     fine_sun_params,
     fine_sun_state,
     gyro_params,
+    gyro_reset_lanes,
     gyro_state,
     magnetometer_params,
     magnetometer_state,
     star_tracker_params,
     star_tracker_state,
 )
+from ..sensors import reset_lanes as reset_sensor_lanes
 from . import kernels as K
 from .spec import TARGET_KINDS, EnvSpec
 
@@ -195,7 +198,7 @@ class BatchCore:
             raise ValueError(f"reset options: unknown key(s) {sorted(unknown)}; allowed: "
                              f"{sorted(allowed)}")
         st = self.state
-        self.rng[k] = seed_states(int(gen.integers(2**63)), self.rng.shape[1])
+        self.rng[k] = stream_states(int(gen.integers(2**63)), self.rng.shape[1])
         raan = gen.uniform(0, 360) if o.randomize_raan else o.raan_deg
         nu = gen.uniform(0, 360) if o.randomize_anomaly else o.true_anom_deg
         r, v = orbit.elements_to_state(WGS84_A_M + o.alt_km * 1e3, o.ecc, np.radians(o.inc_deg),
@@ -288,23 +291,16 @@ class BatchCore:
 
     def _first_samples(self, lanes: np.ndarray) -> None:
         """Sensor states, first readings at t = 0 and the first observation of the lanes."""
-        for k in lanes:
-            sl = slice(int(k), int(k) + 1)
-            gp = type(self.gyro_p)(*(a[sl] for a in self.gyro_p))
-            gs = gyro_state(gp, self.rng[sl, 0])
-            for dst, src in zip(self.gyro_s, gs):
-                dst[sl] = src
-            if self.is_pointing:
-                h = self.n_heads
-                for dst, src in zip(self.st_s, star_tracker_state(h)):
-                    dst[int(k) * h:(int(k) + 1) * h] = src
-                v = self.vec
-                for dst, src in zip((v.mtm_clock, v.mtm_held, v.fs_clock, v.fs_held),
-                                    (*magnetometer_state(1), *fine_sun_state(1))):
-                    dst[sl] = src
-            else:
-                for dst, src in zip(self.mtm_s, magnetometer_state(1)):
-                    dst[sl] = src
+        idx = np.asarray(lanes, dtype=np.int64)
+        gyro_reset_lanes(self.gyro_p, self.gyro_s, self.rng[:, 0], idx)  # turn-on biases
+        if self.is_pointing:
+            h = self.n_heads
+            reset_sensor_lanes(self.st_s, (idx[:, None] * h + np.arange(h)).ravel())
+            v = self.vec
+            for clock, held in ((v.mtm_clock, v.mtm_held), (v.fs_clock, v.fs_held)):
+                reset_sensor_lanes(SensorState(clock, held), idx)
+        else:
+            reset_sensor_lanes(self.mtm_s, idx)
         if self.is_pointing:
             K.pointing_first_samples(lanes, self.state, self.out, self.gyro_p, self.gyro_s,
                                      self.st_p, self.st_s, self.rng, self.gyro_out,

@@ -354,10 +354,10 @@ def check_state(clock: NDArray, held: NDArray, n: int, k: int) -> None:
                              f"{shape}")
 
 
-def check_rng(rng_states: NDArray, n: int) -> None:
-    """(n, 4) uint64 C-contiguous xoshiro states (advanced in place)."""
+def check_rng(rng_states: NDArray, n: int, contiguous: bool = True) -> None:
+    """(n, 4) uint64 xoshiro states, C-contiguous unless contiguous=False (advanced in place)."""
     if not isinstance(rng_states, np.ndarray) or rng_states.dtype != np.uint64 \
-            or rng_states.shape != (n, 4) or not rng_states.flags.c_contiguous:
+            or rng_states.shape != (n, 4) or (contiguous and not rng_states.flags.c_contiguous):
         raise ValueError(f"rng_states must be a C-contiguous uint64 array of shape ({n}, 4) "
                          "(cubesat_env.rng.seed_states)")
 

@@ -173,9 +173,11 @@ def gyro_state(params: GyroParams, rng_states: NDArray[np.uint64],
 def gyro_reset_lanes(params: GyroParams, state: GyroState, rng_states: NDArray[np.uint64],
                      lanes: ArrayLike, first_sample_t_s: ArrayLike = 0.0) -> None:
     """Reset the given lanes in place (clock, held output, a fresh turn-on bias drawn from
-    those lanes' streams), e.g. on a vector environment's auto-reset."""
+    those lanes' streams), e.g. on a vector environment's auto-reset. rng_states (N, 4) may be
+    a strided view (one stream of a (N, S, 4) array): the lanes' rows are copied out, advanced
+    and written back."""
     n = batch_size(params)
-    check_rng(rng_states, n)
+    check_rng(rng_states, n, contiguous=False)
     idx = reset_lanes(state, lanes, first_sample_t_s)
     bias = np.empty((idx.size, 3))
     sub = np.ascontiguousarray(rng_states[idx])
