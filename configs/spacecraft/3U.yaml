@@ -37,10 +37,12 @@ sensors:
     period_s: 0.1
     noise_std_t: 1.0e-7
   star_tracker:             # two heads (a list; one mapping for a single head)
-    - period_s: 0.2         # head 0: boresight body -z (zenith when +z points to nadir)
-      dcm_sb: [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]
-    - period_s: 0.2         # head 1: boresight (0, -0.866, 0.5), 60 deg from +z toward -y:
-      dcm_sb: [[1.0, 0.0, 0.0], [0.0, 0.5, 0.8660254037844386], [0.0, -0.8660254037844386, 0.5]]
-      # clear of the Earth when +z points to zenith, of the Sun when +z points to the Sun
+    - period_s: 0.2         # head 0: boresight (0, 0.906, -0.423), 65 deg from -z toward +y
+      dcm_sb: [[1.0, 0.0, 0.0], [0.0, -0.42261826174069944, -0.9063077870366499], [0.0, 0.9063077870366499, -0.42261826174069944]]
+    - period_s: 0.2         # head 1: boresight (0, -0.906, -0.423), 65 deg from -z toward -y
+      dcm_sb: [[1.0, 0.0, 0.0], [0.0, -0.42261826174069944, 0.9063077870366499], [0.0, -0.9063077870366499, -0.42261826174069944]]
+      # 130 deg apart: the Sun (45 deg exclusion) never blinds both; 115 deg from nadir when
+      # +z points down and 115 deg from the Sun when +z points at it (the Earth's limb at
+      # 500 km plus the 25 deg exclusion spans 93 deg around nadir)
   fine_sun:                 # boresight along body +z (the Sun-pointing axis)
     period_s: 0.1
