@@ -8,8 +8,8 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
 
     The full simulator runs underneath (see DetumbleEnv) with the reaction wheels' torque
     limit, torque-speed envelope, friction and speed guard, a gyro, star-tracker heads with
-    Sun/Moon/Earth exclusion and a 1 deg/s tracking limit (the 3U carries two: body -z and 60
-    deg from +z toward -y), a magnetometer and a fine sun sensor on +z.
+    Sun/Moon/Earth exclusion and a 1 deg/s tracking limit (the 3U carries two, 65 deg from -z
+    toward +y and -y), a magnetometer and a fine sun sensor on +z.
 
     ## Action Space
     ``Box(-1, 1, (W,), float32)``: motor torque of each wheel as a fraction of
