@@ -112,7 +112,7 @@ _ZIG_K, _ZIG_W, _ZIG_F = _ziggurat_tables()
 @njit(cache=True)
 def normal_k(s):
     """Standard normal deviate by the ziggurat method: one 64-bit draw (8 bits layer, 1 bit
-    sign, 52 bits abscissa) accepted without any transcendental 98.8 % of the time; the
+    sign, 52 bits abscissa) accepted without any transcendental 98.5 % of the time; the
     wedges and the tail beyond r (Marsaglia's exponential method) are sampled exactly."""
     while True:
         r = next_u64_k(s)

@@ -388,3 +388,29 @@ def test_mission_observation_and_actions():
     # full positive coil command: the period-mean dipole is at the limit (coil lag 0.02 s)
     m_max = np.asarray(env.task_spec.spacecraft.magnetorquers.dipole_limit_am2)
     np.testing.assert_allclose(info["dipole_b_am2"], m_max * np.ones(3), rtol=0.05)
+
+
+def test_pointing_targets_at_reset_are_the_episode_targets():
+    """The target drawn at reset is the one the first step tracks (the sun target used to be
+    built from the previous episode's Sun, i.e. none at the first reset, and jumped by
+    80-170 deg at the first step): over 60 lanes of every kind, the initial true error is
+    within initial_error_max_deg and the target then moves by no more than its own motion
+    (nadir: the orbit rate, 0.063 deg/s x 0.5 s; sun: < 1e-4 deg)."""
+    from cubesat_env.envs import kernels as K
+    from cubesat_env.envs.spec import TARGET_KINDS
+    from cubesat_env.rotations import quat_angle, quat_error
+
+    n = 60
+    venv = PointingVectorEnv(num_envs=n)
+    _, info = venv.reset(seed=500)
+    core = venv.core
+    kind = core.task[:, K.T_KIND].astype(int)
+    q_ref0 = core.task[:, K.T_Q_REF:K.T_Q_REF + 4].copy()
+    max_err = venv.task_spec.params["initial_error_max_deg"]
+    assert np.all(info["att_err_deg"] <= max_err + 1e-9)
+    venv.step(np.zeros((n, core.act_dim), np.float32))
+    jump_deg = np.degrees(quat_angle(quat_error(core.task[:, K.T_Q_REF:K.T_Q_REF + 4], q_ref0)))
+    bound = {"inertial": 1e-12, "nadir": 0.04, "sun": 1e-4}
+    for k, name in enumerate(TARGET_KINDS):
+        assert (kind == k).sum() >= 10, name
+        assert jump_deg[kind == k].max() < bound[name], name

@@ -142,9 +142,10 @@ def run_large(n_runs, duration_s):
 
 def test_short_90_degree_initial_error():
     """90 deg initial error about a random axis, P0 = (60 deg)^2 per axis, gyro + mag + sun,
-    10 runs x 1000 s: the MEKF converges in all, USQUE in at least 9 (check_large_error)."""
+    10 runs x 1000 s: the MEKF converges in all, USQUE in at least 9, each staying below 2 deg
+    from 900 s on at the latest (check_large_error)."""
     res = run_large(10, 1000.0)
-    check_large_error(res, 1000.0, 9)
+    check_large_error(res, 900.0, 9)
 
 
 @pytest.mark.slow

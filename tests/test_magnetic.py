@@ -299,6 +299,18 @@ def test_pole_field_is_single_valued_in_ecef():
         assert np.linalg.norm(b_ned[0]) / NT > 40000.0
 
 
+def test_eci_field_on_the_polar_axis_is_continuous():
+    """mag_field_i exactly on the ECEF polar axis (where the geometry takes longitude 0, as
+    atan2(0, 0) would) equals the field 1 mm off the axis within 1e-3 nT, whichever side."""
+    jd = julian_date(2025, 6, 1, 0, 0, 0.0)
+    for z in (7.0e6, -7.0e6):
+        on_axis = M.mag_field_i(np.array([0.0, 0.0, z]), jd)
+        for dx, dy in ((1e-3, 0.0), (0.0, 1e-3), (-1e-3, 0.0)):
+            near = M.mag_field_i(np.array([dx, dy, z]), jd)
+            assert np.max(np.abs(on_axis - near)) / NT < 1e-3
+        assert np.linalg.norm(on_axis) / NT > 30000.0
+
+
 def test_time_interpolation_is_linear_and_continuous():
     pts = (6.9e6, 1.1, 0.3)
     b = {y: M.igrf_geocentric(*pts, y) for y in (2017.5, 2020.0, 2022.5, 2025.0, 2027.5, 2030.0)}

@@ -21,6 +21,7 @@ from .. import simulator as S
 from .._packed import pack
 from ..actuators.magnetorquers import MagnetorquerParams
 from ..constants import WGS84_A_M
+from ..ephemeris import sun_position_i
 from ..estimation._common import WORK_ROWS
 from ..estimation.mekf import star_tracker_covariance_b
 from ..rng import seed_states, stream_states
@@ -217,6 +218,9 @@ class BatchCore:
             self.task[k, K.T_KIND] = TARGET_KINDS.index(kind)
             q_ri = quat_normalize(gen.normal(size=4))
             self.task[k, K.T_Q_REF:K.T_Q_REF + 4] = _checked(options, "q_ri", q_ri, (4,))
+            # the sun target needs this episode's Sun (the environment, evaluated after the
+            # attitude is drawn, computes the same value at t = 0)
+            st.sun_i[k] = sun_position_i(st.epoch_jd_utc[k])
             K.update_targets(np.array([k]), st, self.task)
             q_ri = self.task[k, K.T_Q_REF:K.T_Q_REF + 4]
             if self.is_mission:

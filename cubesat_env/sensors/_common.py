@@ -358,7 +358,8 @@ def check_rng(rng_states: NDArray, n: int, contiguous: bool = True) -> None:
     """(n, 4) uint64 xoshiro states, C-contiguous unless contiguous=False (advanced in place)."""
     if not isinstance(rng_states, np.ndarray) or rng_states.dtype != np.uint64 \
             or rng_states.shape != (n, 4) or (contiguous and not rng_states.flags.c_contiguous):
-        raise ValueError(f"rng_states must be a C-contiguous uint64 array of shape ({n}, 4) "
+        kind = "a C-contiguous" if contiguous else "a"
+        raise ValueError(f"rng_states must be {kind} uint64 array of shape ({n}, 4) "
                          "(cubesat_env.rng.seed_states)")
 
 

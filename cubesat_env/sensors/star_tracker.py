@@ -148,7 +148,8 @@ class StarTrackerParams(NamedTuple):
     moon_exclusion_rad: NDArray[np.float64]  # (N,)
     earth_exclusion_rad: NDArray[np.float64]  # (N,)
     max_rate_rad_s: NDArray[np.float64]  # (N,)
-    # derived by star_tracker_params: cosines of the blinding cones (module docstring)
+    # derived by star_tracker_params: cosines of the blinding cones (module docstring); they
+    # go stale if the angles are changed with _replace: rebuild through star_tracker_params
     cos_sun_cone: NDArray[np.float64]  # (N,) cos(max(sun_exclusion_rad, fov_half_angle_rad))
     cos_moon_cone: NDArray[np.float64]  # (N,) the same for the Moon
     cos_earth_cone: NDArray[np.float64]  # (N,) cos(max(earth_exclusion_rad, fov_half_angle_rad))
