@@ -33,13 +33,8 @@ def seed_states(seed: int | None, n_lanes: int) -> np.ndarray:
     if n_lanes < 1:
         raise ValueError(f"n_lanes must be >= 1, got {n_lanes}")
     root = np.random.SeedSequence(seed)
-    states = np.empty((n_lanes, 4), dtype=np.uint64)
-    for k, child in enumerate(root.spawn(n_lanes)):
-        s = child.generate_state(4, dtype=np.uint64)
-        if not s.any():  # the all-zero state is the one fixed point of xoshiro
-            s[0] = 1
-        states[k] = s
-    return states
+    states = np.array([c.generate_state(4, dtype=np.uint64) for c in root.spawn(n_lanes)])
+    return _without_zero_states(states)
 
 
 def stream_states(seed: int, n_streams: int) -> np.ndarray:
@@ -49,10 +44,12 @@ def stream_states(seed: int, n_streams: int) -> np.ndarray:
     if n_streams < 1:
         raise ValueError(f"n_streams must be >= 1, got {n_streams}")
     states = np.random.SeedSequence(seed).generate_state(4 * n_streams, np.uint64)
-    states = states.reshape(n_streams, 4)
-    zero = ~states.any(axis=1)  # the all-zero state is the one fixed point of xoshiro
-    if zero.any():
-        states[zero, 0] = 1
+    return _without_zero_states(states.reshape(n_streams, 4))
+
+
+def _without_zero_states(states: np.ndarray) -> np.ndarray:
+    """states (N, 4) with any all-zero row (the one fixed point of xoshiro) set to [1, 0, 0, 0]."""
+    states[~states.any(axis=1), 0] = 1
     return states
 
 
