@@ -19,7 +19,7 @@ import pytest  # noqa: E402
 pytest.importorskip("stable_baselines3")
 
 import cubesat_env  # noqa: E402, F401
-import train  # noqa: E402
+from agents import train  # noqa: E402
 from agents.rl import (  # noqa: E402
     ALGOS,
     ENV_IDS,
@@ -31,7 +31,7 @@ from agents.rl import (  # noqa: E402
 from cubesat_env.envs import DetumbleVectorEnv  # noqa: E402
 from cubesat_env.envs.sb3 import CubeSatSB3VecEnv  # noqa: E402
 
-ROOT = Path(train.__file__).resolve().parent
+ROOT = Path(train.__file__).resolve().parents[1]
 SHORT = ["--env-kwargs", "overrides.task.max_episode_s=300"]
 TINY_PPO = ["--hyperparams", "n_steps=64", "batch_size=256", "n_epochs=1",
             "policy_kwargs.net_arch=[16,16]"]

@@ -1,0 +1,407 @@
+"""Train a stable-baselines3 agent (PPO or SAC) on a CubeSat task.
+
+    python train.py --env CubeSat/Detumble-v0 --algo ppo
+    python train.py --env CubeSat/Pointing-v0 --algo sac --total-steps 200000 --n-envs 16
+    python train.py --env CubeSat/Detumble-v0 --algo ppo --hyperparams n_steps=256 \\
+        policy_kwargs.net_arch=[32,32] learning_rate=lin_3e-4 --env-kwargs spacecraft=6U
+    python train.py --resume runs/detumble_ppo_20250101-120000
+
+Hyperparameters: configs/hyperparams/<algo>.yaml (entry of the env id over "default"), then
+--hyperparams key=value (YAML values, dotted keys for nested ones), then --n-envs /
+--total-steps. Training runs on the SB3 adapter over the batched core
+(cubesat_env.envs.sb3.CubeSatSB3VecEnv), with VecNormalize when configured.
+
+Every --eval-freq steps the policy (deterministic) and the task's classical baseline (B-dot for
+detumble, quaternion PD for pointing) are evaluated on the same K seeded episodes (episode k:
+seed eval_seed + k, one lane each of the native vector env) and logged to metrics.csv.
+
+Run folder runs/<task>_<algo>_<timestamp or --name>/: model.zip (+ vecnormalize.pkl),
+config.yaml (resolved hyperparameters, env kwargs, env spec sources), args.json, metrics.csv,
+checkpoints/ (ckpt_<steps>.zip + ckpt_<steps>_vecnormalize.pkl). Ctrl-C saves a checkpoint and
+the model; --resume RUN_DIR continues from the latest checkpoint with the run's config and
+appends to metrics.csv.
+"""
+
+from __future__ import annotations
+
+import os
+
+# numba's OpenMP workers spin after each parallel step and starve torch on a few cores (PPO
+# measured 9x slower on 2 cores); passive waiting must be set before OpenMP starts.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import argparse  # noqa: E402
+import csv  # noqa: E402
+import datetime as _dt  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import re  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path
+from typing import Any
+
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+
+from agents.rl import (  # noqa: E402
+    ConfigError,
+    parse_overrides,
+    resolve_hyperparams,
+    run_env_kwargs,
+    sb3_kwargs,
+)
+
+TASK_SHORT = {"CubeSat/Detumble-v0": "detumble", "CubeSat/Pointing-v0": "pointing",
+              "CubeSat/Mission-v0": "mission"}
+#: evaluation figures logged per agent (from agents.evaluate.evaluate)
+EVAL_KEYS = {"detumble": ("success_rate", "detumble_orbits_median", "detumble_orbits_p95"),
+             "pointing": ("success_rate", "settle_s_median", "settle_s_p95",
+                          "steady_state_err_deg_median", "steady_state_err_deg_p95")}
+EVAL_KEYS["mission"] = ("success_rate", "settle_s_median", "settle_s_p95")
+_CKPT = re.compile(r"^(?:ckpt|interrupted)_(\d+)\.zip$")
+
+
+def _env_kwargs_arg(text: str | None) -> dict:
+    """--env-kwargs: a JSON object or key=value pairs (YAML values, dotted keys nest)."""
+    if not text:
+        return {}
+    text = text.strip()
+    if text.startswith("{"):
+        try:
+            out = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise ConfigError(f"<--env-kwargs>: not valid JSON: {e}") from None
+        if not isinstance(out, dict):
+            raise ConfigError("<--env-kwargs>: expected a JSON object")
+        return out
+    return parse_overrides(text.split(), "<--env-kwargs>")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="train.py", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--env", default="CubeSat/Detumble-v0", choices=sorted(TASK_SHORT),
+                    help="env id (default %(default)s)")
+    ap.add_argument("--algo", default="ppo", choices=["ppo", "sac"])
+    ap.add_argument("--seed", type=int, default=0, help="training seed: lane k starts from "
+                    "seed + k; also seeds the SB3 model (default %(default)s)")
+    ap.add_argument("--n-envs", type=int, default=None, help="lanes of the batched core "
+                    "(overrides n_envs)")
+    ap.add_argument("--total-steps", type=int, default=None,
+                    help="env steps to train (overrides n_timesteps); with --resume: the new "
+                    "total")
+    ap.add_argument("--env-kwargs", default=None, metavar="JSON|k=v ...",
+                    help='env kwargs: a JSON object or space-separated key=value pairs, e.g. '
+                    '\'{"spacecraft": "6U"}\' or "spacecraft=6U '
+                    'overrides.task.max_episode_s=8000" (merged over the file\'s env_kwargs)')
+    ap.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="hyperparameter overrides (YAML values; dotted keys nest)")
+    ap.add_argument("--hyperparams-file", default=None,
+                    help="hyperparameter YAML (default configs/hyperparams/<algo>.yaml)")
+    ap.add_argument("--out", default="runs", help="parent folder of run folders")
+    ap.add_argument("--name", default=None, help="run folder suffix (default: a timestamp)")
+    ap.add_argument("--eval-freq", type=int, default=None, metavar="STEPS",
+                    help="evaluate every STEPS env steps (overrides eval_freq_steps; 0: only "
+                    "at the end)")
+    ap.add_argument("--eval-episodes", type=int, default=None, metavar="K",
+                    help="seeded evaluation episodes (overrides eval_episodes)")
+    ap.add_argument("--checkpoint-freq", type=int, default=None, metavar="STEPS",
+                    help="checkpoint every STEPS env steps (overrides checkpoint_freq_steps)")
+    ap.add_argument("--tensorboard", default=None, metavar="DIR", help="tensorboard log dir")
+    ap.add_argument("--resume", default=None, metavar="RUN_DIR",
+                    help="continue RUN_DIR from its latest checkpoint with its config")
+    ap.add_argument("--device", default="cpu", help="torch device (default %(default)s)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return ap
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def _make_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, normalize: dict,
+              gamma: float, vecnormalize_path: Path | None = None):
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from cubesat_env.envs.sb3 import CubeSatSB3VecEnv
+    venv = VecMonitor(CubeSatSB3VecEnv(env_id, num_envs=n_envs, seed=seed, **env_kwargs))
+    if vecnormalize_path is not None:
+        venv = VecNormalize.load(str(vecnormalize_path), venv)
+        venv.training = True
+    elif normalize.get("obs") or normalize.get("reward"):
+        venv = VecNormalize(venv, norm_obs=bool(normalize.get("obs")),
+                            norm_reward=bool(normalize.get("reward")),
+                            clip_obs=normalize.get("clip_obs", 10.0),
+                            clip_reward=normalize.get("clip_reward", 10.0), gamma=gamma)
+    return venv
+
+
+def _spec_summary(env_id: str, env_kwargs: dict) -> dict:
+    from cubesat_env.envs.sb3 import TASKS
+    from cubesat_env.envs.spec import resolve
+    spec = resolve(TASKS[env_id], **env_kwargs)
+    return {"task": spec.task, "observation_source": spec.observation_source,
+            "control_period_s": spec.control_period_s, "max_episode_s": spec.max_episode_s,
+            "sources": {k: str(v) for k, v in spec.sources.items()}}
+
+
+def _latest_checkpoint(run_dir: Path) -> Path | None:
+    ck = [(int(m.group(1)), p) for p in (run_dir / "checkpoints").glob("*.zip")
+          if (m := _CKPT.match(p.name))]
+    return max(ck)[1] if ck else None
+
+
+def _evaluate(env_id: str, agent, episodes: int, seed: int, env_kwargs: dict) -> dict:
+    from agents.evaluate import evaluate
+    return evaluate(env_id, episodes, seed, agent=agent, **env_kwargs)
+
+
+class _Runner:
+    """Holds the run state; the SB3 callback calls back into it."""
+
+    def __init__(self, run_dir: Path, cfg: dict, model, venv, wall_offset_s: float,
+                 verbose: bool = True):
+        self.run_dir, self.cfg, self.model, self.venv = run_dir, cfg, model, venv
+        hp = cfg["hyperparams"]
+        self.env_id, self.task = cfg["env_id"], TASK_SHORT[cfg["env_id"]]
+        self.eval_freq = int(hp.get("eval_freq_steps", 0))
+        self.eval_episodes = int(hp.get("eval_episodes", 32))
+        self.eval_seed = int(hp.get("eval_seed", 1000))
+        self.ckpt_freq = int(hp.get("checkpoint_freq_steps", 0))
+        self.env_kwargs = run_env_kwargs(cfg)
+        self.t0 = time.perf_counter()
+        self.wall_offset_s = wall_offset_s
+        self.next_eval = self._next(self.eval_freq)
+        self.next_ckpt = self._next(self.ckpt_freq)
+        self.baseline: dict | None = None
+        self.last_logged = -1
+        self.verbose = verbose
+        self.metrics_path = run_dir / "metrics.csv"
+        self.columns = (["timesteps", "wall_s", "train_ep_reward_mean", "train_ep_len_s_mean"]
+                        + [f"{who}_{k}" for who in ("agent", "baseline")
+                           for k in EVAL_KEYS[self.task]])
+
+    def _next(self, freq: int) -> float:
+        n = self.model.num_timesteps
+        return (n // freq + 1) * freq if freq > 0 else math.inf
+
+    def wall_s(self) -> float:
+        return self.wall_offset_s + time.perf_counter() - self.t0
+
+    def agent(self):
+        from agents.rl import RLAgent
+        vn = self.venv if hasattr(self.venv, "obs_rms") and self.venv.norm_obs else None
+        return RLAgent(self.model, self.env_id, self.cfg["algo"], self.run_dir.name,
+                       None if vn is None else vn.obs_rms,
+                       10.0 if vn is None else vn.clip_obs, 1e-8 if vn is None else vn.epsilon,
+                       self.env_kwargs)
+
+    def log(self, evaluate: bool) -> dict:
+        eps = list(self.model.ep_info_buffer or [])
+        period = self.cfg["env_spec"]["control_period_s"]
+        row: dict[str, Any] = {
+            "timesteps": self.model.num_timesteps, "wall_s": round(self.wall_s(), 2),
+            "train_ep_reward_mean": float(np.mean([e["r"] for e in eps])) if eps else "",
+            "train_ep_len_s_mean": float(np.mean([e["l"] for e in eps])) * period if eps
+            else ""}
+        if evaluate:
+            if self.baseline is None:
+                self.baseline = _evaluate(self.env_id, None, self.eval_episodes, self.eval_seed,
+                                          self.env_kwargs)
+            res = _evaluate(self.env_id, self.agent(), self.eval_episodes, self.eval_seed,
+                            self.env_kwargs)
+            for k in EVAL_KEYS[self.task]:
+                row[f"agent_{k}"] = res[k]
+                row[f"baseline_{k}"] = self.baseline[k]
+            if self.verbose:
+                figs = ", ".join(f"{k} {res[k]:.4g} (baseline {self.baseline[k]:.4g})"
+                                 for k in EVAL_KEYS[self.task])
+                print(f"[eval @ {row['timesteps']} steps, {row['wall_s']:.0f} s] {figs}",
+                      flush=True)
+        self.last_logged = row["timesteps"]
+        new = not self.metrics_path.exists()
+        with open(self.metrics_path, "a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=self.columns, restval="")
+            if new:
+                w.writeheader()
+            w.writerow(row)
+        return row
+
+    def checkpoint(self, prefix: str = "ckpt") -> Path:
+        ck = self.run_dir / "checkpoints"
+        ck.mkdir(exist_ok=True)
+        path = ck / f"{prefix}_{self.model.num_timesteps}.zip"
+        self.model.save(str(path))
+        if hasattr(self.venv, "obs_rms"):
+            self.venv.save(str(path.with_name(path.stem + "_vecnormalize.pkl")))
+        if self.cfg["algo"] == "sac" and hasattr(self.model, "save_replay_buffer"):
+            self.model.save_replay_buffer(str(ck / "replay_buffer.pkl"))
+        (ck / "latest.txt").write_text(path.name + "\n")
+        return path
+
+    def save_final(self) -> None:
+        self.model.save(str(self.run_dir / "model.zip"))
+        if hasattr(self.venv, "obs_rms"):
+            self.venv.save(str(self.run_dir / "vecnormalize.pkl"))
+
+    def on_step(self) -> None:
+        n = self.model.num_timesteps
+        if n >= self.next_eval:
+            self.log(evaluate=True)
+            self.next_eval = self._next(self.eval_freq)
+        if n >= self.next_ckpt:
+            self.checkpoint()
+            if self.last_logged != n:  # training figures only
+                self.log(evaluate=False)
+            self.next_ckpt = self._next(self.ckpt_freq)
+
+
+def _callback(runner: _Runner):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _CB(BaseCallback):
+        def _on_step(self) -> bool:
+            runner.on_step()
+            return True
+    return _CB()
+
+
+def _threads(hp: dict) -> None:
+    import torch
+    torch.set_num_threads(int(hp.get("torch_threads", 1)))
+
+
+def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> Path:
+    """Train (or resume); returns the run folder. extra_callbacks: SB3 callbacks added to the
+    run (for tests/programmatic use). Raises KeyboardInterrupt after saving if interrupted."""
+    args = build_parser().parse_args(argv)
+
+    def algos():  # imported late: config errors come before loading torch
+        from stable_baselines3 import PPO, SAC
+        return {"ppo": PPO, "sac": SAC}
+
+    if args.resume:
+        run_dir = Path(args.resume)
+        cfg_path = run_dir / "config.yaml"
+        if not cfg_path.exists():
+            raise SystemExit(f"--resume: {run_dir} has no config.yaml")
+        cfg = yaml.safe_load(cfg_path.read_text())
+        hp = cfg["hyperparams"]
+        ckpt = _latest_checkpoint(run_dir)
+        model_path = ckpt or (run_dir / "model.zip")
+        if not model_path.exists():
+            raise SystemExit(f"--resume: {run_dir} has no checkpoint and no model.zip")
+        if args.total_steps is not None:
+            hp["n_timesteps"] = int(args.total_steps)
+        for flag, key in ((args.eval_freq, "eval_freq_steps"),
+                          (args.eval_episodes, "eval_episodes"),
+                          (args.checkpoint_freq, "checkpoint_freq_steps")):
+            if flag is not None:
+                hp[key] = int(flag)
+        cfg["hyperparams"] = hp
+        cfg.setdefault("resumed_from", []).append(str(model_path.name))
+        _threads(hp)
+        vn_path = model_path.with_name(model_path.stem + "_vecnormalize.pkl")
+        if model_path.name == "model.zip":
+            vn_path = run_dir / "vecnormalize.pkl"
+        # fresh initial conditions for the continued run (the lanes' generators are not saved)
+        seed = int(cfg["seed"]) + 7919 * len(cfg["resumed_from"])
+        venv = _make_env(cfg["env_id"], int(hp["n_envs"]), seed, run_env_kwargs(cfg),
+                         hp.get("normalize", {}), hp.get("gamma", 0.99),
+                         vn_path if vn_path.exists() else None)
+        model = algos()[cfg["algo"]].load(str(model_path), env=venv, device=args.device,
+                                        tensorboard_log=args.tensorboard)
+        if cfg["algo"] == "sac" and (run_dir / "checkpoints" / "replay_buffer.pkl").exists():
+            model.load_replay_buffer(str(run_dir / "checkpoints" / "replay_buffer.pkl"))
+        rows = list(csv.DictReader(open(run_dir / "metrics.csv"))) if (
+            run_dir / "metrics.csv").exists() else []
+        wall_offset = float(rows[-1]["wall_s"]) if rows else 0.0
+        print(f"resuming {run_dir} from {model_path.name} at {model.num_timesteps} steps",
+              flush=True)
+    else:
+        overrides = parse_overrides(args.hyperparams)
+        if args.n_envs is not None:
+            overrides["n_envs"] = args.n_envs
+        if args.total_steps is not None:
+            overrides["n_timesteps"] = args.total_steps
+        for flag, key in ((args.eval_freq, "eval_freq_steps"),
+                          (args.eval_episodes, "eval_episodes"),
+                          (args.checkpoint_freq, "checkpoint_freq_steps")):
+            if flag is not None:
+                overrides[key] = flag
+        env_kw = _env_kwargs_arg(args.env_kwargs)
+        if env_kw:
+            overrides["env_kwargs"] = env_kw
+        hp, sources = resolve_hyperparams(args.algo, args.env, overrides, args.hyperparams_file)
+        env_kwargs = hp.get("env_kwargs", {})
+        cfg = {"env_id": args.env, "algo": args.algo, "seed": args.seed, "hyperparams": hp,
+               "env_kwargs": env_kwargs, "hyperparams_sources": sources,
+               "env_spec": _spec_summary(args.env, env_kwargs)}
+        stamp = args.name or _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        run_dir = Path(args.out) / f"{TASK_SHORT[args.env]}_{args.algo}_{stamp}"
+        if run_dir.exists() and any(run_dir.iterdir()):
+            raise SystemExit(f"{run_dir} exists and is not empty (use --resume or --name)")
+        (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+        _threads(hp)
+        venv = _make_env(args.env, int(hp["n_envs"]), args.seed, run_env_kwargs(cfg),
+                         hp.get("normalize", {}), hp.get("gamma", 0.99))
+        model = algos()[args.algo](env=venv, seed=args.seed, device=args.device, verbose=0,
+                                 tensorboard_log=args.tensorboard, **sb3_kwargs(args.algo, hp))
+        wall_offset = 0.0
+        (run_dir / "args.json").write_text(json.dumps(vars(args), indent=2) + "\n")
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    if args.resume:
+        (run_dir / "args.json").write_text(json.dumps(
+            {**json.loads((run_dir / "args.json").read_text()), "resume_args": vars(args)},
+            indent=2) + "\n")
+
+    runner = _Runner(run_dir, cfg, model, venv, wall_offset)
+    total = int(cfg["hyperparams"]["n_timesteps"])
+    remaining = total - model.num_timesteps
+    print(f"{cfg['env_id']} {cfg['algo']}: {model.num_timesteps} -> {total} env steps on "
+          f"{cfg['hyperparams']['n_envs']} lanes; run folder {run_dir}", flush=True)
+    from stable_baselines3.common.callbacks import CallbackList
+    cbs = CallbackList([_callback(runner), *(extra_callbacks or [])])
+    interrupted = False
+    try:
+        if remaining > 0:
+            model.learn(remaining, callback=cbs, reset_num_timesteps=False,
+                        progress_bar=not args.no_progress,
+                        tb_log_name=f"{TASK_SHORT[cfg['env_id']]}_{cfg['algo']}")
+    except KeyboardInterrupt:
+        interrupted = True
+    ckpt = runner.checkpoint("interrupted" if interrupted else "ckpt")
+    runner.save_final()
+    if runner.last_logged != model.num_timesteps:
+        runner.log(evaluate=not interrupted)
+    wall = runner.wall_s()
+    print(("interrupted" if interrupted else "finished") +
+          f" at {model.num_timesteps} env steps after {wall:.0f} s of training wall time\n"
+          f"  run folder   {run_dir}\n  model        {run_dir / 'model.zip'}\n"
+          + (f"  vecnormalize {run_dir / 'vecnormalize.pkl'}\n"
+             if hasattr(venv, "obs_rms") else "")
+          + f"  checkpoint   {ckpt}\n  metrics      {run_dir / 'metrics.csv'}\n"
+          f"  config       {run_dir / 'config.yaml'}\n"
+          + (f"  tensorboard  {args.tensorboard}\n" if args.tensorboard else "")
+          + (f"resume with: python train.py --resume {run_dir}\n" if interrupted else "")
+          + f"load with:   agents.rl.load_agent('{run_dir}')", flush=True)
+    if interrupted:
+        raise KeyboardInterrupt
+    return run_dir
+
+
+def cli(argv: list[str] | None = None) -> int:
+    """Console entry point: exit status 130 after Ctrl-C (a checkpoint saved), 1 with the
+    message on a configuration error."""
+    try:
+        main(argv)
+    except KeyboardInterrupt:
+        return 130
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(cli())
