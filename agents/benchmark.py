@@ -496,7 +496,7 @@ def _parse_env_kwargs(text: str | None) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(prog="python -m agents.benchmark", description=__doc__,
+    ap = argparse.ArgumentParser(description=__doc__,  # prog: benchmark.py or cubesat-benchmark
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="CubeSat/Detumble-v0", choices=sorted(ENVS))
     ap.add_argument("--agents", nargs="+", default=None, metavar="AGENT",

@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from cubesat_env.config import ConfigError
+from cubesat_env.config import CONFIG_DIR, ConfigError
 
-ROOT = Path(__file__).resolve().parents[1]
-HYPERPARAMS_DIR = ROOT / "configs" / "hyperparams"
+#: configs/hyperparams of the source checkout, or the installed package's copy of it
+HYPERPARAMS_DIR = CONFIG_DIR / "hyperparams"
 ALGOS = ("ppo", "sac")
 ENV_IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "gelu", "silu")
@@ -410,7 +410,10 @@ def _vecnormalize_for(model_path: Path) -> Path | None:
 
 def load_agent(path: str | Path, device: str = "cpu") -> RLAgent:
     """Load a trained policy from a run folder (its model.zip) or a model/checkpoint .zip
-    inside one (config.yaml of the run says the env id and algo)."""
+    inside one (config.yaml of the run says the env id and algo).
+
+    Unpickles the model and vecnormalize.pkl, which can run arbitrary code: load only models
+    you trust."""
     path = Path(path)
     if path.is_dir():
         run_dir, model_path = path, path / "model.zip"

@@ -79,7 +79,7 @@ def _env_kwargs_arg(text: str | None) -> dict:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="train.py", description=__doc__,
+    ap = argparse.ArgumentParser(description=__doc__,  # prog: train.py or cubesat-train
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="CubeSat/Detumble-v0", choices=sorted(TASK_SHORT),
                     help="env id (default %(default)s)")

@@ -3,9 +3,15 @@
 Importing the package registers ``CubeSat/Detumble-v0``, ``CubeSat/Pointing-v0`` and
 ``CubeSat/Mission-v0`` with
 Gymnasium (single and native vector entry points); the simulator is imported on first use.
+An installed package caches its compiled kernels in a per-user folder (:mod:`cubesat_env._layout`);
+``python -m cubesat_env.compile`` (``cubesat-compile``) compiles them all ahead.
 """
 
-import gymnasium as _gym
+from . import _layout
+
+_layout.configure_numba_cache()  # numba's cache folder; before any submodule imports numba
+
+import gymnasium as _gym  # noqa: E402
 
 __version__ = "0.1.0"
 

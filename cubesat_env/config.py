@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ._layout import config_dir
 from .sensors import (
     CoarseSunConfig,
     FineSunConfig,
@@ -32,7 +33,9 @@ from .sensors import (
     StarTrackerConfig,
 )
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+#: the default configurations (``<section>s/<name>.yaml``, ``hyperparams/<algo>.yaml``): the
+#: installed package data, or configs/ of the source checkout (:func:`_layout.config_dir`)
+CONFIG_DIR = config_dir()
 
 SENSOR_CONFIGS: dict[str, type] = {
     "magnetometer": MagnetometerConfig,
@@ -67,7 +70,8 @@ def load_section(kind: str, spec: Any) -> tuple[dict, str]:
         path = folder / f"{spec}.yaml"
     if not path.is_file():
         known = sorted(p.stem for p in folder.glob("*.yaml"))
-        raise ConfigError(f"{path}: {kind} configuration not found; known names: {known}")
+        where = "" if known else f" (no default configurations in {folder})"
+        raise ConfigError(f"{path}: {kind} configuration not found; known names: {known}{where}")
     with open(path) as f:
         try:
             data = yaml.safe_load(f) or {}

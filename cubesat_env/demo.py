@@ -130,10 +130,10 @@ def record_episodes(path: str | None, spawn: bool = False) -> str | None:
     """One B-dot episode of CubeSat/Detumble-v0 and one PD episode of CubeSat/Pointing-v0
     (seed 0, run to their end) sent to rerun (cubesat_env.viz.rerun_log.record)."""
     try:
-        from agents.rollout import collect_episodes  # the repository's agents package
+        from agents.rollout import collect_episodes  # installed with cubesat-env
     except ImportError as e:
-        raise ImportError("--rerun needs the repository's agents package: run from the "
-                          "repository root") from e
+        raise ImportError("--rerun needs the agents package (installed with cubesat-env, or "
+                          "the repository root on the path)") from e
     from .viz.rerun_log import record
 
     rollouts = (collect_episodes("CubeSat/Detumble-v0", "bdot", [0])

@@ -3,13 +3,23 @@
 numba's on-disk cache is not safe for processes compiling *different* specialisations of one
 function at the same time (both may name their data file `f.1.nbc` and one process then loads
 the other's machine code). Each pytest-xdist worker therefore gets its own cache directory. This
-must run before numba is imported, which conftest.py does.
+must run before numba is imported, which conftest.py does. A worker's cache starts as a copy of
+the checkout's (``.numba_cache/main``, where ``make test`` compiles every task kernel ahead:
+``python -m cubesat_env.compile``), taken again whenever that was compiled anew.
 """
 
 import os
 import pathlib
+import shutil
 
 _worker = os.environ.get("PYTEST_XDIST_WORKER")
 if _worker and "NUMBA_CACHE_DIR" not in os.environ:
     _root = pathlib.Path(__file__).resolve().parent.parent
-    os.environ["NUMBA_CACHE_DIR"] = str(_root / ".numba_cache" / _worker)
+    _main, _own = _root / ".numba_cache" / "main", _root / ".numba_cache" / _worker
+    _stamp, _seeded = _main / ".compiled-ahead", _own / ".seeded"  # cubesat_env._layout
+    if _stamp.is_file() and (not _seeded.is_file()
+                             or _seeded.stat().st_mtime < _stamp.stat().st_mtime):
+        shutil.rmtree(_own, ignore_errors=True)
+        shutil.copytree(_main, _own)
+        _seeded.touch()
+    os.environ["NUMBA_CACHE_DIR"] = str(_own)

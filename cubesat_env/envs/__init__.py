@@ -1,11 +1,15 @@
 """Gymnasium environments: CubeSat/Detumble-v0, Pointing-v0 and Mission-v0 (single and vector)."""
 
-from .base import CubeSatEnv, CubeSatVectorEnv
-from .core import BatchCore
-from .detumble import DetumbleEnv, DetumbleVectorEnv
-from .mission import MissionEnv, MissionVectorEnv
-from .pointing import PointingEnv, PointingVectorEnv
-from .spec import EnvSpec, resolve
+from .._jit_notice import compile_notice
+
+# the physics modules compile their numpy ufuncs (guvectorize) when first imported
+with compile_notice("the simulator's array functions"):
+    from .base import CubeSatEnv, CubeSatVectorEnv
+    from .core import BatchCore
+    from .detumble import DetumbleEnv, DetumbleVectorEnv
+    from .mission import MissionEnv, MissionVectorEnv
+    from .pointing import PointingEnv, PointingVectorEnv
+    from .spec import EnvSpec, resolve
 
 __all__ = ["BatchCore", "CubeSatEnv", "CubeSatVectorEnv", "DetumbleEnv", "DetumbleVectorEnv",
            "EnvSpec", "MissionEnv", "MissionVectorEnv", "PointingEnv", "PointingVectorEnv",

@@ -18,6 +18,7 @@ from numba.core import types
 
 from .. import orbit
 from .. import simulator as S
+from .._jit_notice import compile_notice
 from .._packed import pack
 from ..actuators.magnetorquers import MagnetorquerParams
 from ..constants import WGS84_A_M
@@ -62,6 +63,8 @@ PARALLEL_MIN_LANES = 64
 
 class BatchCore:
     """N lanes of one task (``spec.task`` is "detumble" or "pointing")."""
+
+    _reset_kernels_loaded = False  # set on the first reset (which loads or compiles them)
 
     def __init__(self, spec: EnvSpec, n: int, parallel: bool | None = None):
         if n < 1:
@@ -158,6 +161,11 @@ class BatchCore:
         self._entry = None
         self._info = self._info_layout()
 
+    @property
+    def variant(self) -> str:
+        """Which step kernel runs: "parallel" (lanes spread over the cores) or "serial"."""
+        return "parallel" if self.parallel else "serial"
+
     # ---------------------------------------------------------------------------- set-up
     def _task_params(self) -> np.ndarray:
         s, p = self.spec, self.spec.params
@@ -182,6 +190,10 @@ class BatchCore:
     def reset_lanes(self, lanes: np.ndarray, seeds: list[int | None],
                     options: dict[str, Any] | None = None) -> None:
         """Reset the given lanes; seeds[i] (or None: continue the lane's generator)."""
+        if not self._reset_kernels_loaded:  # the first reset loads or compiles its kernels
+            self._reset_kernels_loaded = True
+            with compile_notice(f"the {self.spec.task} reset kernels"):
+                return self.reset_lanes(lanes, seeds, options)
         lanes = np.asarray(lanes, dtype=np.int64)
         for lane, seed in zip(lanes, seeds):
             if seed is not None or self.np_random[lane] is None:
@@ -357,8 +369,9 @@ class BatchCore:
         table, layout = pack(self._packed_args)
         sig = (kernel.typeof_pyval(np.zeros((self.n, self.act_dim))), kernel.typeof_pyval(table),
                types.literal(layout))
-        if sig not in kernel.overloads:
-            kernel.compile(sig)
+        if sig not in kernel.overloads:  # from numba's disk cache, or compiled (announced)
+            with compile_notice(f"the {self.spec.task} step kernel ({self.variant})"):
+                kernel.compile(sig)
         return kernel.overloads[sig].entry_point, (table, layout)
 
     def step(self, action: np.ndarray) -> None:

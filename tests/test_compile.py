@@ -1,0 +1,154 @@
+"""The installed layout (package data configs, per-user kernel cache), the cold-compile notice
+and the compile-ahead command.
+
+The installed layout is reproduced without pip: the package is copied into a folder with no
+pyproject.toml beside it and the configs into ``cubesat_env/configs``, as the wheel installs
+them (the wheel itself is tested by `make test-wheel`, .ci/test-wheel).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+import cubesat_env
+from cubesat_env import _layout
+from cubesat_env.config import CONFIG_DIR, ConfigError, load_section
+
+REPO = Path(cubesat_env.__file__).resolve().parents[1]
+
+
+def _clean_env(**extra: str) -> dict:
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+    env.update(extra)
+    return env
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory) -> Path:
+    """site/cubesat_env (+ site/cubesat_env/configs) laid out as pip installs the wheel."""
+    site = tmp_path_factory.mktemp("site")
+    ignore = shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc")
+    shutil.copytree(REPO / "cubesat_env", site / "cubesat_env", ignore=ignore)
+    shutil.copytree(REPO / "configs", site / "cubesat_env" / "configs", ignore=ignore)
+    return site
+
+
+def test_source_checkout_reads_the_repository_configs():
+    assert CONFIG_DIR == REPO / "configs"
+    data, source = load_section("spacecraft", "3U")
+    assert Path(source) == REPO / "configs" / "spacecraft" / "3U.yaml"
+    assert data
+
+
+def test_hyperparams_dir_follows_the_config_dir():
+    rl = pytest.importorskip("agents.rl")
+    assert rl.HYPERPARAMS_DIR == CONFIG_DIR / "hyperparams"
+    assert (rl.HYPERPARAMS_DIR / "ppo.yaml").is_file()
+
+
+def test_missing_default_says_where_it_looked(tmp_path, monkeypatch):
+    from cubesat_env import config
+
+    monkeypatch.setattr(config, "CONFIG_DIR", tmp_path)
+    with pytest.raises(ConfigError, match="no default configurations in"):
+        load_section("spacecraft", "3U")
+
+
+def test_installed_layout_reads_package_data_and_caches_per_user(installed, tmp_path):
+    """Before: the configs were looked up beside the package (site/configs: 'spacecraft
+    configuration not found; known names: []') and the kernels cached inside it. A light
+    kernel (cubesat_env.rng) compiles here: the physics modules compile ufuncs at import."""
+    from cubesat_env.rng import seed_states, uniform_k
+
+    cache_home = tmp_path / "xdg"
+    code = textwrap.dedent("""
+        import json, os
+        import cubesat_env
+        from cubesat_env import _layout
+        from cubesat_env.rng import seed_states, uniform_k
+        print(json.dumps({"pkg": cubesat_env.__file__, "configs": str(_layout.config_dir()),
+                          "cache": os.environ.get("NUMBA_CACHE_DIR"),
+                          "u": uniform_k(seed_states(7, 1)[0])}))
+    """)
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=600,
+                       env=_clean_env(PYTHONPATH=str(installed), XDG_CACHE_HOME=str(cache_home)))
+    assert r.returncode == 0, r.stderr
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    pkg = installed / "cubesat_env"
+    assert Path(got["pkg"]).parent == pkg
+    assert Path(got["configs"]) == pkg / "configs"
+    assert (Path(got["configs"]) / "spacecraft" / "3U.yaml").is_file()
+    assert got["u"] == uniform_k(seed_states(7, 1)[0])  # the same kernel, compiled there
+    assert Path(got["cache"]) == cache_home / "cubesat-env" / "numba"
+    assert list(Path(got["cache"]).rglob("rng.uniform_k*.nbi"))
+    assert not list(installed.rglob("*.nbi")), "numba wrote into the installed package"
+
+
+def test_configure_rules(tmp_path):
+    checkout = tmp_path / "repo"
+    (checkout / "cubesat_env").mkdir(parents=True)
+    (checkout / "pyproject.toml").write_text("")
+    env = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    configure = _layout.configure_numba_cache
+    assert configure(checkout / "cubesat_env", env) == str(checkout / ".numba_cache" / "main")
+    env = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    site = tmp_path / "site"
+    (site / "cubesat_env").mkdir(parents=True)
+    user = str(tmp_path / "xdg" / "cubesat-env" / "numba")
+    assert configure(site / "cubesat_env", env) == user
+    assert env["NUMBA_CACHE_DIR"] == user
+    env = {"NUMBA_CACHE_DIR": "/somewhere"}  # the user's choice wins
+    assert configure(site / "cubesat_env", env) is None
+    assert env == {"NUMBA_CACHE_DIR": "/somewhere"}
+
+
+def _notice_run(module_dir: Path, cache: Path) -> str:
+    code = textwrap.dedent("""
+        from cubesat_env._jit_notice import compile_notice
+        from mod import f
+        with compile_notice("f") as n:
+            f(1.0)
+        with compile_notice("f again") as m:
+            f(2.0)
+        print(n.compiled, m.compiled)
+    """)
+    r = subprocess.run([sys.executable, "-c", code], cwd=module_dir, capture_output=True,
+                       text=True, timeout=300,
+                       env=_clean_env(PYTHONPATH=f"{module_dir}{os.pathsep}{REPO}",
+                                      NUMBA_CACHE_DIR=str(cache)))
+    assert r.returncode == 0, r.stderr
+    return r.stdout.strip().splitlines()[-1], r.stderr
+
+
+def test_cold_compile_is_announced_and_a_cached_one_is_silent(tmp_path):
+    (tmp_path / "mod.py").write_text("from numba import njit\n\n\n@njit(cache=True)\n"
+                                     "def f(x):\n    return 2.0 * x\n")
+    out, err = _notice_run(tmp_path, tmp_path / "cache")
+    assert out == "True False"
+    lines = [ln for ln in err.splitlines() if ln.startswith("cubesat_env:")]
+    assert len(lines) == 2, err
+    assert lines[0].startswith("cubesat_env: compiling f (") and "cubesat_env.compile" in lines[0]
+    assert lines[1].startswith("cubesat_env: compiled f in ") and lines[1].endswith(" s")
+    out, err = _notice_run(tmp_path, tmp_path / "cache")  # a new process: from the disk cache
+    assert out == "False False"
+    assert "cubesat_env:" not in err
+
+
+def test_compile_command_help_and_where():
+    r = subprocess.run([sys.executable, "-m", "cubesat_env.compile", "--help"], cwd=REPO,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "--variants" in r.stdout and "--tasks" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "cubesat_env.compile", "--where"], cwd=REPO,
+                       capture_output=True, text=True, timeout=120,
+                       env=_clean_env(NUMBA_CACHE_DIR="/tmp/x-numba"))
+    assert r.returncode == 0 and r.stdout.strip() == "/tmp/x-numba"
