@@ -57,8 +57,8 @@ test-wheel:
 OLD_VENV := .venv-oldest
 OLD_PY := $(OLD_VENV)/bin/python
 OLD_STAMP := $(OLD_VENV)/.installed
-OLDEST_TESTS ?= tests/test_packed.py tests/test_stack.py tests/test_envs.py tests/test_rng.py \
-	tests/test_agents.py tests/test_train.py tests/test_viz_rerun.py tests/test_compile.py
+OLDEST_TESTS ?= tests/test_packed.py tests/test_stack.py tests/test_rng.py tests/test_compile.py \
+	tests/test_agents.py tests/test_train.py tests/test_viz_rerun.py tests/test_envs.py
 
 $(OLD_STAMP): pyproject.toml constraints-oldest.txt Makefile
 	test -x $(OLD_PY) || $(PYTHON) -m venv $(OLD_VENV)
@@ -82,7 +82,7 @@ bench-basilisk: $(STAMP)
 	$(PY) bench/run_all.py --modules --bsk-python .venv-bsk/bin/python
 
 lint: $(STAMP)
-	$(PY) -m ruff check cubesat_env tests bench agents train.py
+	$(PY) -m ruff check cubesat_env tests bench agents train.py setup.py .ci/wheel_smoke.py
 
 clean: clean-cache
 	rm -rf $(VENV) $(OLD_VENV) build *.egg-info

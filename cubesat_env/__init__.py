@@ -3,8 +3,9 @@
 Importing the package registers ``CubeSat/Detumble-v0``, ``CubeSat/Pointing-v0`` and
 ``CubeSat/Mission-v0`` with
 Gymnasium (single and native vector entry points); the simulator is imported on first use.
-An installed package caches its compiled kernels in a per-user folder (:mod:`cubesat_env._layout`);
-``python -m cubesat_env.compile`` (``cubesat-compile``) compiles them all ahead.
+Compiled kernels are cached in ``.numba_cache/main`` of a source checkout, in a per-user folder
+for an installed package (:mod:`cubesat_env._layout`); ``python -m cubesat_env.compile``
+(``cubesat-compile``) compiles them all ahead.
 """
 
 from . import _layout
