@@ -126,12 +126,12 @@ def make_step(env_id: str):
 
 @check("compiled kernels are cached in the per-user folder, none in site-packages")
 def cache_outside_site_packages():
-    from cubesat_env import _cache
+    from cubesat_env import _layout
 
     in_site = sorted(str(p) for p in (SITE / "cubesat_env").rglob("*.nbi"))
     assert not in_site, f"numba wrote into site-packages: {in_site[:3]}"
     user = Path(os.environ["NUMBA_CACHE_DIR"])
-    assert user == _cache.user_cache_dir(), (user, _cache.user_cache_dir())
+    assert user == _layout.user_cache_dir(), (user, _layout.user_cache_dir())
     assert any(user.rglob("*.nbi")), f"no kernel cached in {user}"
 
 
