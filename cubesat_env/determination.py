@@ -28,7 +28,19 @@ Methods
   (``q = [0, e_k] (x) q'``). The denominators of the four frames are the diagonal of
   ``adj(lambda I - K) = p q q^T``: ``gamma_k = p q_k^2``; the frame with the largest
   ``gamma_k`` is used (Markley & Mortari 2000, J. Astronaut. Sci. 48, 359-380), so the
-  chosen scalar part is always ``>= 1/2`` and no accuracy is lost anywhere.
+  chosen scalar part is always ``>= 1/2`` and no accuracy is lost near 180 degrees.
+  Near-parallel observations: Newton's root carries ~10 eps / f' of rounding and the adjugate
+  turns a root error ``dl`` into an eigenvector error ``dl / gap`` (gap = ``lambda_1 -
+  lambda_2``, ~theta^2 / 2 for a pair theta apart), i.e. ``eps / gap^2`` (7 deg at 0.01 deg).
+  So ``lambda`` is refined by Rayleigh quotients of the QUEST vector (each round squares the
+  vector's error), and where the quartic cannot certify a separated largest root (``f' <
+  QUEST_FALLBACK_FP``, a gap below ~1e-6, or a root above Newton's) the eigenvector comes from
+  the symmetric eigensolver, as in the q-method. Accuracy, tested from 1e-3 deg to 90 deg
+  separations, 2 and 4 vectors, equal and unequal weights, with and without noise, against
+  numpy's SVD: within ``64 eps / gap`` rad, the bound the q-method and SVD meet too (every
+  method that goes through ``B`` resolves the rotation about the common direction only to
+  ``~eps / gap``: 1e-6 rad at 1e-3 deg; TRIAD, which does not form ``B``, keeps ``~eps /
+  theta``).
 * ``svd_method``: Markley's SVD solution (J. Astronaut. Sci. 36(3) 245-258, 1988):
   ``B = U s V^T``, ``A = U diag(1, 1, det U det V) V^T``; the robust reference.
 * ``quest_covariance``: the QUEST measurement model's error covariance (Shuster & Oh 1981;
@@ -293,6 +305,23 @@ def quest_lambda_k(bmat):
 
     ``bmat`` must be normalised to unit total weight (then ``lambda_max <= 1 = l0``).
     """
+    return _quest_newton_k(bmat)[0]
+
+
+@njit(cache=True)
+def _quest_newton_k(bmat):
+    """(lambda, f'(lambda), top) for Shuster's quartic f of K(B) (see quest_lambda_k).
+
+    Newton from ``l0 = 1`` decreases monotonically onto the largest root; it stops at a step
+    <= 1e-15 or when rounding turns the step round (then lambda sits at the rounding floor,
+    ~10 eps / f'). ``top`` certifies that no root of f lies above ``lambda`` (in floating point
+    a near-double top root can become a complex pair that Newton jumps over, onto a lower
+    root): ``f = (l - lambda) g``, and the deflated cubic ``g`` must stay positive on
+    ``[lambda, 1]``: with real roots ``lambda_2..4 <= lambda`` its local minimum lies below
+    ``lambda_2``, so a minimum above ``lambda`` means roots (or a complex pair) above. For the
+    largest root ``f'(lambda_1) = prod_{j > 1} (lambda_1 - lambda_j)`` and, with ``|lambda_j|
+    <= 1``, the gap ``lambda_1 - lambda_2 >= f' / 4``.
+    """
     sig = bmat[0, 0] + bmat[1, 1] + bmat[2, 2]
     s00 = 2.0 * bmat[0, 0]
     s11 = 2.0 * bmat[1, 1]
@@ -314,23 +343,84 @@ def quest_lambda_k(bmat):
     c = det_s + z0 * sz0 + z1 * sz1 + z2 * sz2
     d = sz0 * sz0 + sz1 * sz1 + sz2 * sz2
     lam = 1.0
-    for _ in range(50):
+    for it in range(50):
         l2 = lam * lam
         f = (l2 - a) * (l2 - bb) - c * (lam - sig) - d
         fp = 2.0 * lam * (2.0 * l2 - a - bb) - c
         if fp == 0.0:
             break
         step = f / fp
+        if it > 0 and step < 0.0:  # rounding floor (or a jump below a complex pair)
+            break
         lam -= step
         if abs(step) <= 1e-15:
             break
-    return lam
+    l2 = lam * lam
+    fp = 2.0 * lam * (2.0 * l2 - a - bb) - c
+    # f = l^4 - (a + b) l^2 - c l + (a b + c sigma - d); g = f / (l - lam) = l^3 + g2 l^2 +
+    # g1 l + g0; its local minimum is at the larger root of g' = 3 l^2 + 2 g2 l + g1.
+    g2 = lam
+    g1 = -(a + bb) + lam * g2
+    top = fp > 0.0
+    disc = g2 * g2 - 3.0 * g1
+    if disc > 0.0 and (-g2 + np.sqrt(disc)) / 3.0 > lam:
+        top = False
+    return lam, fp, top
+
+
+#: QUEST falls back to the symmetric eigensolver (the q-method) when ``f'(lambda_max)`` of the
+#: quartic is below this: there the gap ``lambda_1 - lambda_2 >= f'/4`` may be too small for
+#: the Newton root (error ~ 10 eps / f') to separate the two largest eigenvalues.
+QUEST_FALLBACK_FP = 1e-6
+#: At most this many Rayleigh-quotient refinements of the QUEST eigenvector (each squares the
+#: relative error; 0-2 are used on good data, up to ~6 just above QUEST_FALLBACK_FP).
+QUEST_REFINE_MAX = 10
+
+
+@njit(cache=True)
+def _quest_vector_k(bk, lam, m, qp):
+    """qp (4,) = [gamma, adj(M) z] (unnormalised), M = (lam + tr B) I - (B + B^T), B = bk.
+
+    This is the scalar-part column of ``adj(lam I - K)``: ``sum_i prod_{j != i} (lam -
+    lambda_j) v_i v_i[0]``; at ``lam = lambda_1`` only ``v_1`` survives.
+    """
+    _gamma_matrix_k(bk, lam, m)
+    a00 = m[1, 1] * m[2, 2] - m[1, 2] * m[1, 2]
+    a11 = m[0, 0] * m[2, 2] - m[0, 2] * m[0, 2]
+    a22 = m[0, 0] * m[1, 1] - m[0, 1] * m[0, 1]
+    a01 = m[0, 2] * m[1, 2] - m[0, 1] * m[2, 2]
+    a02 = m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]
+    a12 = m[0, 1] * m[0, 2] - m[0, 0] * m[1, 2]
+    z0 = bk[1, 2] - bk[2, 1]
+    z1 = bk[2, 0] - bk[0, 2]
+    z2 = bk[0, 1] - bk[1, 0]
+    qp[0] = m[0, 0] * a00 + m[0, 1] * a01 + m[0, 2] * a02
+    qp[1] = a00 * z0 + a01 * z1 + a02 * z2
+    qp[2] = a01 * z0 + a11 * z1 + a12 * z2
+    qp[3] = a02 * z0 + a12 * z1 + a22 * z2
+
+
+@njit(cache=True)
+def _rayleigh_k(kmat, q):
+    """q^T K q / q^T q for K (4,4), q (4,)."""
+    num = 0.0
+    den = 0.0
+    for i in range(4):
+        t = 0.0
+        for j in range(4):
+            t += kmat[i, j] * q[j]
+        num += q[i] * t
+        den += q[i] * q[i]
+    return num / den
 
 
 @njit(cache=True)
 def quest_k(b, r, w, out):
     """QUEST q_bi (4,) with Shuster's sequential rotations (see the module docstring).
 
+    Newton's ``lambda_max`` is refined by Rayleigh quotients of the QUEST vector (each round
+    squares its error); when ``f'(lambda_max) < QUEST_FALLBACK_FP`` (a gap below ~1e-6,
+    near-parallel observations) the eigenvector comes from the symmetric eigensolver instead.
     b, r (n, 3); w (n,), rows with w <= 0 skipped. Returns a status code.
     """
     bmat = np.empty((3, 3))
@@ -341,7 +431,13 @@ def quest_k(b, r, w, out):
     for i in range(3):
         for j in range(3):
             bmat[i, j] /= wsum
-    lam = quest_lambda_k(bmat)
+    lam, fp, top = _quest_newton_k(bmat)
+    kmat = np.empty((4, 4))
+    if not (top and fp >= QUEST_FALLBACK_FP):  # also NaN
+        davenport_matrix_k(bmat, kmat)
+        _, vecs = np.linalg.eigh(kmat)  # the q-method (ascending eigenvalues)
+        _canonical_k(vecs[:, 3].copy(), out)
+        return STATUS_OK
     # Frame k = 0: reference frame as given; k = 1, 2, 3: turned 180 deg about x, y, z, which
     # flips the signs of the other two columns of B. gamma_k = det((lam + sigma_k) I - S_k).
     bk = np.empty((3, 3))
@@ -355,22 +451,19 @@ def quest_k(b, r, w, out):
             best_g = g
             best_k = k
     _rotated_profile_k(bmat, best_k, bk)
-    _gamma_matrix_k(bk, lam, m)
-    # adj(M) for symmetric M, x = adj(M) z, gamma = det M
-    a00 = m[1, 1] * m[2, 2] - m[1, 2] * m[1, 2]
-    a11 = m[0, 0] * m[2, 2] - m[0, 2] * m[0, 2]
-    a22 = m[0, 0] * m[1, 1] - m[0, 1] * m[0, 1]
-    a01 = m[0, 2] * m[1, 2] - m[0, 1] * m[2, 2]
-    a02 = m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]
-    a12 = m[0, 1] * m[0, 2] - m[0, 0] * m[1, 2]
-    z0 = bk[1, 2] - bk[2, 1]
-    z1 = bk[2, 0] - bk[0, 2]
-    z2 = bk[0, 1] - bk[1, 0]
     qp = np.empty(4)
-    qp[0] = m[0, 0] * a00 + m[0, 1] * a01 + m[0, 2] * a02
-    qp[1] = a00 * z0 + a01 * z1 + a02 * z2
-    qp[2] = a01 * z0 + a11 * z1 + a12 * z2
-    qp[3] = a02 * z0 + a12 * z1 + a22 * z2
+    _quest_vector_k(bk, lam, m, qp)
+    # Refinement: Newton's root carries ~10 eps / f' of rounding, which the adjugate passes
+    # to the vector as (lam - lambda_1) / gap ~ eps / gap^2 (7 deg at 0.01 deg separation).
+    # The Rayleigh quotient of a vector with relative error e is lambda_1 - gap e^2, and the
+    # adjugate there has error e^2: iterate until lam stops moving.
+    davenport_matrix_k(bk, kmat)
+    for _ in range(QUEST_REFINE_MAX):
+        lam_r = _rayleigh_k(kmat, qp)
+        if abs(lam_r - lam) <= 4e-16:
+            break
+        lam = lam_r
+        _quest_vector_k(bk, lam, m, qp)
     if best_k == 0:
         _canonical_k(qp, out)
     else:
@@ -656,7 +749,11 @@ def davenport(b: ArrayLike, r: ArrayLike, w: ArrayLike | None = None) -> NDArray
 
 
 def quest(b: ArrayLike, r: ArrayLike, w: ArrayLike | None = None) -> NDArray[np.float64]:
-    """QUEST q_bi (..., 4) with sequential rotations (exact to 180 deg); shapes as davenport."""
+    """QUEST q_bi (..., 4) with sequential rotations (exact to 180 deg); shapes as davenport.
+
+    Within ``64 eps / gap`` rad of the Wahba optimum, as the q-method (see the module
+    docstring: near-parallel observations are refined or solved by the eigensolver).
+    """
     return _solve(QUEST, b, r, w)
 
 

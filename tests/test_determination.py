@@ -6,7 +6,10 @@ with numpy; Davenport's K from the rotations module's Omega/Gamma matrices; nump
 a Monte Carlo of the QUEST measurement model for the covariance.
 
 Tolerances [rad]: 1e-9 on attitudes (the acceptance figure; float64 solvers reach ~1e-14);
-covariance within 10% of its norm (Monte Carlo sampling error ~1% with 20,000 cases).
+covariance within 10% of its norm (Monte Carlo sampling error ~1% with 20,000 cases). Tighter
+ones are multiples of EPS scaled by the conditioning: an attitude from B is sensitive to a
+rounding of B as ``1 / gap`` (gap of the two largest eigenvalues of K / sum w, numpy's
+eigvalsh), so ``k EPS / gap``; sums of n products of unit vectors round to ``~n EPS``.
 """
 
 import numpy as np
@@ -16,6 +19,7 @@ from cubesat_env import determination as D
 from cubesat_env import rotations as R
 
 ATT_TOL_RAD = 1e-9
+EPS = np.finfo(float).eps
 SOLVERS = {"davenport": D.davenport, "quest": D.quest, "svd": D.svd_method}
 
 
@@ -91,12 +95,13 @@ def test_k_matrix_is_minus_sum_omega_b_gamma_r():
     b = noisy_b(rng, b, np.full(w.shape, 0.05))
     k = D.davenport_matrix(b, r, w)
     ref = -np.einsum("nk,nkij,nkjl->nil", w, R.omega_matrix(b), R.gamma_matrix(r))
-    assert np.abs(k - ref).max() < 1e-14
+    # each entry: a sum over 4 vectors of w times 2-3 products of unit components
+    assert np.abs(k - ref).max() < 16 * EPS * w.sum(-1).max()
     # noiseless: K q_bi = (sum w) q_bi
     q0, b0, r0, w0 = noiseless_case(np.random.default_rng(2), 200, 3)
     k0 = D.davenport_matrix(b0, r0, w0)
     lhs = np.einsum("nij,nj->ni", k0, q0)
-    assert np.abs(lhs - w0.sum(-1)[:, None] * q0).max() < 1e-14
+    assert np.abs(lhs - w0.sum(-1)[:, None] * q0).max() < 16 * EPS * w0.sum(-1).max()
 
 
 @pytest.mark.parametrize("n_vec", [2, 3, 4, 5, 6])
@@ -108,7 +113,7 @@ def test_noiseless_recovers_true_attitude(n_vec):
     for name, q_est in results.items():
         assert np.all(np.isfinite(q_est)), name
         assert np.all(q_est[:, 0] >= 0.0), name
-        assert np.abs(np.linalg.norm(q_est, axis=1) - 1.0).max() < 1e-14, name
+        assert np.abs(np.linalg.norm(q_est, axis=1) - 1.0).max() < 8 * EPS, name  # q / |q|
         err = q_angle(q_est, q)
         assert err.max() < ATT_TOL_RAD, (name, err.max())
 
@@ -143,7 +148,8 @@ def test_plain_gibbs_vector_fails_near_180_deg_where_quest_does_not():
     crp = np.linalg.solve((1.0 + sig) * np.eye(3) - s, z)  # lambda_max = 1 exactly here
     q_crp = np.concatenate([[1.0], crp]) / np.sqrt(1.0 + crp @ crp)
     assert q_angle(q_crp, q) > 1e-8
-    assert q_angle(D.quest(b, r), q) < 1e-14
+    gap = np.diff(np.linalg.eigvalsh(D.davenport_matrix(b, r, np.full(3, 1 / 3))))[-1]
+    assert q_angle(D.quest(b, r), q) < 64 * EPS / gap  # ~2e-15 rad here
 
 
 def test_quest_lambda_is_largest_eigenvalue():
@@ -156,8 +162,10 @@ def test_quest_lambda_is_largest_eigenvalue():
         lam_ref, gap = ev[:, -1], ev[:, -1] - ev[:, -2]
         bmat = np.einsum("nk,nki,nkj->nij", w / w.sum(-1, keepdims=True), b, r)
         lam = np.array([D.quest_lambda_k(m) for m in bmat])
-        # rounding of either root finder grows as 1/gap (near-parallel pairs have gaps ~1e-4)
-        assert np.all(np.abs(lam - lam_ref) < 1e-14 + 1e-16 / gap)
+        # eigvalsh: a few EPS |K| (|K| <= 1); Newton on the quartic: the rounding of f (a few
+        # EPS) over f'(lambda_1) = prod_j (lambda_1 - lambda_j) (near-parallel pairs: ~4 gap)
+        fp = np.prod(lam_ref[:, None] - ev[:, :3], axis=1)
+        assert np.all(np.abs(lam - lam_ref) < 32 * EPS + 16 * EPS / fp), gap.min()
 
 
 @pytest.mark.parametrize("n_vec", [2, 3, 4, 6])
@@ -173,6 +181,8 @@ def test_noisy_solvers_reach_the_wahba_optimum(n_vec):
         a = R.quat_to_dcm(f(b, r, w))
         assert dcm_angle(a, a_opt).max() < ATT_TOL_RAD, name
         loss = numpy_loss(a, b, r, w)
+        # the losses themselves round to ~n EPS relative (1e-12 = 4500 EPS); an attitude error
+        # e raises the loss only by ~e^2 (1e-18 at the 1e-9 bound)
         assert np.all(loss <= loss_opt * (1 + 1e-12) + 1e-16), name
         assert np.all(loss <= loss_triad * (1 + 1e-12) + 1e-16), name
     # the library's loss agrees with the one computed here
@@ -183,12 +193,59 @@ def test_noisy_solvers_reach_the_wahba_optimum(n_vec):
         assert np.median(loss_triad / loss_opt) > 1.01
 
 
+def cone_case(rng, n_cases, n_vec, deg, unequal, noise):
+    """Observations within a cone: the first on a random axis, the others ``deg`` from it at
+    random azimuths (n_vec = 2: a pair ``deg`` apart); weights 1 or 10^U(-2, 0); noise 1 % of
+    the separation (so the geometry stays near-parallel) or none."""
+    th = np.radians(deg)
+    q = unit(rng.normal(size=(n_cases, 4)))
+    axis = unit(rng.normal(size=(n_cases, 3)))
+    e1 = unit(np.cross(axis, rng.normal(size=(n_cases, 3))))
+    e2 = np.cross(axis, e1)
+    phi = rng.uniform(0.0, 2.0 * np.pi, size=(n_cases, n_vec, 1))
+    r = np.cos(th) * axis[:, None] + np.sin(th) * (np.cos(phi) * e1[:, None]
+                                                   + np.sin(phi) * e2[:, None])
+    r[:, 0] = axis
+    b = np.einsum("nij,nkj->nki", R.quat_to_dcm(q), r)
+    w = 10.0 ** rng.uniform(-2.0, 0.0, size=(n_cases, n_vec)) if unequal else np.ones((n_cases, n_vec))
+    if noise:
+        b = noisy_b(rng, b, np.full(w.shape, 1e-2 * th))
+    return b, r, w
+
+
+@pytest.mark.parametrize("noise", [False, True])
+@pytest.mark.parametrize("unequal", [False, True])
+@pytest.mark.parametrize("n_vec", [2, 4])
+def test_near_parallel_observations_quest_as_accurate_as_q_method(n_vec, unequal, noise):
+    """Separations 1e-3 deg to 90 deg against numpy's SVD optimum (Markley 1988).
+
+    Every method that goes through B (q-method, SVD, QUEST) can resolve the rotation about the
+    common direction only to ``~eps / gap`` (Davis-Kahan: a perturbation of K of a few eps
+    turns its top eigenvector by ||E|| / gap), gap = lambda_1 - lambda_2 of K / sum w,
+    ~theta^2 / 2 for an equal pair theta apart (1.5e-10 at 1e-3 deg). Bound ``64 eps / gap``:
+    the q-method and numpy's SVD (the reference, error of the same form) measure up to ~24
+    eps / gap together (at 90 deg, where the angle evaluation's own few eps dominate), 5-8
+    below 1 deg. Before the fix QUEST was 7 deg off at 0.01 deg (error ~eps / gap^2).
+    """
+    rng = np.random.default_rng(100 + 10 * n_vec + 2 * unequal + noise)
+    for deg in (1e-3, 3e-3, 1e-2, 3e-2, 0.1, 1.0, 10.0, 90.0):
+        b, r, w = cone_case(rng, 300, n_vec, deg, unequal, noise)
+        ev = np.linalg.eigvalsh(D.davenport_matrix(b, r, w / w.sum(-1, keepdims=True)))
+        gap = ev[:, -1] - ev[:, -2]
+        a_ref = numpy_wahba_dcm(b, r, w)
+        for name, f in SOLVERS.items():
+            err = dcm_angle(R.quat_to_dcm(f(b, r, w)), a_ref)
+            ratio = err * gap / np.finfo(float).eps
+            assert ratio.max() < 64.0, (name, deg, ratio.max(), err.max())
+
+
 def test_triad_matches_the_first_vector_exactly():
     rng = np.random.default_rng(4)
     q, b, r, _ = noiseless_case(rng, 500, 2)
     b = noisy_b(rng, b, np.full((500, 2), 0.05))
     q_est = D.triad(b[:, 0], b[:, 1], r[:, 0], r[:, 1])
-    assert np.abs(R.quat_rotate(q_est, r[:, 0]) - b[:, 0]).max() < 1e-14
+    # dcm -> quaternion -> rotation of a unit vector: a few EPS per step
+    assert np.abs(R.quat_rotate(q_est, r[:, 0]) - b[:, 0]).max() < 32 * EPS
 
 
 @pytest.mark.parametrize("sigmas", [(1e-3, 1e-3, 1e-3), (1e-3, 3e-3, 0.5e-3)])
@@ -217,9 +274,10 @@ def test_quest_covariance_two_perpendicular_vectors_analytic():
     p = D.quest_covariance(np.array([[2.0, 0.0, 0.0], [0.0, 0.5, 0.0]]), [sx, sy])
     # M = sx^-2 (I - x x^T) + sy^-2 (I - y y^T) = diag(sy^-2, sx^-2, sx^-2 + sy^-2)
     ref = np.diag([sy**2, sx**2, 1.0 / (sx**-2 + sy**-2)])
-    assert np.abs(p - ref).max() < 1e-15
+    # 3x3 inverse of a matrix with condition number 16: k EPS cond relative
+    assert np.abs(p - ref).max() < 16 * 16 * EPS * np.abs(ref).max()
     assert np.allclose(D.quest_covariance(np.array([[1.0, 0, 0], [0, 1.0, 0]]), 2e-3),
-                       np.diag([4e-6, 4e-6, 2e-6]), rtol=1e-12, atol=0)
+                       np.diag([4e-6, 4e-6, 2e-6]), rtol=64 * EPS, atol=0)  # cond 2
 
 
 def test_batching_and_broadcasting():
@@ -251,11 +309,19 @@ def test_magnitudes_do_not_matter():
     b = noisy_b(rng, b, np.full(w.shape, 0.01))
     scale_b = 10.0 ** rng.uniform(-6, 3, size=(200, 3, 1))
     scale_r = 10.0 ** rng.uniform(-6, 3, size=(200, 3, 1))
+    # normalising a scaled vector differs from the unscaled one by ~EPS per component, which
+    # moves an attitude from B by ~EPS / gap (gap down to ~1e-3 with weights 0.01-1); the
+    # solvers' own rounding is of the same form (see the near-parallel test): 64 EPS / gap
+    gap = np.diff(np.linalg.eigvalsh(D.davenport_matrix(b, r, w / w.sum(-1, keepdims=True))))
+    tol = 64 * EPS / gap[:, -1]
     for f in SOLVERS.values():
-        assert q_angle(f(b * scale_b, r * scale_r, w), f(b, r, w)).max() < 1e-13
+        err = q_angle(f(b * scale_b, r * scale_r, w), f(b, r, w))
+        assert np.all(err < tol), (err / tol).max()
     t1 = D.triad(b[:, 0], b[:, 1], r[:, 0], r[:, 1])
     t2 = D.triad(1e-5 * b[:, 0], 3.0 * b[:, 1], 7e3 * r[:, 0], r[:, 1])
-    assert q_angle(t1, t2).max() < 1e-13
+    # TRIAD's conditioning is 1 / sin(angle between b1 and b2), not 1 / gap
+    sin12 = np.linalg.norm(np.cross(unit(b[:, 0]), unit(b[:, 1])), axis=-1)
+    assert np.all(q_angle(t1, t2) < 64 * EPS / sin12)
 
 
 def test_kernels_skip_zero_weights_and_report_status():
@@ -270,7 +336,7 @@ def test_kernels_skip_zero_weights_and_report_status():
         keep = [0, 1, 3]
         ref = np.empty(4)
         D.determine_k(code, b[keep], r[keep], w[keep], ref)
-        assert q_angle(out, ref) < 1e-14
+        assert np.array_equal(out, ref)  # the same sums in the same order: bit-identical
     par = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -2.0], [0.0, 1e-8, 1.0]])
     cases = [
         (par, r[:3], np.ones(3), D.STATUS_PARALLEL_BODY),
