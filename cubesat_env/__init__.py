@@ -3,9 +3,19 @@
 Importing the package registers ``CubeSat/Detumble-v0``, ``CubeSat/Pointing-v0`` and
 ``CubeSat/Mission-v0`` with
 Gymnasium (single and native vector entry points); the simulator is imported on first use.
+
+It also sets ``OMP_WAIT_POLICY=PASSIVE`` unless the variable is already set: numba's OpenMP
+workers otherwise spin after every parallel step, and on busy cores the spinning takes the
+time the step needs (threaded step 0.2-0.5x of one thread with two busy cores). libgomp reads
+the variable when numba's OpenMP layer loads, at the first parallel call, so this import must
+come before any numba ``parallel=True`` function runs (docs/benchmarks.md, "Threads").
 """
 
-import gymnasium as _gym
+import os as _os
+
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import gymnasium as _gym  # noqa: E402
 
 __version__ = "0.1.0"
 

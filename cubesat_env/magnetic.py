@@ -24,7 +24,8 @@ Time: the model's clock is the decimal year (as the IAGA reference programs take
 :func:`mag_field_i_k` forms it from the UTC Julian date as year + elapsed fraction of that
 calendar year (:func:`cubesat_env.timescale.decimal_year_k`). ppigrf instead interpolates
 linearly in elapsed time between 1 January of each epoch; the two differ by at most 0.6 day of
-secular variation (~0.3 nT at the surface, less in orbit).
+secular variation (measured against ppigrf at 3,000 random points 2015-2030: 0.34 nT max at the
+surface, 0.29 nT at 200-1,200 km; 3.3e-4 nT at the same interpolation instant).
 
 Coefficient arrays in kernels
 -----------------------------

@@ -50,9 +50,10 @@ SUN_DIR_TOL_DEG = 0.02
 SUN_DIST_REL_TOL = 2e-4
 #: requirement on the Moon direction [deg] (brief) ...
 MOON_DIR_REQ_DEG = 0.5
-#: ... and M&G's stated accuracy of the series, "a few arcminutes" (measured max ~0.061 deg).
+#: ... and M&G's stated accuracy of the series, "a few arcminutes" (measured max 0.066 deg on
+#: these 500 dates, 0.080 deg on 20,000).
 MOON_DIR_TOL_DEG = 0.1
-#: M&G: ~500 km in distance (measured max ~430 km).
+#: M&G: ~500 km in distance (measured max 462 km on these 500 dates, 522 km on 20,000).
 MOON_DIST_TOL_M = 1000e3
 N_DATES = 500
 

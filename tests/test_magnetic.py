@@ -127,6 +127,33 @@ def test_igrf_ned_matches_ppigrf_at_1000_random_points():
     assert np.sum(dy >= 2025.0) > 250
 
 
+def test_igrf_by_date_differs_from_ppigrf_only_by_the_time_convention():
+    """Each side given the same date: this model's decimal year (calendar-year fraction) and
+    ppigrf's elapsed-time interpolation are up to 0.6 day apart, so the fields differ by the
+    secular variation over that interval (measured max 0.18 nT at these 1,000 points, 0.29 nT
+    on 3,000), plus the same-instant agreement above."""
+    rng = _rng(20250101)
+    n = 1000
+    lat = np.degrees(np.arcsin(rng.uniform(-1.0, 1.0, n)))
+    lon = rng.uniform(-180.0, 180.0, n)
+    alt_km = rng.uniform(200.0, 1200.0, n)
+    t0 = dtm.datetime(2015, 1, 1)
+    span_s = (dtm.datetime(2030, 1, 1) - t0).total_seconds()
+    dates = [t0 + dtm.timedelta(seconds=float(s)) for s in rng.uniform(0.0, span_s, n)]
+    ref = _ppigrf_ned_nt(lat, lon, alt_km, dates)
+    dy = decimal_year(np.array([jd_from_datetime(d) for d in dates]))
+    dy_pp = np.array([_ppigrf_decimal_year(d) for d in dates])
+    assert np.abs(dy - dy_pp).max() * 365.25 < 0.61
+    ours = M.igrf_ned(lat, lon, alt_km * 1e3, dy) / NT
+    ddy = np.where(dy == dy_pp, 1.0, dy_pp - dy)[:, None]
+    sv = (M.igrf_ned(lat, lon, alt_km * 1e3, dy_pp) / NT - ours) / ddy  # [nT / yr]
+    bound = np.linalg.norm(sv, axis=-1) * np.abs(dy - dy_pp) + PPIGRF_TOL_NT
+    err = np.linalg.norm(ours - ref, axis=-1)
+    print(f"max |B(own date) - B_ppigrf(date)| = {err.max():.3f} nT")
+    assert np.all(err < bound)
+    assert 0.05 < err.max() < 0.5  # the convention's effect is real, and below the 1 nT budget
+
+
 def test_igrf_ned_at_poles_and_equator_matches_ppigrf():
     rng = _rng(7)
     lon = np.array([-180.0, -95.0, 0.0, 30.0, 123.4, 179.0])
