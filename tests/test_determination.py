@@ -207,7 +207,9 @@ def cone_case(rng, n_cases, n_vec, deg, unequal, noise):
                                                    + np.sin(phi) * e2[:, None])
     r[:, 0] = axis
     b = np.einsum("nij,nkj->nki", R.quat_to_dcm(q), r)
-    w = 10.0 ** rng.uniform(-2.0, 0.0, size=(n_cases, n_vec)) if unequal else np.ones((n_cases, n_vec))
+    w = np.ones((n_cases, n_vec))
+    if unequal:
+        w = 10.0 ** rng.uniform(-2.0, 0.0, size=w.shape)
     if noise:
         b = noisy_b(rng, b, np.full(w.shape, 1e-2 * th))
     return b, r, w
