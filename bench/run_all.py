@@ -3,12 +3,14 @@
 
 Runs, each in a fresh subprocess (so that no two share numba thread pools or caches in memory):
 ``bench_throughput.py`` (single env vs CartPole, vector env and SB3 adapter at N = 1 ... 8192,
-kernel floor), ``bench_memory.py`` (peak RSS at N = 1 and 8192) and, when Basilisk is
-importable by ``--bsk-python`` (default: this interpreter), ``bench_basilisk.py`` (agreement
-and speed against Basilisk); with ``--modules`` also the per-module scripts (bench_dynamics,
-bench_simulator, bench_magnetic, bench_determination, bench_estimation, bench_envs), whose
-output is appended to the results file. Every speed figure is a ratio of two timings measured
-in the same process; the machine, versions, load and date are recorded with the results.
+kernel floor), ``bench_threads.py`` (threaded vs one-thread step, quiet and with one core busy,
+for each OpenMP wait policy), ``bench_memory.py`` (peak RSS at N = 1 and 8192) and, when
+Basilisk is importable by ``--bsk-python`` (default: this interpreter), ``bench_basilisk.py``
+(agreement and speed against Basilisk); with ``--modules`` also the per-module scripts
+(bench_dynamics, bench_simulator, bench_magnetic, bench_determination, bench_estimation,
+bench_envs), whose output is appended to the results file. Every speed figure is a ratio of two
+timings measured in the same process; the machine, versions, load and date are recorded with
+the results.
 
     python bench/run_all.py [--quick] [--bsk-python PATH | --no-basilisk] [--modules]
                             [--out bench/results.md]
@@ -84,7 +86,8 @@ def machine() -> dict:
             "date_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
 
 
-def table_rows(thr: dict, mem: dict, bsk: dict) -> list[tuple[str, str, str]]:
+def table_rows(thr: dict, mem: dict, bsk: dict, thd: dict | None = None
+               ) -> list[tuple[str, str, str]]:
     """(figure, value, ratio) rows of the summary table."""
     rows = []
     cart = thr["cartpole_steps_s"]
@@ -109,6 +112,14 @@ def table_rows(thr: dict, mem: dict, bsk: dict) -> list[tuple[str, str, str]]:
             rows.append((f"{env_id} N={n} kernel floor",
                          f"core {f['core_steps_s']:,.0f} vs bare RK4 "
                          f"{f['bare_rk4_steps_s']:,.0f} steps/s", f"core costs {f['ratio']:.1f}x"))
+    for name, c in (thd or {}).get("configs", {}).items():
+        for env_id, d in c["ids"].items():
+            a, b = d["as is"], d["one core busy"]
+            rows.append((f"{env_id} N={thd['lanes']} threaded / one thread, {name} "
+                         f"({c['threading_layer']}, {c['omp_wait_policy']})",
+                         f"{a['ratio']:.2f}x as is (load {a['load_1min']:.1f}), "
+                         f"{b['ratio']:.2f}x one core busy (load {b['load_1min']:.1f})",
+                         f"{c['threads']} threads"))
     for name, c in mem.get("cases", {}).items():
         rows.append((f"peak RSS {name}", f"{c['peak_mib']:.0f} MiB",
                      f"+{c['over_imports_mib']:.0f} MiB over imports "
@@ -164,6 +175,7 @@ def main(argv=None) -> int:
     print(f"[run_all] {mach['cpu']}, {mach['cores']} cores, load {mach['load_1_5_15']}",
           file=sys.stderr, flush=True)
     thr, thr_txt = _run_json(sys.executable, "bench_throughput.py", q)
+    thd, thd_txt = _run_json(sys.executable, "bench_threads.py", q)
     mem, mem_txt = _run_json(sys.executable, "bench_memory.py",
                              ["--ids", "CubeSat/Pointing-v0"] if args.quick else [])
     if args.no_basilisk:
@@ -183,7 +195,7 @@ def main(argv=None) -> int:
                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
             modules.append((script, out.stdout))
     mach["load_end_1_5_15"] = [round(x, 2) for x in os.getloadavg()]
-    text, md = render_table(table_rows(thr, mem, bsk))
+    text, md = render_table(table_rows(thr, mem, bsk, thd))
     print(text)
     head = (f"# Benchmark results\n\nWritten by `python bench/run_all.py{' --quick' * args.quick}`"
             f" on {mach['date_utc']}.\n\n"
@@ -194,7 +206,8 @@ def main(argv=None) -> int:
             f"Versions: Python {mach['python']}, numpy {mach['numpy']}, numba {mach['numba']}, "
             f"gymnasium {mach['gymnasium']}, bsk {mach.get('bsk', 'not installed')}.\n\n"
             "Method: see docs/benchmarks.md.\n\n## Summary\n\n")
-    body = [head, md, "\n\n## Throughput\n\n```\n", thr_txt.strip(), "\n```\n\n## Memory\n\n```\n",
+    body = [head, md, "\n\n## Throughput\n\n```\n", thr_txt.strip(),
+            "\n```\n\n## Threads\n\n```\n", thd_txt.strip(), "\n```\n\n## Memory\n\n```\n",
             mem_txt.strip(), "\n```\n\n## Basilisk\n\n```\n",
             (bsk_txt.strip() or bsk.get("skipped", "")), "\n```\n"]
     for script, out in modules:
