@@ -10,6 +10,8 @@ from scipy.integrate import quad
 from cubesat_env.actuators import magnetorquers as MT
 from cubesat_env.actuators import stack_params
 
+EPS = np.finfo(float).eps  # float64 unit roundoff x 2
+
 # Seed 001 section 6 example: 84 turns, 0.02 m^2, 0.04 A, |B| = 40 000 nT.
 SEED = dict(turns=84, area_m2=0.02, max_current_a=0.04, resistance_ohm=25.0)
 
@@ -50,8 +52,10 @@ def test_torque_perpendicular_to_field_to_machine_precision():
     # and the dipole the torque is made of: tau . m = 0 as well
     ratio_m = np.array([abs(_exact_dot(t, m)) / (np.linalg.norm(t) * np.linalg.norm(m))
                         for t, m in zip(out.torque_b, out.dipole_b)])
-    assert ratio.max() < 1e-15, ratio.max()  # measured 1.3e-16 (plain cross: 3e-8)
-    assert ratio_m.max() < 1e-15, ratio_m.max()
+    # a cross product rounded componentwise is normal to its factors to ~3 EPS relative
+    # (measured 1.3e-16; a plain cross of the full field, as before the fix: 3e-8)
+    assert ratio.max() < 8 * EPS, ratio.max()
+    assert ratio_m.max() < 8 * EPS, ratio_m.max()
 
 
 def test_seed_example_magnitude():

@@ -26,6 +26,7 @@ from cubesat_env.timescale import decimal_year, jd_from_datetime, julian_date
 ppigrf = pytest.importorskip("ppigrf")
 
 NT = 1e-9  # tesla per nanotesla
+EPS = np.finfo(float).eps
 SHC_FILE = pathlib.Path(ppigrf.__file__).parent / "IGRF14.shc"
 
 
@@ -365,7 +366,8 @@ def test_dipole_equals_igrf_truncated_at_degree_1():
     b_dip = M.mag_field_i(r_i, jd, model="dipole")
     b_n1 = M.mag_field_i(r_i, jd, model="igrf", nmax=1)
     rel = np.linalg.norm(b_dip - b_n1, axis=1) / np.linalg.norm(b_n1, axis=1)
-    assert rel.max() < 1e-13  # machine precision (measured ~2e-15)
+    # the same three Gauss terms by two formulas, ~20 roundings each: k EPS (measured 9 EPS)
+    assert rel.max() < 64 * EPS
 
 
 def test_dipole_error_versus_full_igrf_at_500_km():

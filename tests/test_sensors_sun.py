@@ -42,6 +42,8 @@ def test_coarse_reconstruction_exact_with_three_faces_lit():
     np.testing.assert_allclose(cur, np.maximum(0.0, s @ S.FACE_NORMALS_B.T), atol=1e-15)
     est, ok = S.coarse_sun_vector(cur)
     assert ok.all()
+    # normal equations of the three lit unit face normals (orthonormal: condition 1) and a
+    # normalisation: a few EPS (measured ~1 EPS); 1e-12 = 4500 EPS leaves the tilted case room
     assert np.max(np.linalg.norm(est - s, axis=1)) < 1e-12
 
 
