@@ -15,7 +15,8 @@ Configurations: ``package`` (what a user gets: cubesat_env's default), ``gomp-de
 ``active`` (``OMP_WAIT_POLICY=ACTIVE``: spin forever), ``workqueue`` (numba's workqueue
 threading layer instead of OpenMP).
 
-    python bench/bench_threads.py [--quick] [--seconds S] [--lanes N] [--json PATH]
+    python bench/bench_threads.py [--quick] [--seconds S] [--lanes N] [--configs ...]
+                                  [--ids ...] [--json PATH]
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def _hog() -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-c", "while True: pass"])
 
 
-def _child(config: str, lanes: int, seconds: float) -> dict:
+def _child(config: str, lanes: int, seconds: float, ids=IDS) -> dict:
     """Measure in this process (started by main with the configuration's environment)."""
     if CONFIGS[config].get("OMP_WAIT_POLICY", "") is None:
         import cubesat_env  # noqa: F401  (sets its default ...)
@@ -58,7 +59,7 @@ def _child(config: str, lanes: int, seconds: float) -> dict:
     res = {"config": config, "lanes": lanes, "threads": numba.get_num_threads(),
            "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"), "ids": {}}
     cores = {}
-    for env_id in IDS:
+    for env_id in ids:
         spec = gym.make(env_id).unwrapped.task_spec
         pair = []
         for parallel in (False, True):
@@ -105,7 +106,7 @@ def _child(config: str, lanes: int, seconds: float) -> dict:
 
 
 def run(configs=tuple(CONFIGS), lanes: int = 1024, seconds: float = 3.0,
-        progress: bool = True) -> dict:
+        progress: bool = True, ids=IDS) -> dict:
     """Figures of every configuration, each measured in a fresh subprocess."""
     out = {"lanes": lanes, "seconds_per_figure": seconds, "cores": os.cpu_count(),
            "load_1_5_15_start": [round(x, 2) for x in os.getloadavg()], "configs": {}}
@@ -120,7 +121,8 @@ def run(configs=tuple(CONFIGS), lanes: int = 1024, seconds: float = 3.0,
             if v is not None:
                 env[k] = v
         proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", name,
-                               "--lanes", str(lanes), "--seconds", str(seconds)],
+                               "--lanes", str(lanes), "--seconds", str(seconds),
+                               "--ids", *ids],
                               env=env, stdout=subprocess.PIPE, text=True, cwd=ROOT)
         if proc.returncode:
             raise RuntimeError(f"bench_threads child {name!r} failed ({proc.returncode})")
@@ -152,6 +154,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, help="timing budget per figure [s]")
     ap.add_argument("--lanes", type=int, default=1024, help="lanes N (default 1024)")
     ap.add_argument("--configs", nargs="+", choices=sorted(CONFIGS), help="subset to run")
+    ap.add_argument("--ids", nargs="+", choices=IDS, default=list(IDS), help="tasks to run")
     ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
     ap.add_argument("--child", choices=sorted(CONFIGS), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -161,9 +164,9 @@ def main(argv=None) -> int:
     if args.lanes < 1:
         ap.error("--lanes must be >= 1")
     if args.child:
-        print(json.dumps(_child(args.child, args.lanes, sec)))
+        print(json.dumps(_child(args.child, args.lanes, sec, tuple(args.ids))))
         return 0
-    res = run(args.configs or tuple(CONFIGS), args.lanes, sec)
+    res = run(args.configs or tuple(CONFIGS), args.lanes, sec, ids=tuple(args.ids))
     print(report(res))
     if args.json:
         with open(args.json, "w") as f:
