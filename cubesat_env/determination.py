@@ -357,23 +357,27 @@ def _quest_newton_k(bmat):
             break
     l2 = lam * lam
     fp = 2.0 * lam * (2.0 * l2 - a - bb) - c
-    # f = l^4 - (a + b) l^2 - c l + (a b + c sigma - d); g = f / (l - lam) = l^3 + g2 l^2 +
-    # g1 l + g0; its local minimum is at the larger root of g' = 3 l^2 + 2 g2 l + g1.
-    g2 = lam
-    g1 = -(a + bb) + lam * g2
-    top = fp > 0.0
-    disc = g2 * g2 - 3.0 * g1
-    if disc > 0.0 and (-g2 + np.sqrt(disc)) / 3.0 > lam:
-        top = False
-    return lam, fp, top
+    return lam, fp, _quest_top_root_k(lam, fp, a, bb)
+
+
+@njit(cache=True)
+def _quest_top_root_k(lam, fp, a, bb):
+    """True if the root ``lam`` of ``f = l^4 - (a + b) l^2 - c l + e`` (f' = fp there) is the
+    largest: ``fp > 0`` and the deflated cubic ``g = f / (l - lam) = l^3 + lam l^2 + (lam^2 -
+    a - b) l + ...`` has its local minimum (the larger root of g') at or below ``lam``."""
+    g1 = lam * lam - (a + bb)
+    disc = lam * lam - 3.0 * g1
+    if disc > 0.0 and (-lam + np.sqrt(disc)) / 3.0 > lam:
+        return False
+    return fp > 0.0
 
 
 #: QUEST falls back to the symmetric eigensolver (the q-method) when ``f'(lambda_max)`` of the
 #: quartic is below this: there the gap ``lambda_1 - lambda_2 >= f'/4`` may be too small for
 #: the Newton root (error ~ 10 eps / f') to separate the two largest eigenvalues.
 QUEST_FALLBACK_FP = 1e-6
-#: At most this many Rayleigh-quotient refinements of the QUEST eigenvector (each squares the
-#: relative error; 0-2 are used on good data, up to ~6 just above QUEST_FALLBACK_FP).
+#: At most this many Rayleigh-quotient refinements of the QUEST eigenvector (each squares its
+#: relative error, at most ~1e-2 where the fallback lets QUEST run: a handful suffice).
 QUEST_REFINE_MAX = 10
 
 

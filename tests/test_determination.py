@@ -241,6 +241,37 @@ def test_near_parallel_observations_quest_as_accurate_as_q_method(n_vec, unequal
             assert ratio.max() < 64.0, (name, deg, ratio.max(), err.max())
 
 
+def test_quest_certifies_the_largest_root():
+    """A Newton iterate that jumped a (rounded) near-double top root onto a lower one is caught.
+
+    B = diag(0.5, 0.25 + d, -0.25) (det < 0: contradictory data) gives K the eigenvalues
+    0.5 + d, 0.5 - d, d, -1 - d (Markley: +-s1 +-s2 +-s3 with the sign of det B); the quartic's
+    coefficients a = sigma^2 - tr adj S, b = sigma^2 + z.z are formed here with numpy.
+    """
+    for d in (1e-3, 1e-9):
+        bmat = np.diag([0.5, 0.25 + d, -0.25])
+        s = bmat + bmat.T
+        sig = np.trace(bmat)
+        kappa = np.trace(np.linalg.inv(s) * np.linalg.det(s))  # tr adj S
+        a, bb = sig**2 - kappa, sig**2  # z = 0
+        ev = np.linalg.eigvalsh(_k_matrix(bmat))
+        assert np.allclose(ev, [-1 - d, d, 0.5 - d, 0.5 + d], rtol=0, atol=16 * EPS)
+        fp = [np.prod(lam - np.delete(ev, i)) for i, lam in enumerate(ev)]
+        assert D._quest_top_root_k(ev[3], fp[3], a, bb)
+        assert not D._quest_top_root_k(ev[1], fp[1], a, bb)  # the third root: fp > 0 too
+        assert fp[1] > 0.0
+        assert not D._quest_top_root_k(ev[2], fp[2], a, bb)  # fp < 0
+    # and on data the kernel falls back for (double top root) it still solves the problem
+    b, r = np.eye(3), np.diag([1.0, 1.0, -1.0])  # b_3 = -r_3: no rotation fits all three
+    assert np.all(np.isfinite(D.quest(b, r)))
+
+
+def _k_matrix(bmat):
+    k = np.empty((4, 4))
+    D.davenport_matrix_k(bmat, k)
+    return k
+
+
 def test_triad_matches_the_first_vector_exactly():
     rng = np.random.default_rng(4)
     q, b, r, _ = noiseless_case(rng, 500, 2)
