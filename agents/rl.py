@@ -1,11 +1,19 @@
 """Reinforcement-learning agents (stable-baselines3 PPO / SAC): the hyperparameter files and
 loading trained policies from run folders (written by ``train.py``).
 
-Hyperparameter files (``configs/hyperparams/<algo>.yaml``, rl-baselines3-zoo style) map an env
-id (``"CubeSat/Detumble-v0"``) or ``"default"`` to a dict of settings; the env entry is merged
-on top of ``default`` (``policy_kwargs`` and ``normalize`` merge key by key). Every key is
-checked: an unknown key or a bad value raises :class:`cubesat_env.config.ConfigError` naming
-the file, the entry and the key.
+Hyperparameter files (``configs/hyperparams/<algo>.yaml``) are rl-baselines3-zoo files that
+rl-zoo3 reads as they are: an env id (``"CubeSat/Detumble-v0"``) or ``"default"`` maps to the
+algorithm's settings, and the env's entry is used if there is one, else ``default`` (rl-zoo3's
+rule; entries share settings through YAML anchors, ``<<: *default``). ``policy_kwargs`` and
+``normalize`` may be the Python strings rl-zoo3 evaluates (``"dict(net_arch=[64, 64],
+activation_fn=nn.ReLU)"``); here they are parsed, never evaluated. Settings only ``train.py``
+reads (evaluation, checkpoints, logging, torch threads) live in the file's ``train.py`` entry,
+which rl-zoo3 ignores: its ``default`` merged under the env id's entry, key by key.
+
+Every key is checked: an unknown key or a bad value raises
+:class:`cubesat_env.config.ConfigError` naming the file, the entry and the key. Numbers may be
+spelled any usual way (``1e-3``, ``1E-3``, ``3e4``, ``1_000``, ``.5``; YAML 1.1 would read
+``1e-3`` as a string), in the files and in ``--hyperparams``.
 
 ``load_agent(path)`` returns an :class:`RLAgent` with SB3's ``predict`` that applies the saved
 VecNormalize observation statistics itself, so it acts on raw observations of any front end
@@ -14,6 +22,7 @@ VecNormalize observation statistics itself, so it acts on raw observations of an
 
 from __future__ import annotations
 
+import ast
 import copy
 import pickle
 import re
@@ -30,7 +39,41 @@ HYPERPARAMS_DIR = ROOT / "configs" / "hyperparams"
 ALGOS = ("ppo", "sac")
 ENV_IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "gelu", "silu")
-_LIN = re.compile(r"^lin_([0-9.eE+-]+)$")
+#: a number as people write it: 3, -2.5, .5, 5., 1e-3, 1E-3, 3e4, 1_000, 2.5e+06
+_NUMBER = r"[-+]?(?:[0-9](?:_?[0-9])*(?:\.(?:[0-9](?:_?[0-9])*)?)?|\.[0-9](?:_?[0-9])*)" \
+    r"(?:[eE][-+]?[0-9](?:_?[0-9])*)?"
+_NUMBER_RE = re.compile(f"^{_NUMBER}$")
+_LIN = re.compile(f"^lin_({_NUMBER})$")
+_AUTO = re.compile(f"^auto_({_NUMBER})$")
+#: section of a hyperparameter file that only train.py reads (rl-zoo3 ignores it)
+PROJECT_ENTRY = "train.py"
+
+
+def parse_number(text: str) -> float | int:
+    """A number spelled any usual way -> int (no point, no exponent) or float; ValueError
+    otherwise (``inf`` and ``nan`` are not numbers here)."""
+    t = text.strip()
+    if not _NUMBER_RE.match(t):
+        raise ValueError(f"{text!r} is not a number")
+    t = t.replace("_", "")
+    return int(t) if re.fullmatch(r"[-+]?[0-9]+", t) else float(t)
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML 1.1 (PyYAML) plus the YAML 1.2 float spellings it reads as strings (1e-3, 3e4,
+    1.0e3): every spelling of _NUMBER loads as a number."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9](?:_?[0-9])*(?:\.(?:[0-9](?:_?[0-9])*)?)?|\.[0-9](?:_?[0-9])*)"
+               r"[eE][-+]?[0-9](?:_?[0-9])*$"),
+    list("-+0123456789."))
+
+
+def load_yaml(text: str):
+    """yaml.safe_load with every number spelling read as a number (see _Loader)."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
 
 # ---------------------------------------------------------------------------------------------
 # value checks: each returns the normalised value or raises ValueError(message)
@@ -38,6 +81,11 @@ _LIN = re.compile(r"^lin_([0-9.eE+-]+)$")
 
 def _num(lo=None, hi=None, integer=False, lo_open=False):
     def check(v):
+        if isinstance(v, str):
+            try:
+                v = parse_number(v)
+            except ValueError:
+                pass
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ValueError(f"expected a {'integer' if integer else 'number'}, got {v!r}")
         if integer and (not float(v).is_integer()):
@@ -69,14 +117,16 @@ def _schedule(lo: float, hi: float):
 
     def check(v):
         if isinstance(v, str):
-            m = _LIN.match(v)
+            m = _LIN.match(v.strip())
             if not m:
+                if _NUMBER_RE.match(v.strip()):
+                    return num(v)
                 raise ValueError(f"expected a number or 'lin_<x>', got {v!r}")
             try:
-                num(float(m.group(1)))
+                x = num(m.group(1))
             except ValueError as e:
                 raise ValueError(f"{v!r}: {e}") from None
-            return v
+            return f"lin_{x!r}"  # rl-zoo3 splits at the one "_": no digit separators
         return num(v)
     return check
 
@@ -107,8 +157,13 @@ def _net_arch(v):
 
 def _ent_coef_sac(v):
     if isinstance(v, str):
-        if v == "auto" or re.match(r"^auto_[0-9.eE+-]+$", v):
+        if v == "auto":
             return v
+        m = _AUTO.match(v.strip())
+        if m:
+            return f"auto_{_num(0.0, 10.0, lo_open=True)(m.group(1))!r}"
+        if _NUMBER_RE.match(v.strip()):
+            return _num(0.0, 10.0)(v)
         raise ValueError(f"expected a number, 'auto' or 'auto_<init>', got {v!r}")
     return _num(0.0, 10.0)(v)
 
@@ -160,18 +215,85 @@ def _env_kwargs(v):
     return copy.deepcopy(v)
 
 
-_NORMALIZE = _dict_of({"obs": _bool, "reward": _bool, "clip_obs": _num(0.0, 1e6, lo_open=True),
-                       "clip_reward": _num(0.0, 1e6, lo_open=True)})
+#: torch.nn activations by the name used here (the value rl-zoo3's strings spell nn.<Class>)
+_NN_ACTIVATIONS = {"Tanh": "tanh", "ReLU": "relu", "ELU": "elu", "LeakyReLU": "leaky_relu",
+                   "GELU": "gelu", "SiLU": "silu"}
+
+
+def parse_python_literal(text: str) -> Any:
+    """The Python expressions rl-zoo3 ``eval``s in ``policy_kwargs`` / ``normalize``, parsed
+    without evaluating anything: ``dict(k=v, ...)``, ``{...}``, lists, tuples, numbers, strings,
+    True/False/None and ``nn.<Activation>`` (returned as its name here, e.g. "relu")."""
+    try:
+        tree = ast.parse(text.strip(), mode="eval").body
+    except SyntaxError as e:
+        raise ValueError(f"{text!r} is not a Python expression: {e.msg}") from None
+
+    def ev(n):
+        if isinstance(n, ast.Constant) and (n.value is None or isinstance(
+                n.value, (bool, int, float, str))):
+            return n.value
+        if (isinstance(n, ast.UnaryOp) and isinstance(n.op, (ast.USub, ast.UAdd))
+                and isinstance(n.operand, ast.Constant)
+                and isinstance(n.operand.value, (int, float))
+                and not isinstance(n.operand.value, bool)):
+            return -n.operand.value if isinstance(n.op, ast.USub) else n.operand.value
+        if isinstance(n, (ast.List, ast.Tuple)):
+            return [ev(e) for e in n.elts]
+        if isinstance(n, ast.Dict) and None not in n.keys:
+            return {ev(k): ev(v) for k, v in zip(n.keys, n.values)}
+        if (isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == "dict"
+                and not n.args and all(k.arg for k in n.keywords)):
+            return {k.arg: ev(k.value) for k in n.keywords}
+        if isinstance(n, ast.Attribute) and ast.unparse(n.value) in ("nn", "th.nn",
+                                                                     "torch.nn"):
+            if n.attr in _NN_ACTIVATIONS:
+                return _NN_ACTIVATIONS[n.attr]
+            raise ValueError(f"{ast.unparse(n)}: not one of the activations "
+                             f"{['nn.' + a for a in _NN_ACTIVATIONS]}")
+        raise ValueError(f"{ast.unparse(n)!r} in {text!r}: only dict(...), lists, numbers, "
+                         "strings, True/False/None and nn.<Activation> are allowed")
+    return ev(tree)
+
+
+def _literal_or_mapping(check):
+    """A mapping, or rl-zoo3's string form of one ("dict(...)"), checked by check."""
+    def wrapped(v):
+        if isinstance(v, str):
+            v = parse_python_literal(v)
+            if not isinstance(v, dict):
+                raise ValueError(f"expected dict(...), got {v!r}")
+        return check(v)
+    return wrapped
+
+
+def _activation(v):
+    """A name (tanh, relu, ...) or rl-zoo3's nn.<Class> -> the name."""
+    if isinstance(v, str) and v.split(".")[-1] in _NN_ACTIVATIONS:
+        return _NN_ACTIVATIONS[v.split(".")[-1]]
+    return _choice(*ACTIVATIONS)(v)
+
+
+_NORMALIZE = _dict_of({"norm_obs": _bool, "norm_reward": _bool,
+                       "clip_obs": _num(0.0, 1e6, lo_open=True),
+                       "clip_reward": _num(0.0, 1e6, lo_open=True),
+                       "epsilon": _num(0.0, 1.0, lo_open=True)})
 
 
 def _normalize(v):
+    """rl-zoo3's forms: true/false, VecNormalize's kwargs as a mapping or as a "dict(...)"
+    string -> VecNormalize kwargs with norm_obs / norm_reward explicit (VecNormalize's default
+    for both is True)."""
     if isinstance(v, bool):
-        return {"obs": v, "reward": v}
-    return _NORMALIZE(v)
+        return {"norm_obs": v, "norm_reward": v}
+    out = _literal_or_mapping(_NORMALIZE)(v)
+    return {"norm_obs": True, "norm_reward": True, **out}
 
 
-_POLICY_COMMON = {"net_arch": _net_arch, "activation": _choice(*ACTIVATIONS),
+_POLICY_COMMON = {"net_arch": _net_arch, "activation_fn": _activation,
                   "log_std_init": _num(-20.0, 5.0)}
+#: the algorithm keys both tools read (rl-zoo3 itself handles n_envs, n_timesteps, normalize,
+#: env_kwargs; the rest go to the SB3 constructor)
 _COMMON = {
     "n_envs": _num(1, 65536, integer=True),
     "n_timesteps": _num(1, 1e12, integer=True),
@@ -180,17 +302,22 @@ _COMMON = {
     "gamma": _num(0.0, 1.0, lo_open=True),
     "normalize": _normalize,
     "env_kwargs": _env_kwargs,
+    "use_sde": _bool,
+    "sde_sample_freq": _num(-1, 1e9, integer=True),
+}
+#: the train.py entry (project-only settings; rl-zoo3 would pass them to the constructor)
+PROJECT_SCHEMA = {
     "eval_freq_steps": _num(0, 1e12, integer=True),
     "eval_episodes": _num(1, 100000, integer=True),
     "eval_seed": _num(0, 2**31, integer=True),
     "checkpoint_freq_steps": _num(0, 1e12, integer=True),
+    "log_freq_steps": _num(0, 1e12, integer=True),
     "torch_threads": _num(1, 256, integer=True),
-    "use_sde": _bool,
-    "sde_sample_freq": _num(-1, 1e9, integer=True),
 }
 SCHEMAS: dict[str, dict[str, Any]] = {
     "ppo": {**_COMMON,
-            "policy_kwargs": _dict_of({**_POLICY_COMMON, "ortho_init": _bool}),
+            "policy_kwargs": _literal_or_mapping(_dict_of({**_POLICY_COMMON,
+                                                           "ortho_init": _bool})),
             "n_steps": _num(1, 1e7, integer=True),
             "batch_size": _num(1, 1e8, integer=True),
             "n_epochs": _num(1, 1000, integer=True),
@@ -203,8 +330,9 @@ SCHEMAS: dict[str, dict[str, Any]] = {
             "max_grad_norm": _num(0.0, 1e6, lo_open=True),
             "target_kl": _optional(_num(0.0, 10.0, lo_open=True))},
     "sac": {**_COMMON,
-            "policy_kwargs": _dict_of({**_POLICY_COMMON, "use_expln": _bool,
-                                       "n_critics": _num(1, 10, integer=True)}),
+            "policy_kwargs": _literal_or_mapping(_dict_of({
+                **_POLICY_COMMON, "use_expln": _bool,
+                "n_critics": _num(1, 10, integer=True)})),
             "buffer_size": _num(1, 1e8, integer=True),
             "learning_starts": _num(0, 1e9, integer=True),
             "batch_size": _num(1, 1e7, integer=True),
@@ -216,23 +344,32 @@ SCHEMAS: dict[str, dict[str, Any]] = {
             "target_entropy": lambda v: v if v == "auto" else _num(-1e6, 1e6)(v)},
 }
 #: keys handled by train.py, not passed to the SB3 constructor
-TRAIN_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "eval_freq_steps",
-              "eval_episodes", "eval_seed", "checkpoint_freq_steps", "torch_threads")
+TRAIN_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", *PROJECT_SCHEMA)
 _MERGED = ("policy_kwargs", "normalize", "env_kwargs")
 
 
-def check_entry(algo: str, entry: Any, source: str, env_key: str) -> dict:
-    """Validate one entry (a mapping of hyperparameters); ConfigError names source/entry/key."""
+def check_entry(algo: str, entry: Any, source: str, env_key: str,
+                part: str = "all") -> dict:
+    """Validate one entry (a mapping of settings); ConfigError names source/entry/key.
+    part: "algo" (an algorithm entry of a file), "project" (the train.py entry) or "all"
+    (command-line overrides: either kind)."""
     if algo not in SCHEMAS:
         raise ConfigError(f"{source}: algo {algo!r} is not one of {list(ALGOS)}")
     if not isinstance(entry, dict):
         raise ConfigError(f"{source}: {env_key}: expected a mapping of hyperparameters, got "
                           f"{type(entry).__name__}")
-    schema = SCHEMAS[algo]
+    schema = {"algo": SCHEMAS[algo], "project": PROJECT_SCHEMA,
+              "all": {**SCHEMAS[algo], **PROJECT_SCHEMA}}[part]
     out = {}
     for k, v in entry.items():
         if k not in schema:
-            raise ConfigError(f"{source}: {env_key}: {k}: unknown {algo} hyperparameter; "
+            if part == "algo" and k in PROJECT_SCHEMA:
+                raise ConfigError(f"{source}: {env_key}: {k}: a train.py setting, not an "
+                                  f"{algo} hyperparameter (rl-zoo3 would pass it to the "
+                                  f"{algo.upper()} constructor): put it in the "
+                                  f"{PROJECT_ENTRY!r} entry")
+            what = "train.py setting" if part == "project" else f"{algo} hyperparameter"
+            raise ConfigError(f"{source}: {env_key}: {k}: unknown {what}; "
                               f"allowed: {sorted(schema)}")
         try:
             out[k] = schema[k](v)
@@ -244,23 +381,36 @@ def check_entry(algo: str, entry: Any, source: str, env_key: str) -> dict:
 
 
 def load_hyperparams_file(algo: str, path: str | Path | None = None) -> tuple[dict, str]:
-    """The whole file {entry: validated dict} and its source name."""
+    """The whole file {entry: validated dict} and its source name; the train.py entry is
+    {PROJECT_ENTRY: {"default" or env id: validated dict}}."""
     path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yaml"
     source = str(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = load_yaml(path.read_text())
     except FileNotFoundError:
         raise ConfigError(f"{source}: no such hyperparameter file") from None
     except yaml.YAMLError as e:
         raise ConfigError(f"{source}: not valid YAML: {e}") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: expected a mapping of env id -> hyperparameters")
-    out = {}
+    out: dict[str, Any] = {}
     for key, entry in data.items():
+        if key == PROJECT_ENTRY:
+            if not isinstance(entry or {}, dict):
+                raise ConfigError(f"{source}: {key}: expected a mapping of 'default' / env "
+                                  f"id -> train.py settings")
+            proj = {}
+            for sub, e in (entry or {}).items():
+                if sub != "default" and sub not in ENV_IDS:
+                    raise ConfigError(f"{source}: {key}: {sub}: unknown entry; allowed: "
+                                      f"{['default', *ENV_IDS]}")
+                proj[sub] = check_entry(algo, e or {}, source, f"{key}: {sub}", "project")
+            out[key] = proj
+            continue
         if key != "default" and key not in ENV_IDS:
             raise ConfigError(f"{source}: {key}: unknown entry; allowed: "
-                              f"{['default', *ENV_IDS]}")
-        out[key] = check_entry(algo, entry or {}, source, key)
+                              f"{['default', *ENV_IDS, PROJECT_ENTRY]}")
+        out[key] = check_entry(algo, entry or {}, source, key, "algo")
     return out, source
 
 
@@ -276,14 +426,15 @@ def merge(base: dict, top: dict) -> dict:
 
 
 def parse_overrides(pairs: list[str], source: str = "--hyperparams") -> dict:
-    """["key=value", "policy_kwargs.net_arch=[32,32]"] -> nested dict; values parsed as YAML."""
+    """["key=value", "policy_kwargs.net_arch=[32,32]"] -> nested dict; values parsed as YAML
+    (every number spelling a number, see load_yaml)."""
     out: dict = {}
     for p in pairs:
         if "=" not in p:
             raise ConfigError(f"{source}: {p!r}: expected key=value")
         key, val = p.split("=", 1)
         try:
-            value = yaml.safe_load(val)
+            value = load_yaml(val)
         except yaml.YAMLError:
             value = val
         parts = key.strip().split(".")
@@ -298,25 +449,32 @@ def parse_overrides(pairs: list[str], source: str = "--hyperparams") -> dict:
 
 def resolve_hyperparams(algo: str, env_id: str, overrides: dict | None = None,
                         path: str | Path | None = None) -> tuple[dict, dict]:
-    """default <- env entry <- overrides, validated. Returns (hyperparams, sources) where
-    sources says which file/entry supplied the result."""
+    """The env id's entry (else "default", as rl-zoo3 picks it), plus the train.py entry's
+    default <- env id settings, then the overrides, validated. Returns (hyperparams, sources)
+    where sources says which file/entries supplied the result."""
     if env_id not in ENV_IDS:
         raise ConfigError(f"<args>: env: {env_id!r} is not one of {list(ENV_IDS)}")
     table, source = load_hyperparams_file(algo, path)
-    hp = merge(table.get("default", {}), table.get(env_id, {}))
-    entries = [e for e in ("default", env_id) if e in table]
+    entry = env_id if env_id in table else "default"
+    if entry not in table:
+        raise ConfigError(f"{source}: no entry for {env_id} and no 'default' entry")
+    proj_table = table.get(PROJECT_ENTRY, {})
+    hp = {**proj_table.get("default", {}), **proj_table.get(env_id, {}),
+          **copy.deepcopy(table[entry])}
+    entries = [entry] + [f"{PROJECT_ENTRY}: {e}" for e in ("default", env_id)
+                         if e in proj_table]
     if overrides:
         hp = merge(hp, check_entry(algo, overrides, "<--hyperparams>", env_id))
     for k in ("n_envs", "n_timesteps"):
         if k not in hp:
-            raise ConfigError(f"{source}: {env_id}: {k}: required (in the entry or default)")
+            raise ConfigError(f"{source}: {entry}: {k}: required")
     return hp, {"file": source, "entries": entries, "overrides": overrides or {}}
 
 
 def lin_schedule(v: Any):
     """A float or an SB3 schedule (progress_remaining 1 -> 0) from "lin_<x>"."""
     if isinstance(v, str):
-        x = float(_LIN.match(v).group(1))
+        x = float(parse_number(_LIN.match(v).group(1)))
         return lambda progress_remaining: progress_remaining * x
     return v
 
@@ -331,8 +489,10 @@ def sb3_kwargs(algo: str, hp: dict) -> dict:
     """Constructor kwargs for PPO/SAC from resolved hyperparameters."""
     kw = {k: v for k, v in hp.items() if k not in TRAIN_KEYS}
     pk = dict(kw.pop("policy_kwargs", {}) or {})
-    if "activation" in pk:
-        pk["activation_fn"] = activation_fn(pk.pop("activation"))
+    if "activation" in pk:  # the name before rl-zoo3's activation_fn (older run folders)
+        pk["activation_fn"] = pk.pop("activation")
+    if "activation_fn" in pk:
+        pk["activation_fn"] = activation_fn(pk["activation_fn"])
     kw["policy_kwargs"] = pk
     for k in ("learning_rate", "clip_range", "clip_range_vf"):
         if k in kw and kw[k] is not None:

@@ -1,15 +1,18 @@
-# SAC hyperparameters (stable-baselines3), rl-baselines3-zoo style: one entry per env id,
-# merged on top of "default" (policy_kwargs, normalize and env_kwargs merge key by key).
-# Checked by agents/rl.py: unknown keys or bad values raise ConfigError naming file/entry/key.
-# learning_rate: a constant or "lin_<x>"; ent_coef: a number, "auto" or "auto_<init>".
-default:
+# SAC hyperparameters (stable-baselines3) in rl-baselines3-zoo's format: rl-zoo3 reads this
+# file as it is (python -m rl_zoo3.train --algo sac --env CubeSat/Pointing-v0
+# --gym-packages cubesat_env --conf-file configs/hyperparams/sac.yaml), and so does train.py.
+# The env id's entry is used if there is one, else "default" (no merging: the entries share
+# settings through the YAML anchor, "<<: *default", and override what follows it).
+# policy_kwargs / normalize: the Python strings rl-zoo3 evaluates (agents/rl.py parses them
+# without evaluating). learning_rate: a constant or "lin_<x>"; ent_coef: a number, "auto" or
+# "auto_<init>". Checked by agents/rl.py: unknown keys or bad values raise ConfigError naming
+# file/entry/key.
+default: &default
   n_envs: 16
   n_timesteps: 500000
   policy: MlpPolicy
-  policy_kwargs:
-    net_arch: [128, 128]
-    activation: relu
-  normalize: {obs: true, reward: false}
+  policy_kwargs: "dict(net_arch=[128, 128], activation_fn=nn.ReLU)"
+  normalize: "dict(norm_obs=True, norm_reward=False)"
   learning_rate: 3.0e-4
   buffer_size: 1000000
   learning_starts: 10000
@@ -19,17 +22,26 @@ default:
   train_freq: 1           # env steps (of all n_envs lanes) between updates
   gradient_steps: 2
   ent_coef: auto
-  eval_freq_steps: 100000
-  eval_episodes: 32
-  eval_seed: 1000
-  checkpoint_freq_steps: 100000
-  torch_threads: 1
 
 CubeSat/Detumble-v0:
+  <<: *default
   n_envs: 32
-  gamma: 0.99
 
 CubeSat/Pointing-v0:
-  n_envs: 16
+  <<: *default
   n_timesteps: 400000
   gamma: 0.98
+
+CubeSat/Mission-v0:
+  <<: *default
+
+# Settings only train.py reads (rl-zoo3 looks up only the env id or "default" and ignores this
+# entry): the env id's settings merged over "default", key by key.
+train.py:
+  default:
+    eval_freq_steps: 100000       # 0: evaluate only at the end
+    eval_episodes: 32
+    eval_seed: 1000               # episode k of an evaluation uses seed eval_seed + k
+    checkpoint_freq_steps: 100000
+    log_freq_steps: 20000         # training statistics row (0: every rollout)
+    torch_threads: 1
