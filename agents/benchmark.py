@@ -500,8 +500,8 @@ def main(argv: list[str] | None = None) -> None:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="CubeSat/Detumble-v0", choices=sorted(ENVS))
     ap.add_argument("--agents", nargs="+", default=None, metavar="AGENT",
-                    help="baseline names (bdot: detumble, pd: pointing) and/or paths to "
-                         "trained runs (default: the env's classical controller)")
+                    help="baseline names (bdot: detumble, pd: pointing, mode: mission) and/or "
+                         "paths to trained runs (default: the env's classical controller)")
     ap.add_argument("--episodes", type=int, default=100, help="K seeded episodes (default 100)")
     ap.add_argument("--seed", type=int, default=0, help="episode k uses seed S + k (default 0)")
     ap.add_argument("--env-kwargs", default=None, metavar="JSON",

@@ -464,7 +464,11 @@ def resolve_hyperparams(algo: str, env_id: str, overrides: dict | None = None,
     entries = [entry] + [f"{PROJECT_ENTRY}: {e}" for e in ("default", env_id)
                          if e in proj_table]
     if overrides:
-        hp = merge(hp, check_entry(algo, overrides, "<--hyperparams>", env_id))
+        checked = check_entry(algo, overrides, "<--hyperparams>", env_id)
+        # dotted keys (a mapping) merge into the entry's value; a whole value (rl-zoo3's
+        # "dict(...)" string, true/false) replaces it
+        hp = merge(hp, {k: v for k, v in checked.items() if isinstance(overrides[k], dict)})
+        hp.update({k: v for k, v in checked.items() if not isinstance(overrides[k], dict)})
     for k in ("n_envs", "n_timesteps"):
         if k not in hp:
             raise ConfigError(f"{source}: {entry}: {k}: required")

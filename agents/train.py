@@ -6,10 +6,20 @@
         policy_kwargs.net_arch=[32,32] learning_rate=lin_3e-4 --env-kwargs spacecraft=6U
     python train.py --resume runs/detumble_ppo_20250101-120000
 
-Hyperparameters: configs/hyperparams/<algo>.yaml (entry of the env id over "default"), then
---hyperparams key=value (YAML values, dotted keys for nested ones), then --n-envs /
---total-steps. Training runs on the SB3 adapter over the batched core
-(cubesat_env.envs.sb3.CubeSatSB3VecEnv), with VecNormalize when configured.
+Env ids: CubeSat/Detumble-v0, CubeSat/Pointing-v0, CubeSat/Mission-v0.
+
+Hyperparameters: configs/hyperparams/<algo>.yaml, rl-baselines3-zoo files (the env id's entry,
+else "default"; train.py's own settings from the file's "train.py" entry), then --hyperparams
+key=value (YAML values, any number spelling: 1e-3, 3e4, 1_000; dotted keys for nested ones),
+then --n-envs / --total-steps. Training runs on the SB3 adapter over the batched core
+(cubesat_env.envs.sb3.CubeSatSB3VecEnv), with VecNormalize when configured. PPO trains in
+whole rollouts (n_steps x n_envs), SAC in steps of all lanes: the run ends at the first whole
+rollout at or past n_timesteps (the count printed at the start and shown by the progress bar).
+
+Every log_freq_steps (whole rollouts) a row of rolling training statistics goes to metrics.csv
+and the console: raw reward per lane-step, reward terms, the mean rate (detumble) or attitude
+error (pointing, mission), the fraction of lane-steps inside the success region, episodes
+ended and their success fraction.
 
 Every --eval-freq steps the policy (deterministic) and the task's classical baseline (B-dot for
 detumble, quaternion PD for pointing) are evaluated on the same K seeded episodes (episode k:
@@ -19,7 +29,9 @@ Run folder runs/<task>_<algo>_<timestamp or --name>/: model.zip (+ vecnormalize.
 config.yaml (resolved hyperparameters, env kwargs, env spec sources), args.json, metrics.csv,
 checkpoints/ (ckpt_<steps>.zip + ckpt_<steps>_vecnormalize.pkl). Ctrl-C saves a checkpoint and
 the model; --resume RUN_DIR continues from the latest checkpoint with the run's config and
-appends to metrics.csv.
+appends to metrics.csv; the run's env, algo, seed, lanes, env kwargs and algorithm
+hyperparameters are kept (conflicting flags are refused), a finished run is left as it is
+unless --total-steps asks for more.
 """
 
 from __future__ import annotations
@@ -38,6 +50,7 @@ import math  # noqa: E402
 import re  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+import zipfile  # noqa: E402
 from pathlib import Path
 from typing import Any
 
@@ -45,7 +58,10 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 from agents.rl import (  # noqa: E402
+    PROJECT_SCHEMA,
     ConfigError,
+    check_entry,
+    merge,
     parse_overrides,
     resolve_hyperparams,
     run_env_kwargs,
@@ -82,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="train.py", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="CubeSat/Detumble-v0", choices=sorted(TASK_SHORT),
-                    help="env id (default %(default)s)")
+                    help="env id: " + ", ".join(sorted(TASK_SHORT)) + " (default %(default)s)")
     ap.add_argument("--algo", default="ppo", choices=["ppo", "sac"])
     ap.add_argument("--seed", type=int, default=0, help="training seed: lane k starts from "
                     "seed + k; also seeds the SB3 model (default %(default)s)")
@@ -96,7 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
                     '\'{"spacecraft": "6U"}\' or "spacecraft=6U '
                     'overrides.task.max_episode_s=8000" (merged over the file\'s env_kwargs)')
     ap.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
-                    help="hyperparameter overrides (YAML values; dotted keys nest)")
+                    help="hyperparameter overrides (YAML values, any number spelling; dotted "
+                    "keys nest), e.g. learning_rate=1e-3 policy_kwargs.net_arch=[32,32]")
     ap.add_argument("--hyperparams-file", default=None,
                     help="hyperparameter YAML (default configs/hyperparams/<algo>.yaml)")
     ap.add_argument("--out", default="runs", help="parent folder of run folders")
@@ -123,17 +140,51 @@ def _make_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, normalize: 
               gamma: float, vecnormalize_path: Path | None = None):
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
+    from agents.train_stats import RolloutStats
     from cubesat_env.envs.sb3 import CubeSatSB3VecEnv
-    venv = VecMonitor(CubeSatSB3VecEnv(env_id, num_envs=n_envs, seed=seed, **env_kwargs))
+    venv = RolloutStats(VecMonitor(CubeSatSB3VecEnv(env_id, num_envs=n_envs, seed=seed,
+                                                    **env_kwargs)))
+    # VecNormalize's kwargs (rl-zoo3's form); {obs, reward} in run folders written before
+    kw = dict(normalize or {})
+    for old, new in (("obs", "norm_obs"), ("reward", "norm_reward")):
+        if old in kw:
+            kw[new] = kw.pop(old)
     if vecnormalize_path is not None:
         venv = VecNormalize.load(str(vecnormalize_path), venv)
         venv.training = True
-    elif normalize.get("obs") or normalize.get("reward"):
-        venv = VecNormalize(venv, norm_obs=bool(normalize.get("obs")),
-                            norm_reward=bool(normalize.get("reward")),
-                            clip_obs=normalize.get("clip_obs", 10.0),
-                            clip_reward=normalize.get("clip_reward", 10.0), gamma=gamma)
+    elif kw and (kw.get("norm_obs", True) or kw.get("norm_reward", True)):
+        venv = VecNormalize(venv, **{"norm_obs": True, "norm_reward": True, **kw,
+                                     "gamma": gamma})
     return venv
+
+
+def _stats(venv):
+    """The RolloutStats wrapper inside venv."""
+    from agents.train_stats import RolloutStats
+    while not isinstance(venv, RolloutStats):
+        venv = venv.venv
+    return venv
+
+
+def _saved_steps(model_path: Path) -> int:
+    """num_timesteps stored in an SB3 .zip (its "data" JSON), without loading the model."""
+    with zipfile.ZipFile(model_path) as z:
+        return int(json.loads(z.read("data"))["num_timesteps"])
+
+
+def planned_end(model, start: int, target: int) -> tuple[int, int]:
+    """(the step count learn(target - start) really ends at, its granularity): PPO collects
+    whole rollouts of n_steps x n_envs, SAC steps all lanes train_freq times per collection
+    (an episode-based train_freq: at least one step of all lanes)."""
+    if hasattr(model, "n_steps"):
+        chunk = int(model.n_steps) * int(model.n_envs)
+    else:
+        tf = model.train_freq
+        per = int(tf.frequency) if str(getattr(tf.unit, "value", tf.unit)) == "step" else 1
+        chunk = int(model.n_envs) * per
+    if target <= start:
+        return start, chunk
+    return start + -(-(target - start) // chunk) * chunk, chunk
 
 
 def _spec_summary(env_id: str, env_kwargs: dict) -> dict:
@@ -168,6 +219,9 @@ class _Runner:
         self.eval_episodes = int(hp.get("eval_episodes", 32))
         self.eval_seed = int(hp.get("eval_seed", 1000))
         self.ckpt_freq = int(hp.get("checkpoint_freq_steps", 0))
+        self.log_freq = int(hp.get("log_freq_steps", 100000))
+        self.end = math.inf  # the planned last step (set before learning)
+        self.stats = _stats(venv)
         self.env_kwargs = run_env_kwargs(cfg)
         self.t0 = time.perf_counter()
         self.wall_offset_s = wall_offset_s
@@ -178,12 +232,30 @@ class _Runner:
         self.verbose = verbose
         self.metrics_path = run_dir / "metrics.csv"
         self.columns = (["timesteps", "wall_s", "train_ep_reward_mean", "train_ep_len_s_mean"]
+                        + self.stats.columns(self.task)
                         + [f"{who}_{k}" for who in ("agent", "baseline")
                            for k in EVAL_KEYS[self.task]])
+        if self.metrics_path.exists():  # a resumed run: keep the file's columns
+            with open(self.metrics_path, newline="") as f:
+                header = next(csv.reader(f), None)
+            if header and header != self.columns:
+                self._rewrite_with(header)
 
     def _next(self, freq: int) -> float:
         n = self.model.num_timesteps
         return (n // freq + 1) * freq if freq > 0 else math.inf
+
+    def _rewrite_with(self, header: list[str]) -> None:
+        """Rewrite metrics.csv with this version's columns (rows of an older run keep their
+        values; new columns empty)."""
+        with open(self.metrics_path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        cols = self.columns + [c for c in header if c not in self.columns]
+        with open(self.metrics_path, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=cols, restval="")
+            w.writeheader()
+            w.writerows(rows)
+        self.columns = cols
 
     def wall_s(self) -> float:
         return self.wall_offset_s + time.perf_counter() - self.t0
@@ -204,6 +276,19 @@ class _Runner:
             "train_ep_reward_mean": float(np.mean([e["r"] for e in eps])) if eps else "",
             "train_ep_len_s_mean": float(np.mean([e["l"] for e in eps])) * period if eps
             else ""}
+        window = self.stats.lane_steps
+        row.update(self.stats.pop())
+        if not evaluate and self.verbose and window:
+            key = next(k for k in row if k in ("train_rate_deg_s", "train_att_err_deg"))
+            unit = "deg/s" if key == "train_rate_deg_s" else "deg"
+            eps_txt = (f", {row['train_episodes']} episodes ended "
+                       f"({100 * row['train_ep_success_frac']:.0f} % success)"
+                       if row["train_episodes"] else ", no episode ended")
+            print(f"[train @ {row['timesteps']} steps, {row['wall_s']:.0f} s] over "
+                  f"{window} lane-steps: reward/step {row['train_reward_per_step']:.4g}, "
+                  f"{key[6:].replace('_deg_s', '').replace('_deg', '')} "
+                  f"{row[key]:.3g} {unit}, in the success region "
+                  f"{100 * row['train_in_success_frac']:.1f} %{eps_txt}", flush=True)
         if evaluate:
             if self.baseline is None:
                 self.baseline = _evaluate(self.env_id, None, self.eval_episodes, self.eval_seed,
@@ -244,6 +329,14 @@ class _Runner:
         if hasattr(self.venv, "obs_rms"):
             self.venv.save(str(self.run_dir / "vecnormalize.pkl"))
 
+    def on_rollout_end(self) -> None:
+        """A training-statistics row every log_freq_steps (whole rollouts); the last one is
+        the final row (with the evaluation) instead."""
+        n = self.model.num_timesteps
+        if (n != self.last_logged and n < self.end and self.stats.lane_steps > 0
+                and self.stats.lane_steps >= self.log_freq):
+            self.log(evaluate=False)
+
     def on_step(self) -> None:
         n = self.model.num_timesteps
         if n >= self.next_eval:
@@ -263,7 +356,72 @@ def _callback(runner: _Runner):
         def _on_step(self) -> bool:
             runner.on_step()
             return True
+
+        def _on_rollout_end(self) -> None:
+            runner.on_rollout_end()
     return _CB()
+
+
+def _progress(start: int, end: int):
+    """A progress bar (SB3's tqdm + rich) from start to the planned last step."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _Bar(BaseCallback):
+        def _on_training_start(self) -> None:
+            from tqdm.rich import tqdm
+            self.pbar = tqdm(total=end - start, unit="step")
+
+        def _on_step(self) -> bool:
+            self.pbar.update(self.training_env.num_envs)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.pbar.refresh()
+            self.pbar.close()
+    return _Bar()
+
+
+#: flags a resumed run may change (the rest must agree with its config.yaml)
+_RESUME_FREE = {"resume", "total_steps", "eval_freq", "eval_episodes", "checkpoint_freq",
+                "tensorboard", "device", "no_progress"}
+
+
+def _given(argv: list[str] | None) -> dict:
+    """The flags given on the command line (defaults left out)."""
+    ap = build_parser()
+    for a in ap._actions:
+        if a.dest != "help":
+            a.default = argparse.SUPPRESS
+    return vars(ap.parse_args(argv))
+
+
+def _resume_conflicts(given: dict, cfg: dict) -> tuple[list[str], dict]:
+    """Flags of a --resume that disagree with the run's config.yaml, and the --hyperparams
+    that may change (train.py settings and n_timesteps)."""
+    hp, out, free = cfg["hyperparams"], [], {}
+    same = {"env": cfg["env_id"], "algo": cfg["algo"], "seed": cfg["seed"],
+            "n_envs": hp["n_envs"]}
+    for dest, have in same.items():
+        if dest in given and given[dest] != have:
+            out.append(f"--{dest.replace('_', '-')} {given[dest]} (the run's: {have})")
+    if "env_kwargs" in given:
+        ek, have = _env_kwargs_arg(given["env_kwargs"]), cfg.get("env_kwargs") or {}
+        if merge({"env_kwargs": have}, {"env_kwargs": ek})["env_kwargs"] != have:
+            out.append(f"--env-kwargs {given['env_kwargs']} (the run's: {have})")
+    if given.get("hyperparams"):
+        ov = check_entry(cfg["algo"], parse_overrides(given["hyperparams"]),
+                         "<--hyperparams>", cfg["env_id"])
+        free = {k: v for k, v in ov.items() if k in PROJECT_SCHEMA or k == "n_timesteps"}
+        fixed = {k: v for k, v in ov.items() if k not in free}
+        changed = sorted(k for k, v in fixed.items() if merge(hp, {k: v}).get(k) != hp.get(k))
+        if changed:
+            out.append("--hyperparams " + ", ".join(
+                f"{k}={fixed[k]!r} (the run's: {hp.get(k)!r})" for k in changed))
+    for dest in ("hyperparams_file", "out", "name"):
+        if dest in given:
+            out.append(f"--{dest.replace('_', '-')} (the run folder and its config.yaml "
+                       "say these)")
+    return out, free
 
 
 def _threads(hp: dict) -> None:
@@ -287,12 +445,27 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
             raise SystemExit(f"--resume: {run_dir} has no config.yaml")
         cfg = yaml.safe_load(cfg_path.read_text())
         hp = cfg["hyperparams"]
+        conflicts, free = _resume_conflicts(_given(argv), cfg)
+        if conflicts:
+            raise ConfigError(
+                f"--resume {run_dir}: " + "; ".join(conflicts) + ". A resumed run keeps its "
+                "env, algo, seed, lanes, env kwargs and algorithm hyperparameters (only "
+                "--total-steps, --eval-freq, --eval-episodes, --checkpoint-freq, --tensorboard, "
+                "--device, --no-progress and train.py settings in --hyperparams may change); "
+                "start a new run for different ones")
         ckpt = _latest_checkpoint(run_dir)
         model_path = ckpt or (run_dir / "model.zip")
         if not model_path.exists():
             raise SystemExit(f"--resume: {run_dir} has no checkpoint and no model.zip")
+        hp.update(free)
         if args.total_steps is not None:
             hp["n_timesteps"] = int(args.total_steps)
+        done = _saved_steps(model_path)
+        if done >= int(hp["n_timesteps"]):
+            print(f"{run_dir} is finished: {done} env steps trained, n_timesteps "
+                  f"{hp['n_timesteps']}; nothing to do (--total-steps N with N > {done} "
+                  "trains it further)", flush=True)
+            return run_dir
         for flag, key in ((args.eval_freq, "eval_freq_steps"),
                           (args.eval_episodes, "eval_episodes"),
                           (args.checkpoint_freq, "checkpoint_freq_steps")):
@@ -357,16 +530,20 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
 
     runner = _Runner(run_dir, cfg, model, venv, wall_offset)
     total = int(cfg["hyperparams"]["n_timesteps"])
-    remaining = total - model.num_timesteps
-    print(f"{cfg['env_id']} {cfg['algo']}: {model.num_timesteps} -> {total} env steps on "
+    start = model.num_timesteps
+    remaining = total - start
+    runner.end, chunk = planned_end(model, start, total)
+    unit = "rollouts" if cfg["algo"] == "ppo" else "collections"
+    print(f"{cfg['env_id']} {cfg['algo']}: {start} -> {runner.end} env steps "
+          f"(n_timesteps {total}, in whole {unit} of {chunk}) on "
           f"{cfg['hyperparams']['n_envs']} lanes; run folder {run_dir}", flush=True)
     from stable_baselines3.common.callbacks import CallbackList
-    cbs = CallbackList([_callback(runner), *(extra_callbacks or [])])
+    cbs = CallbackList([_callback(runner), *(extra_callbacks or []),
+                        *([] if args.no_progress else [_progress(start, runner.end)])])
     interrupted = False
     try:
         if remaining > 0:
             model.learn(remaining, callback=cbs, reset_num_timesteps=False,
-                        progress_bar=not args.no_progress,
                         tb_log_name=f"{TASK_SHORT[cfg['env_id']]}_{cfg['algo']}")
     except KeyboardInterrupt:
         interrupted = True

@@ -34,7 +34,7 @@ from cubesat_env.envs.sb3 import CubeSatSB3VecEnv  # noqa: E402
 ROOT = Path(train.__file__).resolve().parents[1]
 SHORT = ["--env-kwargs", "overrides.task.max_episode_s=300"]
 TINY_PPO = ["--hyperparams", "n_steps=64", "batch_size=256", "n_epochs=1",
-            "policy_kwargs.net_arch=[16,16]"]
+            "policy_kwargs.net_arch=[16,16]", "log_freq_steps=512"]
 
 
 def _tiny(tmp: Path, *extra: str, name: str = "tiny") -> list[str]:
@@ -69,7 +69,10 @@ def test_run_folder(run_dir):
     assert sorted(p.name for p in (run_dir / "checkpoints").glob("ckpt_*.zip")) == [
         "ckpt_1024.zip", "ckpt_2048.zip"]
     rows = _rows(run_dir)
-    assert [int(r["timesteps"]) for r in rows] == [1024, 2048]
+    # a training-statistics row every rollout of 8 x 64 (log_freq_steps 512), evaluations at
+    # 1024 and at the end
+    assert [int(r["timesteps"]) for r in rows] == [512, 1024, 1536, 2048]
+    assert [r["agent_success_rate"] != "" for r in rows] == [False, True, False, True]
     assert {"agent_success_rate", "baseline_detumble_orbits_median", "wall_s"} <= set(rows[0])
     # B-dot cannot detumble in 300 s: the baseline figures are the real (0 %) result
     assert float(rows[-1]["baseline_success_rate"]) == 0.0
@@ -78,7 +81,8 @@ def test_run_folder(run_dir):
     assert cfg["hyperparams"]["n_envs"] == 8 and cfg["hyperparams"]["n_steps"] == 64
     assert cfg["env_kwargs"] == {"overrides": {"task": {"max_episode_s": 300}}}
     assert cfg["env_spec"]["max_episode_s"] == 300.0
-    assert cfg["hyperparams_sources"]["entries"] == ["default", "CubeSat/Detumble-v0"]
+    assert cfg["hyperparams_sources"]["entries"] == [
+        "CubeSat/Detumble-v0", "train.py: default", "train.py: CubeSat/Detumble-v0"]
 
 
 def test_load_agent_front_ends(run_dir):
@@ -188,9 +192,11 @@ def test_shipped_hyperparams_valid(algo):
     ({"gamma": 1.5}, "gamma"),
     ({"learning_rate": "lin_x"}, "learning_rate"),
     ({"n_envs": 2.5}, "n_envs"),
-    ({"policy_kwargs": {"activation": "sigmoid"}}, "policy_kwargs.activation"),
+    ({"policy_kwargs": {"activation_fn": "sigmoid"}}, "policy_kwargs.activation_fn"),
+    ({"policy_kwargs": "dict(activation_fn=nn.Sigmoid)"}, "policy_kwargs"),
+    ({"learning_rate": "1e-3x"}, "learning_rate"),
     ({"policy_kwargs": {"net_arch": [64, -1]}}, "policy_kwargs.net_arch"),
-    ({"normalize": {"obs": "yes"}}, "normalize.obs"),
+    ({"normalize": {"norm_obs": "yes"}}, "normalize.norm_obs"),
 ])
 def test_bad_hyperparams_name_file_entry_key(tmp_path, entry, key):
     import yaml
@@ -215,3 +221,123 @@ def test_bad_entry_and_cli_override(tmp_path):
                         "--hyperparams", "gamma=7"], capture_output=True, text=True, cwd=ROOT,
                        timeout=120)
     assert r.returncode != 0 and "gamma" in r.stderr and "ppo.yaml" not in r.stdout
+
+
+# ---------------------------------------------------------------------------------------------
+# rolling training statistics, resume rules, the progress bar's total
+
+
+def test_rollout_statistics_logged(run_dir):
+    """Detumble episodes (here 300 s, 256 steps per lane in the run) do not end inside the run,
+    so SB3's episode figures stay empty (before: the only training figures in metrics.csv);
+    the per-rollout statistics fill every row."""
+    rows = _rows(run_dir)
+    for r in rows:
+        assert r["train_ep_reward_mean"] == ""
+        assert int(r["train_episodes"]) == 0 and r["train_ep_success_frac"] == ""
+        # a 5-15 deg/s tumble, B-dot-less random policy: far above the 1 deg/s region
+        assert 1.0 < float(r["train_rate_deg_s"]) < 60.0
+        assert float(r["train_in_success_frac"]) == 0.0
+        assert np.isfinite(float(r["train_reward_per_step"]))
+        state, effort = float(r["train_reward_state"]), float(r["train_reward_effort"])
+        # no terminal terms inside: reward per step = state + effort terms
+        np.testing.assert_allclose(float(r["train_reward_per_step"]), state + effort,
+                                   rtol=1e-6, atol=1e-9)
+
+
+def test_rollout_stats_against_single_envs():
+    """RolloutStats against single envs stepped beside it (lane k == a single env seeded s + k;
+    rates from omega_bi_b, episodes ended by the 20-s time limit and auto-reset)."""
+    from agents.train_stats import RolloutStats
+    n, seed, steps = 3, 11, 30
+    kw = {"overrides": {"task": {"max_episode_s": 20}}}
+    venv = RolloutStats(CubeSatSB3VecEnv("CubeSat/Detumble-v0", num_envs=n, seed=seed, **kw))
+    singles = [gym.make("CubeSat/Detumble-v0", max_episode_steps=None, **kw) for _ in range(n)]
+    for k, e in enumerate(singles):
+        e.reset(seed=seed + k)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    rates, rewards, ended = [], [], 0
+    for _ in range(steps):
+        a = rng.uniform(-1, 1, (n, 3)).astype(np.float32)
+        venv.step(a)
+        for k, e in enumerate(singles):
+            _, r, term, trunc, info = e.step(a[k])
+            rates.append(np.degrees(np.linalg.norm(info["omega_bi_b"])))
+            rewards.append(r)
+            if term or trunc:
+                ended += 1
+                e.reset()
+    assert venv.lane_steps == n * steps
+    out = venv.pop()
+    eps = 1e-12 * steps
+    np.testing.assert_allclose(out["train_rate_deg_s"], np.mean(rates), rtol=eps + 1e-12)
+    # rewards reach SB3 as float32
+    np.testing.assert_allclose(out["train_reward_per_step"], np.mean(rewards), rtol=1e-6)
+    assert out["train_episodes"] == ended == n  # each lane's 20-s episode ended once
+    assert out["train_ep_success_frac"] == 0.0
+    assert venv.lane_steps == 0 and venv.pop()["train_reward_per_step"] == ""
+
+
+def test_resume_finished_run_stops(run_dir, tmp_path, capsys):
+    """Before: a finished run re-evaluated and appended a duplicate row."""
+    import shutil
+    run = tmp_path / run_dir.name
+    shutil.copytree(run_dir, run)
+    before = (run / "metrics.csv").read_text(), (run / "config.yaml").read_text()
+    capsys.readouterr()
+    # flags that agree with the run's config are accepted
+    assert train.main(["--resume", str(run), "--no-progress", "--algo", "ppo", "--env",
+                       "CubeSat/Detumble-v0", "--n-envs", "8"]) == run
+    assert "is finished: 2048 env steps trained" in capsys.readouterr().out
+    assert train.main(["--resume", str(run), "--total-steps", "1000", "--no-progress"]) == run
+    assert ((run / "metrics.csv").read_text(), (run / "config.yaml").read_text()) == before
+
+
+@pytest.mark.parametrize("flags, named", [
+    (["--algo", "sac"], "--algo sac (the run's: ppo)"),
+    (["--env", "CubeSat/Pointing-v0"], "--env CubeSat/Pointing-v0"),
+    (["--seed", "3"], "--seed 3 (the run's: 0)"),
+    (["--n-envs", "16"], "--n-envs 16 (the run's: 8)"),
+    (["--hyperparams", "gamma=0.5"], "gamma=0.5 (the run's: 0.995)"),
+    (["--env-kwargs", "spacecraft=6U"], "--env-kwargs spacecraft=6U"),
+    (["--name", "x"], "--name"),
+    (["--hyperparams-file", "configs/hyperparams/ppo.yaml"], "--hyperparams-file"),
+])
+def test_resume_refuses_conflicting_flags(run_dir, flags, named):
+    """Before: silently ignored (the run went on with its own config)."""
+    with pytest.raises(ConfigError) as e:
+        train.main(["--resume", str(run_dir), "--total-steps", "4096", *flags])
+    assert named in str(e.value) and "start a new run" in str(e.value)
+
+
+def test_progress_total_is_the_real_step_count(tmp_path, monkeypatch, capsys):
+    """2500 steps asked, rollouts of 8 x 64 = 512: 2560 really run; the bar says so (before:
+    SB3's bar had total 2500 and ended at 2560)."""
+    import tqdm.rich
+
+    bars = []
+
+    class Bar:
+        def __init__(self, total, **kw):
+            self.total, self.n = total, 0
+            bars.append(self)
+
+        def update(self, k):
+            self.n += k
+
+        def refresh(self):
+            pass
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(tqdm.rich, "tqdm", Bar)
+    args = [a for a in _tiny(tmp_path, name="bar") if a != "--no-progress"]
+    args[args.index("--total-steps") + 1] = "2500"
+    args[args.index("--eval-freq") + 1] = "0"
+    run = train.main(args)
+    assert "0 -> 2560 env steps (n_timesteps 2500" in capsys.readouterr().out
+    assert len(bars) == 1 and bars[0].total == 2560 and bars[0].n == 2560
+    assert load_agent(run).model.num_timesteps == 2560
+    assert train.planned_end(load_agent(run).model, 2560, 2561)[0] == 3072

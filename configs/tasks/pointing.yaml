@@ -2,7 +2,10 @@
 control_period_s: 0.5
 physics_dt_s: 0.1
 max_episode_s: 600.0
-observation_source: estimate  # estimate (MEKF: gyro + star tracker) | sensors | truth
+# observation_source: "estimate" (the default): the MEKF on gyro + star-tracker heads +
+# magnetometer + fine sun sensor; "sensors": the first star-tracker head with a fix (gyro
+# dead-reckoning while all are blinded) and the gyro rate; "truth"
+observation_source: estimate
 targets: [inertial, nadir, sun]
 initial_error_max_deg: 90.0
 initial_rate_max_deg_s: 0.5
