@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-EXTRAS ?= dev,train,viz
+EXTRAS ?= dev,train,viz,zoo
 
 .PHONY: demo test test-slow bench bench-basilisk lint venv clean clean-cache
 

@@ -381,11 +381,6 @@ def _progress(start: int, end: int):
     return _Bar()
 
 
-#: flags a resumed run may change (the rest must agree with its config.yaml)
-_RESUME_FREE = {"resume", "total_steps", "eval_freq", "eval_episodes", "checkpoint_freq",
-                "tensorboard", "device", "no_progress"}
-
-
 def _given(argv: list[str] | None) -> dict:
     """The flags given on the command line (defaults left out)."""
     ap = build_parser()
