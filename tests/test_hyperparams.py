@@ -158,24 +158,22 @@ def test_env_entry_replaces_default(tmp_path):
 # rl-zoo3 reads the same files into the same settings
 
 
-def _zoo_settings(algo: str, env_id: str, tmp_path):
-    rl_zoo3 = pytest.importorskip("rl_zoo3")  # noqa: F841
+def _zoo_settings(algo: str, env_id: str, tmp_path, path=None):
+    pytest.importorskip("rl_zoo3")
     from rl_zoo3.exp_manager import ExperimentManager
 
     import cubesat_env  # noqa: F401  (registers the ids, as --gym-packages does)
-    em = ExperimentManager(argparse.Namespace(), algo, env_id, str(tmp_path),
-                           config=str(HYPERPARAMS_DIR / f"{algo}.yaml"), eval_freq=-1,
-                           verbose=0)
+    path = path or HYPERPARAMS_DIR / f"{algo}.yaml"
+    em = ExperimentManager(argparse.Namespace(), algo, env_id, str(tmp_path / "logs"),
+                           config=str(path), eval_freq=-1, verbose=0)
     raw, _ = em.read_hyperparameters()
     kwargs, _, _, _ = em._preprocess_hyperparams(raw)
     return em, kwargs
 
 
-@pytest.mark.parametrize("algo", ALGOS)
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_zoo_and_train_py_resolve_the_same(algo, env_id, tmp_path, capsys):
-    em, zoo = _zoo_settings(algo, env_id, tmp_path)
-    hp, _ = resolve_hyperparams(algo, env_id)
+def _assert_same(algo, env_id, tmp_path, path=None):
+    em, zoo = _zoo_settings(algo, env_id, tmp_path, path)
+    hp, _ = resolve_hyperparams(algo, env_id, path=path)
     ours = sb3_kwargs(algo, hp)
     assert set(zoo) == set(ours)
     for k, v in ours.items():
@@ -188,5 +186,34 @@ def test_zoo_and_train_py_resolve_the_same(algo, env_id, tmp_path, capsys):
     zoo_norm = {k: v for k, v in em.normalize_kwargs.items() if k != "gamma"}
     assert em.normalize and {"norm_obs": True, "norm_reward": True, **zoo_norm} == hp[
         "normalize"]
-    assert em.normalize_kwargs["gamma"] == hp["gamma"]
+    assert em.normalize_kwargs.get("gamma") == hp.get("gamma")
     assert not set(TRAIN_KEYS) & set(zoo)
+    return hp
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_zoo_and_train_py_resolve_the_same(algo, env_id, tmp_path):
+    """rl-zoo3's own loader (ExperimentManager) and agents.rl on the shipped files: the same
+    constructor kwargs, lanes, steps and VecNormalize settings."""
+    _assert_same(algo, env_id, tmp_path)
+
+
+@pytest.mark.parametrize("algo, text", [
+    ("ppo", "default:\n  n_envs: 3\n  n_timesteps: 3000\n  policy: MlpPolicy\n"
+            "  learning_rate: lin_3.0e-4\n  clip_range: lin_0.2\n  gamma: 0.9\n"
+            "  policy_kwargs: 'dict(net_arch=dict(pi=[32], vf=[64, 64]), "
+            "activation_fn=nn.ELU, ortho_init=False)'\n"
+            "  normalize: {norm_obs: true, norm_reward: false, clip_obs: 5.0}\n"
+            "train.py:\n  default: {eval_episodes: 2}\n"),
+    ("sac", "CubeSat/Pointing-v0:\n  n_envs: 2\n  n_timesteps: 1000\n  policy: MlpPolicy\n"
+            "  train_freq: [2, step]\n  ent_coef: auto_0.1\n  learning_rate: lin_1.0e-3\n"
+            "  normalize: true\n  policy_kwargs: 'dict(net_arch=dict(pi=[8], qf=[16]), "
+            "n_critics=3, activation_fn=nn.LeakyReLU)'\n"),
+])
+def test_zoo_and_train_py_resolve_the_same_other_forms(algo, text, tmp_path):
+    """Schedules, dict net_arch, normalize as a mapping or true, tuples, auto_<init>."""
+    path = tmp_path / f"{algo}.yaml"
+    path.write_text(text)
+    hp = _assert_same(algo, "CubeSat/Pointing-v0", tmp_path, path)
+    assert isinstance(hp["learning_rate"], str)  # a schedule reached both
