@@ -85,3 +85,27 @@ def test_zoo_optimize_tiny(tmp_path, algo, env_id):
              "--env-kwargs", "overrides:dict(task=dict(max_episode_s=60))")
     assert "Number of finished trials:  1" in r.stdout
     assert list((tmp_path / algo).glob("report_*.csv"))
+
+
+@pytest.mark.slow
+def test_zoo_record_video(tmp_path):
+    """rl-zoo3's record_video (render_mode="rgb_array", VecVideoRecorder) on a run it trained."""
+    import gymnasium as gym
+
+    import cubesat_env  # noqa: F401
+    env_id = "CubeSat/Pointing-v0"
+    if "rgb_array" not in gym.make(env_id).metadata.get("render_modes", []):
+        pytest.skip("the env has no rgb_array rendering")
+    _zoo("train", "--algo", "ppo", "--env", env_id, "--conf-file", str(CONF / "ppo.yaml"),
+         "-n", "256", "--eval-freq", "-1", "-f", str(tmp_path), "--seed", "0", "--device",
+         "cpu", "-params", "n_envs:2", "n_steps:128", "batch_size:64", "n_epochs:1",
+         "--env-kwargs", "overrides:dict(task=dict(max_episode_s=60))")
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_WAIT_POLICY": "PASSIVE"}
+    r = subprocess.run([sys.executable, "-c", "import cubesat_env, runpy; runpy.run_module("
+                        "'rl_zoo3.record_video', run_name='__main__')", "--algo", "ppo",
+                        "--env", env_id, "-f", str(tmp_path), "--exp-id", "1", "-n", "40",
+                        "--deterministic", "-o", str(tmp_path / "video")], capture_output=True,
+                       text=True, cwd=ROOT, env=env, timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    videos = list((tmp_path / "video").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 10_000
