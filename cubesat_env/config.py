@@ -126,7 +126,10 @@ class Section:
         v = self.raw(name, default)
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise self.error(name, f"expected a number, got {v!r}")
-        v = float(v)
+        try:
+            v = float(v)
+        except OverflowError:  # an integer beyond the float range
+            v = math.inf if v > 0 else -math.inf
         below = v <= lo if lo_open else v < lo
         above = v >= hi if hi_open else v > hi
         if not math.isfinite(v) and not (math.isinf(v) and hi == math.inf and not hi_open
@@ -142,7 +145,7 @@ class Section:
         v = self.raw(name, default)
         try:
             a = np.asarray(v, dtype=np.float64)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise self.error(name, f"expected {size} numbers, got {v!r}") from None
         if a.shape != (size,) or not np.all(np.isfinite(a)):
             raise self.error(name, f"expected {size} finite numbers, got {v!r}")
@@ -150,7 +153,7 @@ class Section:
 
     def choice(self, name: str, allowed: list[str] | dict, default: str) -> str:
         v = self.raw(name, default)
-        if v not in allowed:
+        if not isinstance(v, str) or v not in allowed:
             raise self.error(name, f"= {v!r} is not one of {sorted(allowed)}")
         return v
 
@@ -182,14 +185,19 @@ def component(section: Section, cls: type) -> Any:
                           f"allowed: {sorted(allowed)}")
     try:
         return cls(**section.data)
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError, OverflowError) as e:
         raise ConfigError(f"{section.source}: {section.prefix}: {e}") from None
 
 
 def inertia_matrix(section: Section, name: str) -> np.ndarray:
     """A physical inertia tensor: 3 principal values or a 3x3 symmetric matrix, positive
     definite, principal moments obeying the triangle inequality (I1 + I2 >= I3)."""
-    v = np.asarray(section.raw(name), dtype=np.float64)
+    raw = section.raw(name)
+    try:
+        v = np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise section.error(name, f"expected 3 principal moments or a 3x3 matrix [kg m^2], got "
+                                  f"{raw!r}") from None
     if v.shape == (3,):
         v = np.diag(v)
     if v.shape != (3, 3) or not np.all(np.isfinite(v)):

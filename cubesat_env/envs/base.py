@@ -58,8 +58,10 @@ class CubeSatEnv(gym.Env):
         self._needs_reset = True
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+        # the core validates the options first: a refused reset changes nothing, gym's
+        # np_random included
         self.core.reset_lanes(np.array([0]), [seed], options)
+        super().reset(seed=seed)
         self._needs_reset = False
         return self.core.obs[0].copy(), self.core.info(0)
 

@@ -11,6 +11,7 @@ single env reset with seed s + k reproduces lane k of a vector env reset with se
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -44,6 +45,7 @@ from ..sensors import (
 )
 from ..sensors import reset_lanes as reset_sensor_lanes
 from . import kernels as K
+from .options import check_orbit, check_reset_options
 from .spec import TARGET_KINDS, EnvSpec
 
 #: per-lane noise streams: gyro, magnetometer, star tracker head 0, fine sun sensor, then one
@@ -180,44 +182,61 @@ class BatchCore:
 
     # ---------------------------------------------------------------------------- reset
     def reset_lanes(self, lanes: np.ndarray, seeds: list[int | None],
-                    options: dict[str, Any] | None = None) -> None:
-        """Reset the given lanes; seeds[i] (or None: continue the lane's generator)."""
+                    options: dict[str, Any] | list[dict[str, Any] | None] | None = None) -> None:
+        """Reset the given lanes; seeds[i] (or None: continue the lane's generator).
+
+        options: the reset options of every lane (a dict) or one per lane (a list). All are
+        validated (:func:`.options.check_reset_options`) before anything changes: a ValueError
+        leaves every lane and its generator as it was."""
         lanes = np.asarray(lanes, dtype=np.int64)
-        for lane, seed in zip(lanes, seeds):
-            if seed is not None or self.np_random[lane] is None:
-                self.np_random[lane] = np.random.default_rng(np.random.SeedSequence(seed))
-            self._init_lane(int(lane), self.np_random[lane], options or {})
+        if isinstance(options, list):
+            if len(options) != lanes.size:
+                raise ValueError(f"reset options: {len(options)} option dicts for "
+                                 f"{lanes.size} lanes")
+            opts = [check_reset_options(self.spec, x) for x in options]
+        else:
+            opts = [check_reset_options(self.spec, options)] * lanes.size
+        gens = [np.random.default_rng(np.random.SeedSequence(seed))
+                if seed is not None or self.np_random[lane] is None else self.np_random[lane]
+                for lane, seed in zip(lanes, seeds)]
+        for gen, o in zip(gens, opts):
+            if ("r_i" in o) != ("v_i" in o):  # the orbit with the drawn partner, on a copy
+                _, r, v, _ = self._draw_orbit(copy.deepcopy(gen))
+                check_orbit(o.get("r_i", r), o.get("v_i", v),
+                            "r_i with the drawn v_i" if "r_i" in o else "v_i with the drawn r_i")
+        for lane, gen, o in zip(lanes, gens, opts):
+            self.np_random[lane] = gen
+            self._init_lane(int(lane), gen, o)
         S.sim_reset_env_lanes(self.state, self.params, self.models, self.out, lanes)
         self._first_samples(lanes)
 
-    def _init_lane(self, k: int, gen: np.random.Generator, options: dict[str, Any]) -> None:
-        spec, o, p = self.spec, self.spec.orbit, self.spec.params
-        allowed = {"q_bi", "omega_bi_b", "wheel_rate_rad_s", "r_i", "v_i", "epoch_jd_utc",
-                   "target", "q_ri"}
-        unknown = set(options) - allowed
-        if unknown:
-            raise ValueError(f"reset options: unknown key(s) {sorted(unknown)}; allowed: "
-                             f"{sorted(allowed)}")
-        st = self.state
-        self.rng[k] = stream_states(int(gen.integers(2**63)), self.rng.shape[1])
+    def _draw_orbit(self, gen: np.random.Generator) -> tuple[int, np.ndarray, np.ndarray, float]:
+        """The first draws of a reset: (noise stream seed, r_i [m], v_i [m/s], epoch [JD])."""
+        o = self.spec.orbit
+        stream_seed = int(gen.integers(2**63))
         raan = gen.uniform(0, 360) if o.randomize_raan else o.raan_deg
         nu = gen.uniform(0, 360) if o.randomize_anomaly else o.true_anom_deg
         r, v = orbit.elements_to_state(WGS84_A_M + o.alt_km * 1e3, o.ecc, np.radians(o.inc_deg),
                                        np.radians(raan), np.radians(o.argp_deg), np.radians(nu))
-        st.epoch_jd_utc[k] = float(options.get("epoch_jd_utc", o.epoch_jd_utc
-                                               + gen.uniform(0, o.epoch_spread_days)))
-        st.r_i[k] = _checked(options, "r_i", r, (3,))
-        st.v_i[k] = _checked(options, "v_i", v, (3,))
+        return stream_seed, r, v, o.epoch_jd_utc + gen.uniform(0, o.epoch_spread_days)
+
+    def _init_lane(self, k: int, gen: np.random.Generator, options: dict[str, Any]) -> None:
+        """Draw and set lane k's initial state; options: validated (check_reset_options)."""
+        spec, p = self.spec, self.spec.params
+        st = self.state
+        stream_seed, r, v, epoch = self._draw_orbit(gen)
+        self.rng[k] = stream_states(stream_seed, self.rng.shape[1])
+        st.epoch_jd_utc[k] = float(options.get("epoch_jd_utc", epoch))
+        st.r_i[k] = options.get("r_i", r)
+        st.v_i[k] = options.get("v_i", v)
         st.t_s[k] = 0.0
         st.mass_kg[k] = spec.spacecraft.mass_kg
         self.task[k] = 0.0
         if self.is_pointing:
             kind = options.get("target", spec.targets[int(gen.integers(len(spec.targets)))])
-            if kind not in TARGET_KINDS:
-                raise ValueError(f"reset options: target {kind!r} not one of {TARGET_KINDS}")
             self.task[k, K.T_KIND] = TARGET_KINDS.index(kind)
             q_ri = quat_normalize(gen.normal(size=4))
-            self.task[k, K.T_Q_REF:K.T_Q_REF + 4] = _checked(options, "q_ri", q_ri, (4,))
+            self.task[k, K.T_Q_REF:K.T_Q_REF + 4] = options.get("q_ri", q_ri)
             # the sun target needs this episode's Sun (the environment, evaluated after the
             # attitude is drawn, computes the same value at t = 0)
             st.sun_i[k] = sun_position_i(st.epoch_jd_utc[k])
@@ -236,12 +255,12 @@ class BatchCore:
             q0, w0 = self._tumbling_start(k, gen)
             wheel0 = np.zeros(self.n_wheels)
         self._randomize_lane(k, gen)
-        st.q_bi[k] = quat_normalize(_checked(options, "q_bi", q0, (4,)))
+        st.q_bi[k] = options["q_bi"] if "q_bi" in options else quat_normalize(q0)
         # initial knowledge: the deployer's (detumble) or the ground's (pointing, every
         # tracker head blinded at t = 0) attitude, 1 deg (1 sigma) per axis off the truth
         self.q_start[k] = quat_mul(st.q_bi[k], prv_to_quat(gen.normal(size=3) * np.radians(1.0)))
-        st.omega_bi_b[k] = _checked(options, "omega_bi_b", w0, (3,))
-        st.wheel_rate[k] = _checked(options, "wheel_rate_rad_s", wheel0, (self.n_wheels,))
+        st.omega_bi_b[k] = options.get("omega_bi_b", w0)
+        st.wheel_rate[k] = options.get("wheel_rate_rad_s", wheel0)
         self.stats[k] = 0.0
         self.ok[k] = True
 
@@ -439,11 +458,3 @@ class BatchCore:
                 d["est_rate_err_deg_s"] = v[i_b]
         return d
 
-
-def _checked(options: dict, key: str, default: np.ndarray, shape: tuple) -> np.ndarray:
-    if key not in options:
-        return np.asarray(default, dtype=np.float64)
-    a = np.asarray(options[key], dtype=np.float64)
-    if a.shape != shape or not np.all(np.isfinite(a)):
-        raise ValueError(f"reset options: {key} must be {shape} finite numbers, got {a!r}")
-    return a

@@ -44,12 +44,15 @@ class CubeSatSB3VecEnv(VecEnv):
         return [None if seed is None else seed + k for k in range(self.num_envs)]
 
     def reset(self) -> np.ndarray:
+        """Reset every lane with the seed of :meth:`seed` and the options of ``set_options``
+        (both for this reset only, as in SB3's DummyVecEnv). The options of all lanes are
+        validated first: a ValueError leaves the env as it was, seed and options kept."""
         seeds = ([None] * self.num_envs if self._seed is None
                  else [self._seed + k for k in range(self.num_envs)])
-        self._seed = None  # later resets continue each lane's generator
         options = getattr(self, "_options", None) or [{}] * self.num_envs
-        for k in range(self.num_envs):
-            self.core.reset_lanes(np.array([k]), [seeds[k]], options[k] or None)
+        self.core.reset_lanes(np.arange(self.num_envs), seeds, [o or None for o in options])
+        self._seed = None  # later resets continue each lane's generator
+        self._reset_options()
         self._reset_infos = [self.core.info(k) for k in range(self.num_envs)]
         return self.core.obs.copy()
 

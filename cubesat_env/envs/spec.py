@@ -20,10 +20,22 @@ from ..eclipse import SHADOW_MODELS
 from ..gravity import GRAVITY_MODELS
 from ..magnetic import MAG_MODELS
 from ..timescale import jd_from_datetime
+from . import limits
 from .kernels import MAX_COILS, MAX_WHEELS
 
 OBSERVATION_SOURCES = ("estimate", "sensors", "truth")
 TARGET_KINDS = ("inertial", "nadir", "sun")
+#: The models' common validity [UTC Julian date]: 2000-01-01 .. 2030-01-01 (IGRF-14 ends in
+#: 2030, its predictive secular variation starting in 2025; the Sun and Moon ephemerides hold
+#: over 1800-2050 and are verified over 2000-2050). Every episode lies inside it.
+SIM_JD_UTC_MIN = 2451544.5
+SIM_JD_UTC_MAX = 2462502.5
+#: Lowest altitude above the equatorial radius of an orbit's perigee or a reset position [m].
+MIN_ALTITUDE_M = 100e3
+#: Largest rotation per physics step [rad] (a quarter turn): the fastest rate an episode can
+#: reach times physics_dt_s stays below it, so the RK4 step resolves the rotation (its
+#: kinematic error per step, ~(w dt)^5 / 3840, is ~2.5e-3 rad there).
+MAX_TURN_PER_STEP_RAD = math.pi / 2
 
 
 @dataclass(frozen=True)
@@ -74,7 +86,7 @@ class EnvSpec:
 def _spacecraft(data: dict, source: str) -> SpacecraftSpec:
     s = Section(data, source, "spacecraft")
     name = str(s.raw("name", "custom"))
-    mass = s.number("mass_kg", lo=0.0, lo_open=True, hi=1000.0)
+    mass = s.number("mass_kg", lo=0.0, lo_open=True, hi=limits.RANGES["mass_kg"][1])
     inertia = inertia_matrix(s, "inertia_kgm2")
     size = s.vector("size_m", 3)
     if np.any(size <= 0) or np.any(size > 10):
@@ -112,15 +124,19 @@ def _spacecraft(data: dict, source: str) -> SpacecraftSpec:
         sens.used.add(key)
     s.finish()
     facets = box_facets(size, com, cd=cd, rho_s=rho_s, rho_d=rho_d)
-    return SpacecraftSpec(name, mass, inertia, facets, m_res, mtq, rw, sensors)
+    spec = SpacecraftSpec(name, mass, inertia, facets, m_res, mtq, rw, sensors)
+    limits.check_spacecraft(spec, source)
+    return spec
 
 
 def _orbit(data: dict, source: str) -> OrbitSpec:
     s = Section(data, source, "orbit")
     alt = s.number("alt_km", lo=150.0, hi=40000.0)
     ecc = s.number("ecc", 0.0, lo=0.0, hi=0.9)
-    if (WGS84_A_M + alt * 1e3) * (1 - ecc) < WGS84_A_M + 100e3:
-        raise s.error("ecc", "perigee would be below 100 km")
+    if (WGS84_A_M + alt * 1e3) * (1 - ecc) < WGS84_A_M + MIN_ALTITUDE_M:
+        raise s.error("ecc", f"perigee would be below {MIN_ALTITUDE_M / 1e3:g} km: ecc in "
+                             f"[0, {1 - (WGS84_A_M + MIN_ALTITUDE_M) / (WGS84_A_M + alt * 1e3):.6g}]"
+                             f" at alt_km = {alt:g}")
     epoch = s.raw("epoch_utc", "2025-03-20T12:00:00")
     try:
         dt = datetime.fromisoformat(str(epoch).replace("Z", "+00:00"))
@@ -128,13 +144,14 @@ def _orbit(data: dict, source: str) -> OrbitSpec:
         raise s.error("epoch_utc", f"not an ISO date-time: {epoch!r}") from None
     if dt.tzinfo is None:
         dt = dt.replace(tzinfo=timezone.utc)
-    if not 2000 <= dt.year <= 2029:
-        raise s.error("epoch_utc", f"year {dt.year} outside 2000-2029 (IGRF-14 and the "
-                                   "ephemerides' validity)")
+    jd = jd_from_datetime(dt)
+    if not SIM_JD_UTC_MIN <= jd < SIM_JD_UTC_MAX:
+        raise s.error("epoch_utc", f"{epoch!s} outside 2000-01-01 .. 2030-01-01 UTC (IGRF-14 and "
+                                   "the ephemerides' validity)")
     spec = OrbitSpec(alt, ecc, s.number("inc_deg", lo=0.0, hi=180.0),
                      s.number("raan_deg", 0.0, lo=-360.0, hi=360.0),
                      s.number("argp_deg", 0.0, lo=-360.0, hi=360.0),
-                     s.number("true_anom_deg", 0.0, lo=-360.0, hi=360.0), jd_from_datetime(dt),
+                     s.number("true_anom_deg", 0.0, lo=-360.0, hi=360.0), jd,
                      s.flag("randomize_raan", True), s.flag("randomize_anomaly", True),
                      s.number("epoch_spread_days", 365.0, lo=0.0, hi=1500.0))
     s.finish()
@@ -149,12 +166,16 @@ def _models(s: Section) -> dict[str, Any]:
         "atmosphere": s.choice("atmosphere", ATMOSPHERE_MODELS, "exponential"),
     }
     dist = s.raw("disturbances", "all")
-    names = [dist] if isinstance(dist, str) else list(dist)
+    known = sorted(DISTURBANCE_FLAGS) + ["all", "none"]
+    names = [dist] if isinstance(dist, str) else dist
+    if not isinstance(names, list) or not all(isinstance(d, str) for d in names):
+        raise s.error("disturbances", f"= {dist!r}: expected a name or a list of names of "
+                                      f"{known}")
     for d in names:
-        if d not in DISTURBANCE_FLAGS and d not in ("all", "none"):
-            raise s.error("disturbances", f"{d!r} is not one of "
-                                          f"{sorted(DISTURBANCE_FLAGS) + ['all', 'none']}")
+        if d not in known:
+            raise s.error("disturbances", f"{d!r} is not one of {known}")
     m["disturbances"] = dist
+    s.finish()
     return m
 
 
@@ -196,6 +217,38 @@ TASK_NUMBERS["mission"] = {
 }
 
 
+def _check_consistency(t: Section, task: str, p: dict[str, float], dt: float, max_s: float,
+                       orbit: OrbitSpec, orbit_source: str) -> None:
+    """Cross-key rules of a task: thresholds in order, the fastest rate an episode reaches
+    resolved by the physics step, every episode inside the models' validity."""
+    fail = p["failure_rate_deg_s"]
+    if p["initial_rate_max_deg_s"] >= fail:
+        raise t.error("initial_rate_max_deg_s", f"= {p['initial_rate_max_deg_s']:g} must be "
+                                                f"below failure_rate_deg_s = {fail:g}: an "
+                                                "allowed range [0, failure_rate_deg_s)")
+    if task == "detumble" and p["success_rate_deg_s"] >= fail:
+        raise t.error("success_rate_deg_s", f"= {p['success_rate_deg_s']:g} must be below "
+                                            f"failure_rate_deg_s = {fail:g}: an allowed range "
+                                            "(0, failure_rate_deg_s)")
+    fail_max = math.degrees(MAX_TURN_PER_STEP_RAD / dt)
+    if fail > fail_max:
+        raise t.error("failure_rate_deg_s", f"= {fail:g} with physics_dt_s = {dt:g} s turns the "
+                                            "body more than a quarter turn per physics step: "
+                                            f"allowed range [.., {fail_max:.6g}] deg/s (or a "
+                                            "shorter physics_dt_s)")
+    spread_max = SIM_JD_UTC_MAX - orbit.epoch_jd_utc - max_s / 86400.0
+    if spread_max < 0:
+        raise ConfigError(f"{orbit_source}: orbit.epoch_utc: an episode of max_episode_s = "
+                          f"{max_s:g} s from this epoch ends after 2030-01-01 UTC, the end of "
+                          "the field and ephemeris models' validity")
+    if orbit.epoch_spread_days > spread_max:
+        raise ConfigError(f"{orbit_source}: orbit.epoch_spread_days: = "
+                          f"{orbit.epoch_spread_days:g} lets an episode (max_episode_s = "
+                          f"{max_s:g} s) end after 2030-01-01 UTC, the end of the field and "
+                          f"ephemeris models' validity: allowed range [0, {max(spread_max, 0):.6g}]"
+                          " days from this epoch_utc")
+
+
 def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_config: Any = None,
             overrides: dict | None = None, observation_source: str | None = None) -> EnvSpec:
     """Build an EnvSpec. spacecraft / orbit / task_config: name, path or dict; overrides: a
@@ -230,10 +283,12 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
     targets: tuple[str, ...] = ("inertial",)
     if task in ("pointing", "mission"):
         raw = t.raw("targets", ["inertial"])
-        targets = tuple([raw] if isinstance(raw, str) else raw)
-        bad = [x for x in targets if x not in TARGET_KINDS]
+        targets = tuple([raw] if isinstance(raw, str) else raw) if isinstance(
+            raw, (str, list)) else ()
+        bad = [x for x in targets if not isinstance(x, str) or x not in TARGET_KINDS]
         if bad or not targets:
-            raise t.error("targets", f"{bad or targets} not a non-empty list of {TARGET_KINDS}")
+            raise t.error("targets", f"= {raw!r}: expected a non-empty list of names of "
+                                     f"{list(TARGET_KINDS)}")
         if sc_spec.wheels is None:
             raise ConfigError(f"{sc_src}: spacecraft.reaction_wheels: the {task} task needs "
                               "reaction wheels")
@@ -250,6 +305,15 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
                               f" coils; the task kernels take 1 to {MAX_COILS}")
         if numbers["initial_rate_min_deg_s"] > numbers["initial_rate_max_deg_s"]:
             raise t.error("initial_rate_min_deg_s", "must be <= initial_rate_max_deg_s")
+    _check_consistency(t, task, numbers, dt, max_s, orbit_spec, orb_src)
+    limits.check_resolution(sc_spec, task, math.radians(numbers["failure_rate_deg_s"]), period,
+                            dt, MAX_TURN_PER_STEP_RAD, sc_src, tk_src)
+    if sc_spec.wheels is not None:
+        try:  # the speed guard's band must stay below the limit over one physics step
+            sc_spec.wheels.params(1, inertia_b=sc_spec.inertia_b, dt_max_s=dt)
+        except ValueError as e:
+            raise t.error("physics_dt_s", f"= {dt:g} s with the reaction wheels of {sc_src}: "
+                                          f"{e}") from None
     models = _models(t.sub("environment"))
     t.finish()
     needed = {"sensors": {"detumble": ["gyro", "magnetometer"],
