@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ._checks import interval_text, outside
 from .sensors import (
     CoarseSunConfig,
     FineSunConfig,
@@ -130,13 +131,11 @@ class Section:
             v = float(v)
         except OverflowError:  # an integer beyond the float range
             v = math.inf if v > 0 else -math.inf
-        below = v <= lo if lo_open else v < lo
-        above = v >= hi if hi_open else v > hi
         if not math.isfinite(v) and not (math.isinf(v) and hi == math.inf and not hi_open
                                          and v > 0):
             raise self.error(name, f"must be finite, got {v}")
-        if below or above or (integer and v != int(v)):
-            rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        if outside(v, lo, hi, lo_open, hi_open) or (integer and v != int(v)):
+            rng = interval_text(lo, hi, lo_open, hi_open)
             kind = "an integer" if integer else "a number"
             raise self.error(name, f"= {v:g} is outside the allowed range: {kind} in {rng}")
         return int(v) if integer else v

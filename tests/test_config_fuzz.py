@@ -28,7 +28,8 @@ VECTOR = {"detumble": DetumbleVectorEnv, "pointing": PointingVectorEnv,
 
 
 def _load(folder: str) -> dict[str, dict]:
-    return {p.stem: yaml.safe_load(p.read_text()) for p in sorted((CONFIGS / folder).glob("*.yaml"))}
+    return {p.stem: yaml.safe_load(p.read_text())
+            for p in sorted((CONFIGS / folder).glob("*.yaml"))}
 
 
 SPACECRAFT, ORBITS, TASKS = _load("spacecraft"), _load("orbits"), _load("tasks")
@@ -73,8 +74,8 @@ def mutated(draw, tree: dict) -> dict:
         kind = draw(st.sampled_from(["value", "value", "scale", "negate", "drop", "misspell",
                                      "add"]))
         if kind == "value":
-            parent[key] = draw(st.sampled_from(HOSTILE) | st.floats(allow_nan=True)
-                               | st.integers(-10**6, 10**6))
+            parent[key] = copy.deepcopy(draw(st.sampled_from(HOSTILE) | st.floats(
+                allow_nan=True) | st.integers(-10**6, 10**6)))
         elif kind == "scale":
             parent[key] = _scale(parent[key], 10.0 ** draw(st.integers(-8, 8)))
         elif kind == "negate":
@@ -87,7 +88,7 @@ def mutated(draw, tree: dict) -> dict:
         elif kind == "misspell" and isinstance(parent, dict):
             parent[str(key)[:-1] + "x"] = parent.pop(key)
         elif kind == "add" and isinstance(parent, dict):
-            parent["extra_key"] = draw(st.sampled_from(HOSTILE))
+            parent["extra_key"] = copy.deepcopy(draw(st.sampled_from(HOSTILE)))
     return tree
 
 
@@ -143,7 +144,7 @@ def test_mutated_configs_load_or_raise_config_error_long(cfg, seed):
 
 def test_the_shipped_configs_load_and_run():
     for task in TASKS:
-        for name, sc in SPACECRAFT.items():
+        for sc in SPACECRAFT.values():
             if task != "detumble" and "reaction_wheels" not in sc:
                 continue
             check_config(task, sc, ORBITS["leo_500"], TASKS[task])

@@ -8,18 +8,12 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._checks import interval_text, non_finite, outside
+
 #: Tolerance on | |axis| - 1 | accepted for actuator axes.
 UNIT_TOL = 1e-9
 
 _T = TypeVar("_T")
-
-
-def _range_text(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
-    left = "(" if lo_open or lo is None else "["
-    right = ")" if hi_open or hi is None else "]"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    return f"{left}{lo_s}, {hi_s}{right}"
 
 
 def field(
@@ -42,17 +36,13 @@ def field(
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
         raise ValueError(f"{name} must be a scalar or have shape ({n},), got {arr.shape}")
-    if np.any(np.isnan(arr)) or (not allow_inf and not np.all(np.isfinite(arr))):
+    if non_finite(arr, allow_inf):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    bad = np.zeros(n, dtype=bool)
-    if lo is not None:
-        bad |= (arr <= lo) if lo_open else (arr < lo)
-    if hi is not None:
-        bad |= (arr >= hi) if hi_open else (arr > hi)
+    bad = outside(arr, lo, hi, lo_open, hi_open)
     if np.any(bad):
         k = int(np.argmax(bad))
         raise ValueError(f"{name}[{k}] = {float(arr[k])} outside the allowed range "
-                         f"{_range_text(lo, hi, lo_open, hi_open)}")
+                         f"{interval_text(lo, hi, lo_open, hi_open)}")
     return np.ascontiguousarray(arr)
 
 
@@ -114,9 +104,9 @@ def batch_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[
 def positive_scalar(name: str, value: float, allow_zero: bool = False) -> float:
     """A finite scalar > 0 (>= 0 with allow_zero); ValueError naming ``name`` otherwise."""
     v = float(value)
-    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
-        rng = "[0, inf)" if allow_zero else "(0, inf)"
-        raise ValueError(f"{name} = {v} outside the allowed range {rng}")
+    if not math.isfinite(v) or outside(v, 0.0, None, lo_open=not allow_zero):
+        raise ValueError(f"{name} = {v} outside the allowed range "
+                         f"{interval_text(0.0, None, lo_open=not allow_zero)}")
     return v
 
 

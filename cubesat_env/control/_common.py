@@ -9,6 +9,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._checks import interval_text, non_finite, outside
+
 #: How a vector command is brought inside per-axis limits.
 SAT_SCALE = 0  # scale the whole vector by one factor: direction preserved
 SAT_CLIP = 1  # clip each component to its own limit: direction may change
@@ -64,14 +66,14 @@ def arr(name: str, x: ArrayLike, core: tuple[int, ...], lo: float | None = None,
     if a.ndim < nc or a.shape[a.ndim - nc:] != core:
         want = "(..., " + ", ".join(str(c) for c in core) + ")" if nc else "scalar or (...)"
         raise ValueError(f"{name} must have shape {want}, got {a.shape}")
-    if np.any(np.isnan(a)) or (not allow_inf and not np.all(np.isfinite(a))):
+    if non_finite(a, allow_inf):
         raise ValueError(f"{name} must be finite" + ("" if not allow_inf else " or +inf"))
     if lo is not None:
-        bad = (a <= lo) if lo_open else (a < lo)
+        bad = outside(a, lo, None, lo_open)
         if np.any(bad):
             v = float(a[bad].flat[0])
-            rng = f"({lo:g}, inf)" if lo_open else f"[{lo:g}, inf)"
-            raise ValueError(f"{name} = {v} outside the allowed range {rng}")
+            raise ValueError(f"{name} = {v} outside the allowed range "
+                             f"{interval_text(lo, None, lo_open)}")
     return a
 
 

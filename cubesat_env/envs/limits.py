@@ -38,7 +38,7 @@ B_MAX_T = 7.0e-5
 #: key -> (lo, hi, unit, what): CubeSat-class ranges, both ends inclusive (lo > 0 means the
 #: value must be positive).
 RANGES: dict[str, tuple[float, float, str]] = {
-    "mass_kg": (0.0, 200.0, "kg"),  # > 0
+    "mass_kg": (0.01, 200.0, "kg"),
     "principal_moments": (1e-6, 100.0, "kg m^2"),
     "residual_dipole_am2": (0.0, 10.0, "A m^2"),
     "magnetorquers.max_current_a": (1e-6, 10.0, "A"),
@@ -69,6 +69,7 @@ def _in_range(source: str, key: str, values: np.ndarray, what: str = "") -> None
 
 def check_spacecraft(sc: SpacecraftSpec, source: str) -> None:
     """ConfigError naming the key for a value outside its CubeSat-class range."""
+    _in_range(source, "mass_kg", sc.mass_kg)
     p = np.linalg.eigvalsh(sc.inertia_b)
     lo, hi, unit = RANGES["principal_moments"]
     if p[0] < lo or p[-1] > hi:

@@ -134,9 +134,9 @@ def _orbit(data: dict, source: str) -> OrbitSpec:
     alt = s.number("alt_km", lo=150.0, hi=40000.0)
     ecc = s.number("ecc", 0.0, lo=0.0, hi=0.9)
     if (WGS84_A_M + alt * 1e3) * (1 - ecc) < WGS84_A_M + MIN_ALTITUDE_M:
+        ecc_max = 1 - (WGS84_A_M + MIN_ALTITUDE_M) / (WGS84_A_M + alt * 1e3)
         raise s.error("ecc", f"perigee would be below {MIN_ALTITUDE_M / 1e3:g} km: ecc in "
-                             f"[0, {1 - (WGS84_A_M + MIN_ALTITUDE_M) / (WGS84_A_M + alt * 1e3):.6g}]"
-                             f" at alt_km = {alt:g}")
+                             f"[0, {ecc_max:.6g}] at alt_km = {alt:g}")
     epoch = s.raw("epoch_utc", "2025-03-20T12:00:00")
     try:
         dt = datetime.fromisoformat(str(epoch).replace("Z", "+00:00"))

@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._checks import interval_text, non_finite, outside
 from .._stack import stack_empty
 from ..rng import normal_k
 
@@ -192,7 +193,7 @@ def perturb_direction_k(u, sigma_rad, rng_state, out):
 
 def _fmt_range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
     if lo is not None and hi is not None:
-        return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        return f"in {interval_text(lo, hi, lo_open, hi_open)}"
     if lo is not None:
         return f"{'>' if lo_open else '>='} {lo:g}"
     if hi is not None:
@@ -224,14 +225,9 @@ def check_array(
         else:
             raise ValueError(f"{owner}.{name} must be a scalar or have shape {shape}, "
                              f"got {arr.shape}")
-    if np.any(np.isnan(arr)) or (not allow_inf and not np.all(np.isfinite(arr))):
+    if non_finite(arr, allow_inf):
         raise ValueError(f"{owner}.{name} must be finite, got {arr.tolist()}")
-    bad = np.zeros(shape, dtype=bool)
-    if lo is not None:
-        bad |= (arr <= lo) if lo_open else (arr < lo)
-    if hi is not None:
-        bad |= (arr >= hi) if hi_open else (arr > hi)
-    if np.any(bad):
+    if np.any(outside(arr, lo, hi, lo_open, hi_open)):
         rng_txt = _fmt_range(lo, hi, lo_open, hi_open)
         u = f" {unit}" if unit else ""
         raise ValueError(f"{owner}.{name} must be {rng_txt}{u}, got {arr.tolist()}")
