@@ -52,7 +52,7 @@ def _scale(v, factor):
     if isinstance(v, bool):
         return v
     if isinstance(v, (int, float)):
-        return v * factor
+        return v * factor if abs(v) < 1e300 else v
     if isinstance(v, list):
         return [_scale(e, factor) for e in v]
     return v
@@ -71,13 +71,15 @@ def mutated(draw, tree: dict) -> dict:
         for k in path[:-1]:
             parent = parent[k]
         key = path[-1]
-        kind = draw(st.sampled_from(["value", "value", "scale", "negate", "drop", "misspell",
-                                     "add"]))
+        kind = draw(st.sampled_from(["value", "value", "scale", "scale", "nudge", "negate",
+                                     "drop", "misspell", "add"]))
         if kind == "value":
             parent[key] = copy.deepcopy(draw(st.sampled_from(HOSTILE) | st.floats(
                 allow_nan=True) | st.integers(-10**6, 10**6)))
         elif kind == "scale":
             parent[key] = _scale(parent[key], 10.0 ** draw(st.integers(-8, 8)))
+        elif kind == "nudge":  # mostly still valid: extreme but accepted values
+            parent[key] = _scale(parent[key], draw(st.sampled_from([0.3, 0.5, 2.0, 3.0])))
         elif kind == "negate":
             parent[key] = _scale(parent[key], -1.0)
         elif kind == "drop":
@@ -95,15 +97,15 @@ def mutated(draw, tree: dict) -> dict:
 @st.composite
 def configs(draw):
     task = draw(st.sampled_from(sorted(TASKS)))
-    section = draw(st.sampled_from(["spacecraft", "orbit", "task"]))
+    sections = draw(st.sets(st.sampled_from(["spacecraft", "orbit", "task"]), min_size=1))
     sc = SPACECRAFT[draw(st.sampled_from(sorted(SPACECRAFT)))]
     orbit = ORBITS[draw(st.sampled_from(sorted(ORBITS)))]
     tk = TASKS[task]
-    if section == "spacecraft":
+    if "spacecraft" in sections:
         sc = draw(mutated(sc))
-    elif section == "orbit":
+    if "orbit" in sections:
         orbit = draw(mutated(orbit))
-    else:
+    if "task" in sections:
         tk = draw(mutated(tk))
     return task, sc, orbit, tk
 
@@ -129,7 +131,7 @@ FUZZ = settings(deadline=None, derandomize=True, print_blob=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
-@settings(FUZZ, max_examples=120)
+@settings(FUZZ, max_examples=200)
 @given(configs())
 def test_mutated_configs_load_or_raise_config_error(cfg):
     check_config(*cfg)

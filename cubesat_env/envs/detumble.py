@@ -53,9 +53,12 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
     ``spacecraft`` ("1U", "3U", "6U", a YAML path or a dict), ``orbit`` (name, path or dict),
     ``task_config`` (path or dict replacing configs/tasks/detumble.yaml), ``overrides``
     ({"spacecraft": {...}, "orbit": {...}, "task": {...}} merged on top), and
-    ``observation_source``. Invalid values raise ``ConfigError`` naming file, key and range.
+    ``observation_source``. Invalid values raise ``ConfigError`` naming file, key and range
+    (the rules and the CubeSat-class physical ranges: docs/configuration.md).
     ``reset(options=...)`` accepts ``q_bi``, ``omega_bi_b``, ``wheel_rate_rad_s``, ``r_i``,
-    ``v_i``, ``epoch_jd_utc``. ``info`` carries the true state (``q_bi``, ``omega_bi_b``,
+    ``v_i``, ``epoch_jd_utc``, each validated before the env changes (a ValueError naming the
+    option leaves the env as it was; unit quaternions within 1e-3 of norm 1 are normalised,
+    other norms refused; docs/configuration.md). ``info`` carries the true state (``q_bi``, ``omega_bi_b``,
     ``wheel_rate_rad_s``, ``rate_deg_s``, ``r_i``), the period-mean dipole, the field
     (``mag_b_t``), the unit Sun vector (``sun_hat_b``), the power and the reward terms.
 """

@@ -237,7 +237,9 @@ def check_array(
 def check_dcm(owner: str, name: str, value: ArrayLike, tol: float = 1e-9) -> NDArray[np.float64]:
     """A proper orthonormal (3, 3) matrix (a dcm_sb); ValueError naming ``owner.name``."""
     m = check_array(owner, name, value, (3, 3))
-    if np.max(np.abs(m @ m.T - np.eye(3))) > tol or np.linalg.det(m) < 0.0:
+    # |m_ij| <= 1 in a rotation matrix (tested first: m @ m.T of huge entries overflows)
+    if np.max(np.abs(m)) > 1.0 + tol or np.max(np.abs(m @ m.T - np.eye(3))) > tol \
+            or np.linalg.det(m) < 0.0:
         raise ValueError(f"{owner}.{name} must be a rotation matrix (orthonormal, det +1)")
     return m
 
