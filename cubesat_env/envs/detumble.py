@@ -58,9 +58,9 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
     ``reset(options=...)`` accepts ``q_bi``, ``omega_bi_b``, ``wheel_rate_rad_s``, ``r_i``,
     ``v_i``, ``epoch_jd_utc``, each validated before the env changes (a ValueError naming the
     option leaves the env as it was; unit quaternions within 1e-3 of norm 1 are normalised,
-    other norms refused; docs/configuration.md). ``info`` carries the true state (``q_bi``, ``omega_bi_b``,
-    ``wheel_rate_rad_s``, ``rate_deg_s``, ``r_i``), the period-mean dipole, the field
-    (``mag_b_t``), the unit Sun vector (``sun_hat_b``), the power and the reward terms.
+    other norms refused; docs/configuration.md). ``info`` carries the true state (``q_bi``,
+    ``omega_bi_b``, ``wheel_rate_rad_s``, ``rate_deg_s``, ``r_i``), the period-mean dipole,
+    the field (``mag_b_t``), the unit Sun vector (``sun_hat_b``), the power and the reward terms.
 """
 
 
