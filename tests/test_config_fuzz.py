@@ -122,6 +122,7 @@ def check_config(task, sc, orbit, tk, seed: int = 0) -> None:
     for _ in range(100):
         obs, reward, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape))
         assert np.all(np.isfinite(obs)) and np.all(np.isfinite(reward))
+        assert np.all(env.core.ok)  # no lane's physics went non-finite (even if it is reset)
     core = env.core
     for arr in (core.state.q_bi, core.state.omega_bi_b, core.state.r_i, core.state.wheel_rate):
         assert np.all(np.isfinite(arr))
