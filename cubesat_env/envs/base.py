@@ -15,12 +15,10 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from . import kernels as K
-from .core import BatchCore
+from .core import OBS_BOUND, BatchCore, OwnsArrays
 from .spec import resolve
 
-#: Observation bound: every observation is normalised (O(1)); the bound only excludes the
-#: impossible (gyros saturate at a few hundred deg/s, i.e. obs of a few hundred at most).
-OBS_BOUND = 1.0e4
+__all__ = ["OBS_BOUND", "CubeSatEnv", "CubeSatVectorEnv", "check_action"]
 
 
 def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
@@ -39,7 +37,7 @@ def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-class CubeSatEnv(gym.Env):
+class CubeSatEnv(OwnsArrays, gym.Env):
     """Base of the single environments (see the task modules for the documentation)."""
 
     metadata = {"render_modes": []}
@@ -78,8 +76,29 @@ class CubeSatEnv(gym.Env):
         self._needs_reset = terminated or truncated
         return core.obs[0].copy(), float(core.reward[0]), terminated, truncated, core.info(0)
 
+    def get_state(self) -> dict[str, Any]:
+        """Snapshot of the env (plain numpy arrays and dicts, picklable): the spacecraft, its
+        sensors, noise streams and estimator, the task's timers and targets, the random
+        generator of the next reset and whether the episode is over.
+        :meth:`set_state` on this or another env of the same task and configuration continues
+        bit-identically; it is interchangeable with a lane of the vector env
+        (:meth:`CubeSatVectorEnv.get_state`). RuntimeError before the first reset."""
+        if self.core.np_random[0] is None:
+            raise RuntimeError("get_state: call reset() first")
+        snap = self.core.get_lane_state(0)
+        snap["episode_over"] = bool(self._needs_reset)
+        return snap
 
-class CubeSatVectorEnv(gym.vector.VectorEnv):
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a snapshot of :meth:`get_state` (ValueError naming the key if it does not
+        fit this env; nothing changes then). The next :meth:`step` continues from it (or, if
+        its episode was over, the next :meth:`reset`)."""
+        over = _episode_over(state)
+        self.core.set_lane_state(0, state)
+        self._needs_reset = over
+
+
+class CubeSatVectorEnv(OwnsArrays, gym.vector.VectorEnv):
     """Native vector env: all lanes in one compiled call; next-step autoreset (as Gymnasium's
     CartPoleVectorEnv): the step after a lane's episode ends resets that lane, returns its
     first observation with reward 0 and ignores its action."""
@@ -142,4 +161,71 @@ class CubeSatVectorEnv(gym.vector.VectorEnv):
             terminated[resetting] = False
             truncated[resetting] = False
         self._autoreset = terminated | truncated
-        return c.obs.copy(), rewards, terminated, truncated, self._infos()
+        infos = self._infos()
+        if c.n_failed:
+            self._failure_infos(infos)
+        return c.obs.copy(), rewards, terminated, truncated, infos
+
+    def _failure_infos(self, info: dict[str, Any]) -> None:
+        """Lanes whose physics went non-finite this step (terminated as a failure; the next
+        step resets them): ``numerical_failure`` (bool per lane) and its message
+        ``numerical_failure_msg``, masked to those lanes (Gymnasium's ``_key`` masks)."""
+        failed = ~self.core.ok
+        if not failed.any():  # only lanes reset in this step had failed (stale flags)
+            return
+        msg = np.full(self.num_envs, "", dtype=object)
+        for k in np.flatnonzero(failed):
+            msg[k] = self.core.failure_message(int(k))
+        info["numerical_failure"], info["_numerical_failure"] = failed.copy(), failed.copy()
+        info["numerical_failure_msg"], info["_numerical_failure_msg"] = msg, failed.copy()
+
+    def get_state(self, index: int | None = None) -> dict[str, Any] | list[dict[str, Any]]:
+        """Snapshot of lane ``index`` (a dict of plain numpy arrays, picklable), or the list of
+        every lane's (``index=None``). Interchangeable with the single env's
+        :meth:`CubeSatEnv.get_state`: a lane snapshot restores into any lane of a vector env
+        or a single env of the same task and configuration and continues bit-identically
+        (an episode that was over is reset on that lane's next step, continuing its
+        generator). RuntimeError before the first reset."""
+        if not self._started:
+            raise RuntimeError("get_state: call reset() first")
+        if index is None:
+            return [self.get_state(k) for k in range(self.num_envs)]
+        snap = self.core.get_lane_state(index)
+        snap["episode_over"] = bool(self._autoreset[index])
+        return snap
+
+    def set_state(self, state: dict[str, Any] | list[dict[str, Any]],
+                  index: int | None = None) -> None:
+        """Restore lane ``index`` from one snapshot, or every lane from a list of num_envs
+        snapshots (``index=None``); ValueError naming the key if one does not fit (nothing
+        changes then). Before the first reset only a full list is accepted."""
+        if index is None:
+            if not isinstance(state, (list, tuple)) or len(state) != self.num_envs:
+                raise ValueError(f"set_state: index=None needs a list of {self.num_envs} lane "
+                                 "snapshots")
+            backup = self.get_state() if self._started else None
+            try:
+                for k, snap in enumerate(state):
+                    self._set_lane(k, snap)
+            except ValueError:  # a lane did not fit: the lanes before it are restored
+                for k, snap in enumerate(backup or ()):
+                    self._set_lane(k, snap)
+                raise
+            self._started = True
+            return
+        if not self._started:
+            raise RuntimeError("set_state: call reset() first (or pass every lane's snapshot)")
+        self._set_lane(index, state)
+
+    def _set_lane(self, k: int, snap: dict[str, Any]) -> None:
+        over = _episode_over(snap)
+        self.core.set_lane_state(k, snap)
+        self._autoreset[k] = over
+
+
+def _episode_over(snap: Any) -> bool:
+    """The snapshot's ``episode_over`` flag (ValueError if missing)."""
+    if not isinstance(snap, dict) or not isinstance(snap.get("episode_over"), (bool, np.bool_)):
+        raise ValueError("set_state: not an env snapshot (no bool 'episode_over'); use "
+                         "get_state()")
+    return bool(snap["episode_over"])

@@ -59,6 +59,27 @@ def _random_unit(gen: np.random.Generator, shape=()) -> np.ndarray:
 #: From this many lanes on, the step spreads lanes over the cores (numba prange).
 PARALLEL_MIN_LANES = 64
 
+#: Observation bound: every observation is normalised (O(1)); the bound only excludes the
+#: impossible (gyros saturate at a few hundred deg/s, i.e. obs of a few hundred at most).
+OBS_BOUND = 1.0e4
+
+#: Attributes of a BatchCore that are not per-lane state: the spec and its derived sizes and
+#: flags, the models and task parameters shared by every lane, the nominal noise copies, the
+#: compiled entry point and its packed table, and views rebuilt from other arrays.
+_NOT_LANE_STATE = frozenset({
+    "spec", "n", "parallel", "is_mission", "is_pointing", "n_wheels", "n_heads", "act_dim",
+    "obs_dim", "models", "tp", "np_random", "n_failed", "_noise0", "_info", "_entry", "_args",
+    "_packed_args", "episode_return", "episode_steps"})
+#: Per-lane state with one row per star-tracker head (row k H + h: head h of lane k).
+_HEAD_MAJOR = frozenset({"st_p", "st_s", "st_out", "st_valid", "st_cov"})
+#: Derived, never copied or pickled: the compiled entry point (a closure), the packed table
+#: of raw addresses into this core's arrays (:mod:`cubesat_env._packed`), views of other
+#: arrays, and the models (rebuilt from the spec: read-only shared constants, whose numba
+#: type a copy must keep, or the kernel would compile again for the copy).
+_TRANSIENT = ("_entry", "_args", "_packed_args", "episode_return", "episode_steps", "models")
+#: The format tag of a lane snapshot (:meth:`BatchCore.get_lane_state`).
+SNAPSHOT_FORMAT = "cubesat_env.lane_state/1"
+
 
 class BatchCore:
     """N lanes of one task (``spec.task`` is "detumble" or "pointing")."""
@@ -79,9 +100,7 @@ class BatchCore:
         js = np.asarray(wheels.inertia_kgm2) if wheels is not None else np.zeros(0)
         self.params = S.make_params(n, sc.inertia_b, axes, js, sc.mass_kg, sc.facets,
                                     sc.residual_dipole_am2)
-        m = spec.models
-        self.models = S.env_models(m["gravity"], m["magnetic"], m["shadow"], m["atmosphere"],
-                                   m["disturbances"])
+        self.models = self._env_models()
         z = np.zeros
         self.state = S.SimState(z(n), z(n), z((n, 3)), z((n, 3)), np.full(n, sc.mass_kg),
                                 np.tile([1.0, 0, 0, 0], (n, 1)), z((n, 3)), z((n, n_w)),
@@ -153,10 +172,123 @@ class BatchCore:
         self.terms = z((n, 3))
         self.ok = np.ones(n, dtype=np.bool_)
         self.stats = z((n, 2))  # episode return, episode steps (written by the kernels)
-        self.episode_return, self.episode_steps = self.stats[:, 0], self.stats[:, 1]
         self.inf = z((n, K.info_size(spec.task, n_w)))  # info rows (kernels.I_*)
-        self._entry = None
+        self.n_failed = 0  # lanes whose physics went non-finite in the last step
         self._info = self._info_layout()
+        self._nominal_noise()
+        self._derived()
+
+    def _env_models(self) -> S.EnvModels:
+        """The model selection of the spec (its field-model coefficients are the module's
+        read-only arrays, shared by every core)."""
+        m = self.spec.models
+        return S.env_models(m["gravity"], m["magnetic"], m["shadow"], m["atmosphere"],
+                            m["disturbances"])
+
+    def _derived(self) -> None:
+        """The views and the lazily built entry point (after __init__ and after a copy)."""
+        self.episode_return, self.episode_steps = self.stats[:, 0], self.stats[:, 1]
+        self._entry = None
+
+    # ---------------------------------------------------------------------------- copies
+    def __getstate__(self) -> dict[str, Any]:
+        """State for pickle and copy.deepcopy: every array, without the compiled entry point
+        and the packed table (raw addresses into *these* arrays: a copy repacks its own)."""
+        d = self.__dict__.copy()
+        for name in _TRANSIENT:
+            d.pop(name, None)
+        return d
+
+    def __setstate__(self, d: dict[str, Any]) -> None:
+        """Restore from :meth:`__getstate__`. Every array is made owned, writeable and
+        aligned (unpickling may hand out read-only views of a buffer, e.g. pickle protocol 5
+        out of band), keeping arrays that were one object one object."""
+        memo: dict[int, Any] = {}
+        self.__dict__.update({k: _owned(v, memo) for k, v in d.items()})
+        self.models = self._env_models()
+        self._derived()
+
+    # ---------------------------------------------------------------------------- snapshots
+    def _lane_arrays(self) -> list[tuple[str, np.ndarray, int]]:
+        """(name, array, rows per lane) of every per-lane state array: every attribute not in
+        _NOT_LANE_STATE, NamedTuples flattened to ``attr.field``; lane k owns rows
+        k r .. (k + 1) r - 1 of the leading axis."""
+        out = []
+        for name, v in self.__dict__.items():
+            if name in _NOT_LANE_STATE:
+                continue
+            rows = self.n_heads if name in _HEAD_MAJOR else 1
+            if isinstance(v, np.ndarray):
+                leaves = [(name, v)]
+            elif isinstance(v, tuple) and hasattr(v, "_fields"):
+                leaves = [(f"{name}.{f}", a) for f, a in zip(v._fields, v)]
+            else:
+                raise TypeError(f"BatchCore.{name}: {type(v).__name__} is neither a per-lane "
+                                "array nor declared shared (_NOT_LANE_STATE)")
+            for key, a in leaves:
+                if not isinstance(a, np.ndarray) or a.ndim == 0 or a.shape[0] != self.n * rows:
+                    raise TypeError(f"BatchCore.{key}: expected an array with {self.n * rows} "
+                                    f"rows, got {getattr(a, 'shape', type(a).__name__)}")
+                out.append((key, a, rows))
+        return out
+
+    def get_lane_state(self, k: int) -> dict[str, Any]:
+        """Snapshot of lane k: plain numpy arrays and dicts (picklable, independent of this
+        core). It holds every per-lane array (the physical state, the sensors' clocks, held
+        readings and biases, the xoshiro noise streams, the MEKF, the task's timers and
+        targets, the domain-randomised parameters, the observation, reward and info rows)
+        and the state of the lane's numpy Generator (the draws at its next reset).
+        :meth:`set_lane_state` restores it into any lane of a core of the same task, spec and
+        shape, and the lane continues bit-identically."""
+        k = self._lane_index(k)
+        gen = self.np_random[k]
+        arrays = {key: a[k * r:(k + 1) * r].copy() for key, a, r in self._lane_arrays()}
+        return {"format": SNAPSHOT_FORMAT, "task": self.spec.task, "arrays": arrays,
+                "np_random": None if gen is None else gen.bit_generator.state}
+
+    def set_lane_state(self, k: int, snap: dict[str, Any]) -> None:
+        """Restore lane k from :meth:`get_lane_state` (of this or another core with the same
+        task and shapes). Written in place (the packed table stays valid); ValueError naming
+        the key if the snapshot does not fit, and then nothing is changed."""
+        k = self._lane_index(k)
+        if not isinstance(snap, dict) or snap.get("format") != SNAPSHOT_FORMAT:
+            raise ValueError(f"set_state: not a lane snapshot (format {SNAPSHOT_FORMAT!r})")
+        if snap.get("task") != self.spec.task:
+            raise ValueError(f"set_state: snapshot of task {snap.get('task')!r}, this env is "
+                             f"{self.spec.task!r}")
+        arrays = snap.get("arrays")
+        lane = self._lane_arrays()
+        want = {key for key, _, _ in lane}
+        if not isinstance(arrays, dict) or set(arrays) != want:
+            got = set(arrays) if isinstance(arrays, dict) else set()
+            raise ValueError(f"set_state: snapshot arrays do not match this env: missing "
+                             f"{sorted(want - got)}, unknown {sorted(got - want)}")
+        new = []
+        for key, a, r in lane:
+            v = np.asarray(arrays[key])
+            if v.shape != (r,) + a.shape[1:] or not np.can_cast(v.dtype, a.dtype, "same_kind"):
+                raise ValueError(f"set_state: snapshot {key} has shape {v.shape} and dtype "
+                                 f"{v.dtype}; this env needs {(r,) + a.shape[1:]} {a.dtype}")
+            new.append((a[k * r:(k + 1) * r], v))
+        state = snap.get("np_random")
+        gen = None
+        if state is not None:
+            try:
+                bitgen = getattr(np.random, state["bit_generator"])()
+                bitgen.state = state
+            except (AttributeError, KeyError, TypeError, ValueError) as e:
+                raise ValueError(f"set_state: snapshot np_random is not a numpy bit generator "
+                                 f"state ({e})") from None
+            gen = np.random.Generator(bitgen)
+        for dst, v in new:
+            dst[...] = v
+        self.np_random[k] = gen
+        self.n_failed = int(np.count_nonzero(~self.ok))
+
+    def _lane_index(self, k: Any) -> int:
+        if not isinstance(k, (int, np.integer)) or not 0 <= k < self.n:
+            raise ValueError(f"lane index must be an int in [0, {self.n}), got {k!r}")
+        return int(k)
 
     # ---------------------------------------------------------------------------- set-up
     def _task_params(self) -> np.ndarray:
@@ -373,10 +505,24 @@ class BatchCore:
         if bad < 0:
             raise ValueError("action must be finite (values in [-1, 1]; larger are clipped), "
                              f"got {action}")
+        self.n_failed = bad
         if bad:
-            bad = np.flatnonzero(~self.ok)
-            raise FloatingPointError(f"lanes {bad.tolist()}: the physics produced a non-finite "
-                                     "state; it was kept at its last finite value")
+            self._numerical_failure()
+
+    def _numerical_failure(self) -> None:
+        """Lanes whose physics went non-finite this step (``ok`` False): the kernel kept their
+        state at its last finite value, terminated their episode as a failure (terminal -1,
+        no state term); their observation is made finite here (NaN -> 0, clipped to
+        +-OBS_BOUND) so that nothing non-finite reaches a learner. The other lanes are not
+        touched. :meth:`info` flags them (``numerical_failure``)."""
+        for k in np.flatnonzero(~self.ok):
+            np.clip(np.nan_to_num(self.obs[k], nan=0.0), -OBS_BOUND, OBS_BOUND, out=self.obs[k])
+
+    def failure_message(self, k: int) -> str:
+        """Why lane k's episode ended on a numerical failure (the ``info`` message)."""
+        return (f"numerical failure: the physics produced a non-finite state at t = "
+                f"{self.state.t_s[k]:.6g} s (the state was kept at its last finite value and "
+                "the episode ended as a failure)")
 
     def _info_layout(self) -> tuple:
         """Slices and indices of the info row (kernels.I_*), resolved once per core (a module
@@ -437,7 +583,38 @@ class BatchCore:
             d["magnetometer_valid"] = v[i_a] > 0.5  # I_MTM_VALID, I_EST_RATE_ERR
             if est:
                 d["est_rate_err_deg_s"] = v[i_b]
+        if self.n_failed and not self.ok[k]:
+            d["numerical_failure"] = True
+            d["numerical_failure_msg"] = self.failure_message(k)
         return d
+
+
+class OwnsArrays:
+    """Mixin of the front ends: after unpickling, every array attribute is owned and
+    writeable (pickle protocol 5 may hand out read-only views of its buffers)."""
+
+    def __setstate__(self, d: dict[str, Any]) -> None:
+        memo: dict[int, Any] = {}
+        self.__dict__.update({k: _owned(v, memo) for k, v in d.items()})
+
+
+def _owned(x: Any, memo: dict[int, Any]) -> Any:
+    """x with every array (in tuples, NamedTuples and lists) owned, writeable, aligned and C
+    contiguous: arrays already so are kept, others copied; memo (id -> result) keeps one
+    object one object."""
+    if id(x) in memo:
+        return memo[id(x)]
+    if isinstance(x, np.ndarray):
+        ok = x.flags.owndata and x.flags.writeable and x.flags.aligned and x.flags.c_contiguous
+        y = x if ok else np.array(x, order="C", copy=True)
+    elif isinstance(x, tuple) and hasattr(x, "_fields"):
+        y = type(x)(*(_owned(v, memo) for v in x))
+    elif isinstance(x, (tuple, list)):
+        y = type(x)(_owned(v, memo) for v in x)
+    else:
+        return x
+    memo[id(x)] = y
+    return y
 
 
 def _checked(options: dict, key: str, default: np.ndarray, shape: tuple) -> np.ndarray:

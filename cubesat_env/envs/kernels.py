@@ -443,11 +443,15 @@ def _detumble_lanes(lo, hi, action, table, layout):
         else:
             task[n, T_TIMER] = 0.0
         terminated[n] = False
-        if task[n, T_TIMER] >= tp[TP_DWELL] - 1e-9:
+        if not good:  # non-finite physics: a failure; the state term is undefined
+            terminated[n] = True
+            terms[n, 0] = 0.0
+            terms[n, 2] = -1.0
+        elif task[n, T_TIMER] >= tp[TP_DWELL] - 1e-9:
             terminated[n] = True
             task[n, T_DONE_OK] = 1.0
             terms[n, 2] = 1.0
-        elif w > tp[TP_FAIL_RATE] or not good:
+        elif w > tp[TP_FAIL_RATE]:
             terminated[n] = True
             terms[n, 2] = -1.0
         truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
@@ -879,6 +883,8 @@ def _pointing_lanes(lo, hi, action, table, layout):
         if w > tp[TP_FAIL_RATE] or not good or task[n, T_SAT_TIMER] >= tp[TP_SAT_FAIL] - 1e-9:
             terminated[n] = True
             terms[n, 2] = -1.0
+            if not good:  # non-finite physics: the state term is undefined
+                terms[n, 0] = 0.0
         elif reached and tp[TP_END_ON_SUCCESS] > 0.5:
             terminated[n] = True
             terms[n, 2] = 1.0

@@ -15,14 +15,14 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from .base import OBS_BOUND, check_action
-from .core import BatchCore
+from .core import BatchCore, OwnsArrays
 from .spec import resolve
 
 TASKS = {"CubeSat/Detumble-v0": "detumble", "CubeSat/Pointing-v0": "pointing",
          "CubeSat/Mission-v0": "mission"}
 
 
-class CubeSatSB3VecEnv(VecEnv):
+class CubeSatSB3VecEnv(OwnsArrays, VecEnv):
     """num_envs lanes of one task id in a single compiled step."""
 
     def __init__(self, env_id: str = "CubeSat/Detumble-v0", num_envs: int = 1, seed: int | None
@@ -76,6 +76,38 @@ class CubeSatSB3VecEnv(VecEnv):
             c.reset_lanes(ended, [None] * ended.size)
             obs[ended] = c.obs[ended]
         return obs, rewards, dones, infos
+
+    def get_state(self, index: int | None = None) -> dict[str, Any] | list[dict[str, Any]]:
+        """Snapshot of lane ``index`` (or the list of every lane's): the same lane snapshot as
+        :meth:`cubesat_env.envs.CubeSatVectorEnv.get_state` (interchangeable with it and with
+        the single env's); RuntimeError before the first reset."""
+        if any(g is None for g in self.core.np_random):
+            raise RuntimeError("get_state: call reset() first")
+        if index is None:
+            return [self.get_state(k) for k in range(self.num_envs)]
+        snap = self.core.get_lane_state(index)
+        snap["episode_over"] = False  # SB3 resets an ended lane inside step_wait
+        return snap
+
+    def set_state(self, state: dict[str, Any] | list[dict[str, Any]],
+                  index: int | None = None) -> None:
+        """Restore lane ``index`` (or every lane from a list); a snapshot whose episode was
+        over resets that lane now, continuing its generator (as ``step_wait`` would have).
+        ValueError naming the key if a snapshot does not fit."""
+        if index is None:
+            if not isinstance(state, (list, tuple)) or len(state) != self.num_envs:
+                raise ValueError(f"set_state: index=None needs a list of {self.num_envs} lane "
+                                 "snapshots")
+            for k, snap in enumerate(state):
+                self.set_state(snap, k)
+            return
+        over = state.get("episode_over") if isinstance(state, dict) else None
+        if not isinstance(over, (bool, np.bool_)):
+            raise ValueError("set_state: not an env snapshot (no bool 'episode_over'); use "
+                             "get_state()")
+        self.core.set_lane_state(index, state)
+        if over:
+            self.core.reset_lanes(np.array([index]), [None])
 
     def close(self) -> None:
         pass
