@@ -12,7 +12,9 @@ call with an array with an atomic increment and decrement, which ``perf`` showed
 step (and, with several cores, bouncing the counters' cache line between them). The caller
 must keep the packed objects alive and unchanged in place (never reallocated) while the table
 is used, which ``BatchCore`` does by holding the tree it packed. Never return or store a
-rebuilt array.
+rebuilt array. A table is only valid in the process and for the objects it was packed from:
+never copy or pickle it (``BatchCore`` drops it from its pickled and deep-copied state and a
+copy packs its own arrays on its first step).
 """
 
 from __future__ import annotations

@@ -441,3 +441,28 @@ def test_vector_set_state_of_every_lane_is_all_or_nothing():
     fresh = DetumbleVectorEnv(num_envs=2)
     fresh.set_state(twin.get_state())  # a never-reset env takes a full list
     same(_play_vector(fresh, acts), _play_vector(twin, acts))
+
+
+def test_sb3_adapter_lane_snapshots():
+    """A lane snapshot of the SB3 adapter moves to another lane of another adapter and to the
+    native vector env; both continue like the source lane."""
+    pytest.importorskip("stable_baselines3")
+    from cubesat_env.envs.sb3 import CubeSatSB3VecEnv
+
+    src = CubeSatSB3VecEnv("CubeSat/Pointing-v0", num_envs=2, seed=5)
+    dst = CubeSatSB3VecEnv("CubeSat/Pointing-v0", num_envs=3, seed=60)
+    venv = PointingVectorEnv(num_envs=2)
+    src.reset()
+    dst.reset()
+    venv.reset(seed=70)
+    acts = _actions(gym.spaces.Box(-1, 1, (2, src.action_space.shape[0])), 4)
+    src.step(acts[0])
+    snap = pickle.loads(pickle.dumps(src.get_state(1)))
+    dst.set_state(snap, 2)
+    venv.set_state(snap, 0)
+    for a in acts[1:]:
+        o_src = src.step(a)[0][1]
+        same(dst.step(np.stack([a[0], a[0], a[1]]))[0][2], o_src)
+        same(venv.step(np.stack([a[1], a[0]]))[0][0], o_src)
+    with pytest.raises(ValueError, match="episode_over"):
+        dst.set_state({"format": "x"}, 0)

@@ -498,7 +498,9 @@ class BatchCore:
         episode statistics and the info rows.
 
         action (N, A) C-contiguous float64 of the right shape (checked by the front end);
-        ValueError, with every lane left as it was, if any value is not finite."""
+        ValueError, with every lane left as it was, if any value is not finite. A lane whose
+        physics goes non-finite does not raise: it is terminated as a failure
+        (:meth:`_numerical_failure`; ``n_failed`` counts them) and the others are untouched."""
         if self._entry is None:
             self._entry, self._args = self._compiled_step()
         bad = self._entry(action, *self._args)
