@@ -466,3 +466,24 @@ def test_sb3_adapter_lane_snapshots():
         same(venv.step(np.stack([a[1], a[0]]))[0][0], o_src)
     with pytest.raises(ValueError, match="episode_over"):
         dst.set_state({"format": "x"}, 0)
+
+
+def test_a_pickled_env_continues_in_another_process(tmp_path):
+    """What SubprocVecEnv and Ray do: unpickled in a fresh interpreter (no layout registered
+    there yet), the env steps like its uncopied twin here."""
+    import subprocess
+    import sys
+
+    env, twin = DetumbleEnv(), DetumbleEnv()
+    acts = _actions(env, 6)
+    for e in (env, twin):
+        e.reset(seed=17)
+        e.step(acts[0])
+    (tmp_path / "env.pkl").write_bytes(cloudpickle.dumps((env, acts[1:])))
+    code = ("import pickle, sys\n"
+            "env, acts = pickle.loads(open(sys.argv[1], 'rb').read())\n"
+            "out = [env.step(a) for a in acts]\n"
+            "open(sys.argv[2], 'wb').write(pickle.dumps(out))\n")
+    subprocess.run([sys.executable, "-c", code, str(tmp_path / "env.pkl"),
+                    str(tmp_path / "out.pkl")], check=True, timeout=600)
+    same(pickle.loads((tmp_path / "out.pkl").read_bytes()), [twin.step(a) for a in acts[1:]])
