@@ -9,12 +9,23 @@ import gymnasium as _gym
 
 __version__ = "0.1.0"
 
-for _name, _cls in (("Detumble", "Detumble"), ("Pointing", "Pointing"), ("Mission", "Mission")):
+#: The registered horizon of each id: ceil(max_episode_s / control_period_s) of the default task
+#: file (configs/tasks/*.yaml; tests/test_specs.py checks they agree). gym.make wraps a
+#: TimeLimit of this many steps, make_vec passes it to the native vector env; kwargs that
+#: change the task's horizon: see docs/environment.md, "Episode length".
+MAX_EPISODE_STEPS = {
+    "CubeSat/Detumble-v0": 17000,  # 17,000 s at 1 s
+    "CubeSat/Pointing-v0": 1200,  # 600 s at 0.5 s
+    "CubeSat/Mission-v0": 34000,  # 17,000 s at 0.5 s
+}
+
+for _name in ("Detumble", "Pointing", "Mission"):
     _id = f"CubeSat/{_name}-v0"
     if _id not in _gym.registry:
         _gym.register(
             id=_id,
-            entry_point=f"cubesat_env.envs.{_cls.lower()}:{_cls}Env",
-            vector_entry_point=f"cubesat_env.envs.{_cls.lower()}:{_cls}VectorEnv",
+            entry_point=f"cubesat_env.envs.{_name.lower()}:{_name}Env",
+            vector_entry_point=f"cubesat_env.envs.{_name.lower()}:{_name}VectorEnv",
+            max_episode_steps=MAX_EPISODE_STEPS[_id],
             disable_env_checker=False,
         )

@@ -1,11 +1,23 @@
 """Gymnasium front ends over :class:`BatchCore`: the single env and the native vector env.
 
 Both are thin: they validate actions, call ``BatchCore.step`` once per control period and
-translate its arrays. All physics lives in the compiled kernels.
+translate its arrays. All physics lives in the compiled kernels; frames are drawn by
+:mod:`cubesat_env.viz.frame` (``render_mode="rgb_array"``, ``"human"``).
+
+The horizon (docs/environment.md, "Episode length"): ``max_episode_steps`` control periods.
+Its default is the task's ``ceil(max_episode_s / control_period_s)``, registered with every
+id. A ``max_episode_steps`` given to the class (``gym.make_vec`` passes one) replaces the
+task's seconds unless it is the registered default and the kwargs changed the task's horizon
+(``make_vec`` injects the registered value: the kwargs' horizon wins). Under ``gym.make`` the
+single env leaves the limit to gymnasium's ``TimeLimit`` when the kwargs keep the registered
+horizon (so ``gym.make(id, max_episode_steps=n)`` can also lengthen episodes), and keeps its
+own limit otherwise (warning that the ``TimeLimit`` needs the same ``max_episode_steps``).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -39,28 +51,130 @@ def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-class CubeSatEnv(gym.Env):
-    """Base of the single environments (see the task modules for the documentation)."""
+#: gymnasium id of each task (the frames' titles and the registry look-ups)
+TASK_IDS = {"detumble": "CubeSat/Detumble-v0", "pointing": "CubeSat/Pointing-v0",
+            "mission": "CubeSat/Mission-v0"}
+_WARNED: set[tuple[str, int]] = set()
 
-    metadata = {"render_modes": []}
+
+def task_horizon_steps(task_spec) -> int:
+    """Control periods until the task's ``max_episode_s`` truncates an episode (the kernels
+    truncate once t >= max_episode_s - 1e-9 s)."""
+    return int(math.ceil((task_spec.max_episode_s - 1e-9) / task_spec.control_period_s))
+
+
+def registered_horizon(task: str) -> int:
+    """max_episode_steps registered for the task's id (cubesat_env.MAX_EPISODE_STEPS)."""
+    from .. import MAX_EPISODE_STEPS
+
+    return MAX_EPISODE_STEPS[TASK_IDS[task]]
+
+
+def step_limit(task_spec, max_episode_steps: int | None) -> int | None:
+    """The front end's own step limit (None: the task's seconds limit in the kernels decides).
+
+    An explicit count wins, except the registered default when the kwargs changed the task's
+    horizon (``make_vec`` passes the registered value when the user gave none)."""
+    if max_episode_steps is None:
+        return None
+    if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps,
+                                                             (int, np.integer)):
+        raise TypeError(f"max_episode_steps must be a positive int, got {max_episode_steps!r}")
+    if max_episode_steps < 1:
+        raise ValueError(f"max_episode_steps must be a positive int, got {max_episode_steps}")
+    own = task_horizon_steps(task_spec)
+    if max_episode_steps == registered_horizon(task_spec.task) and own != max_episode_steps:
+        return None
+    return int(max_episode_steps)
+
+
+def render_fps(task_spec) -> float:
+    """Frames per simulated second: one frame per control period (real time)."""
+    fps = 1.0 / task_spec.control_period_s
+    return int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps
+
+
+def _check_render_mode(mode: str | None, modes: list[str]) -> str | None:
+    if mode is not None and mode not in modes:
+        raise ValueError(f"render_mode must be None or one of {modes}, got {mode!r}")
+    return mode
+
+
+class CubeSatEnv(gym.Env):
+    """Base of the single environments (see the task modules for the documentation).
+
+    ``render_mode="rgb_array"``: ``render()`` returns the frame of
+    :mod:`cubesat_env.viz.frame` ((384, 576, 3) uint8); ``"human"``: the same frame in a
+    matplotlib window, drawn at every reset and step and paced to ``render_fps`` (one frame per
+    control period: real time; set ``env.unwrapped.metadata["render_fps"]`` higher to speed
+    it up); without a display, construction raises RuntimeError. ``max_episode_steps``: see the
+    module docstring."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 1}
     task = ""
+    _spec = None
 
     def __init__(self, spacecraft: Any = "3U", orbit: Any = "leo_500", task_config: Any = None,
-                 overrides: dict | None = None, observation_source: str | None = None):
+                 overrides: dict | None = None, observation_source: str | None = None,
+                 render_mode: str | None = None, max_episode_steps: int | None = None):
         self.task_spec = resolve(self.task, spacecraft, orbit, task_config, overrides,
                             observation_source)
+        self.render_mode = _check_render_mode(render_mode, self.metadata["render_modes"])
+        self.metadata = {**type(self).metadata, "render_fps": render_fps(self.task_spec)}
+        self._step_limit = step_limit(self.task_spec, max_episode_steps)
         self.core = BatchCore(self.task_spec, 1)
+        if self._step_limit is not None:
+            self.core.tp[K.TP_MAX_T] = np.inf
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.core.obs_dim,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (self.core.act_dim,), np.float32)
         self._action_shape = (1, self.core.act_dim)
         self._single_shape = (self.core.act_dim,)
         self._action_buf = np.zeros(self._action_shape)
         self._needs_reset = True
+        self._renderer = self._window = None
+        if self.render_mode == "human":
+            from ..viz.window import FrameWindow
+
+            self._window = FrameWindow(TASK_IDS[self.task])  # RuntimeError without a display
+
+    @property
+    def max_episode_steps(self) -> int | None:
+        """The env's own horizon in control periods; None when gymnasium's TimeLimit (gym.make
+        with the registered horizon) is the only limit."""
+        if self._step_limit is not None:
+            return self._step_limit
+        if not np.isfinite(self.core.tp[K.TP_MAX_T]):
+            return None
+        return task_horizon_steps(self.task_spec)
+
+    @property
+    def spec(self):
+        return self._spec
+
+    @spec.setter
+    def spec(self, value) -> None:
+        """gym.make assigns the spec right after construction, then wraps the TimeLimit."""
+        self._spec = value
+        if value is None or value.id != TASK_IDS.get(self.task) or self._step_limit is not None:
+            return
+        own, registered = task_horizon_steps(self.task_spec), registered_horizon(self.task)
+        if own == registered:  # the TimeLimit (registered or gym.make's max_episode_steps)
+            self.core.tp[K.TP_MAX_T] = np.inf
+        elif (value.id, own) not in _WARNED:
+            _WARNED.add((value.id, own))
+            gym.logger.warn(
+                f"{value.id}: the kwargs set a horizon of {own} steps (task max_episode_s = "
+                f"{self.task_spec.max_episode_s:g} s / control_period_s = "
+                f"{self.task_spec.control_period_s:g} s); gym.make's TimeLimit counts "
+                f"{registered} (the registered max_episode_steps) unless you passed "
+                f"max_episode_steps={own} to gym.make, which makes them agree")
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.core.reset_lanes(np.array([0]), [seed], options)
         self._needs_reset = False
+        if self._window is not None:
+            self._window.show(self._frame(0), self.metadata["render_fps"])
         return self.core.obs[0].copy(), self.core.info(0)
 
     def step(self, action):
@@ -75,8 +189,54 @@ class CubeSatEnv(gym.Env):
             a = check_action(action, self._single_shape).reshape(self._action_shape)
         core.step(a)
         terminated, truncated = bool(core.terminated[0]), bool(core.truncated[0])
+        if self._step_limit is not None and not terminated:
+            truncated = bool(core.episode_steps[0] >= self._step_limit)
         self._needs_reset = terminated or truncated
+        if self._window is not None:
+            self._window.show(self._frame(0), self.metadata["render_fps"])
         return core.obs[0].copy(), float(core.reward[0]), terminated, truncated, core.info(0)
+
+    def _frame(self, k: int) -> np.ndarray:
+        if self._renderer is None:
+            self._renderer = make_renderer(self.task_spec)
+        return render_lane(self._renderer, self.core, k)
+
+    def render(self):
+        """The current frame: (384, 576, 3) uint8 with ``render_mode="rgb_array"``; None
+        (drawn in the window at every step) with ``"human"``; None and a warning without."""
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: make the env with "
+                            f'render_mode="rgb_array" (e.g. gym.make("{TASK_IDS[self.task]}", '
+                            'render_mode="rgb_array"))')
+            return None
+        if self.core.np_random[0] is None:
+            raise RuntimeError("call reset() before render()")
+        if self.render_mode == "human":
+            self._window.show(self._frame(0), self.metadata["render_fps"])
+            return None
+        return self._frame(0)
+
+    def close(self):
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+        super().close()
+
+
+def make_renderer(task_spec):
+    """A FrameRenderer for the task's spacecraft, titled "<Task>-v0 · <spacecraft>"."""
+    from ..viz.frame import FrameRenderer, box_size_m
+
+    sc = task_spec.spacecraft
+    return FrameRenderer(box_size_m(sc.facets),
+                         f"{TASK_IDS[task_spec.task].split('/')[1]} · {sc.name}")
+
+
+def render_lane(renderer, core: BatchCore, k: int) -> np.ndarray:
+    """The frame of lane k of a BatchCore (its info row and its ECI velocity)."""
+    from ..viz.frame import scene_from_info
+
+    return renderer.render(scene_from_info(core.info(k), core.state.v_i[k]))
 
 
 class CubeSatVectorEnv(gym.vector.VectorEnv):
@@ -84,15 +244,32 @@ class CubeSatVectorEnv(gym.vector.VectorEnv):
     CartPoleVectorEnv): the step after a lane's episode ends resets that lane, returns its
     first observation with reward 0 and ignores its action."""
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"],
+                "render_fps": 1}
     task = ""
+    _spec = None
 
     def __init__(self, num_envs: int = 1, spacecraft: Any = "3U", orbit: Any = "leo_500",
                  task_config: Any = None, overrides: dict | None = None,
-                 observation_source: str | None = None):
+                 observation_source: str | None = None, render_mode: str | None = None,
+                 max_episode_steps: int | None = None, render_lanes: int | None = None):
         self.task_spec = resolve(self.task, spacecraft, orbit, task_config, overrides,
                             observation_source)
+        self.render_mode = _check_render_mode(render_mode, self.metadata["render_modes"])
+        self.metadata = {**type(self).metadata, "render_fps": render_fps(self.task_spec)}
+        if render_lanes is None:
+            render_lanes = min(num_envs, 4)
+        if not 1 <= render_lanes <= num_envs:
+            raise ValueError(f"render_lanes must be in [1, num_envs = {num_envs}], got "
+                             f"{render_lanes}")
+        self.render_lanes = int(render_lanes)
+        self._step_limit = step_limit(self.task_spec, max_episode_steps)
         self.core = BatchCore(self.task_spec, num_envs)
+        if self._step_limit is not None:
+            self.core.tp[K.TP_MAX_T] = np.inf
+        self.max_episode_steps = (self._step_limit if self._step_limit is not None
+                                  else task_horizon_steps(self.task_spec))
+        self._renderer = None
         self.num_envs = num_envs
         self.single_observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.core.obs_dim,),
                                                    np.float32)
@@ -102,16 +279,36 @@ class CubeSatVectorEnv(gym.vector.VectorEnv):
         self._autoreset = np.zeros(num_envs, dtype=np.bool_)
         self._started = False
 
+    @property
+    def spec(self):
+        return self._spec
+
+    @spec.setter
+    def spec(self, value) -> None:
+        """make_vec assigns the registered spec: report the horizon this env really has."""
+        if value is not None and value.max_episode_steps != self.max_episode_steps:
+            kwargs = {**value.kwargs, "max_episode_steps": self.max_episode_steps}
+            value = dataclasses.replace(value, max_episode_steps=self.max_episode_steps,
+                                        kwargs=kwargs)
+        self._spec = value
+
     def _infos(self) -> dict[str, Any]:
-        inf = self.core.inf
-        ones = np.ones(self.num_envs, dtype=np.bool_)
-        info = {"t_s": inf[:, K.I_T].copy(), "_t_s": ones,
-                "rate_deg_s": inf[:, K.I_RATE].copy(), "_rate_deg_s": ones,
-                "success": inf[:, K.I_SUCCESS] > 0.5, "_success": ones,
-                "power_w": inf[:, K.I_POWER].copy(), "_power_w": ones}
-        if self.core.is_pointing:
-            info["att_err_deg"], info["_att_err_deg"] = inf[:, K.I_ATT_ERR].copy(), ones
-        return info
+        """The single env's info keys, batched with their ``_key`` masks (all True)."""
+        return self.core.info_batch()
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """Frames of the first ``render_lanes`` lanes (default min(num_envs, 4)): a tuple of
+        (384, 576, 3) uint8, as gymnasium's vector render convention (``RecordVideo`` of
+        gymnasium.wrappers.vector tiles them)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: make the env with "
+                            'render_mode="rgb_array"')
+            return None
+        if not self._started:
+            raise RuntimeError("call reset() before render()")
+        if self._renderer is None:
+            self._renderer = make_renderer(self.task_spec)
+        return tuple(render_lane(self._renderer, self.core, k) for k in range(self.render_lanes))
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
         if isinstance(seed, (int, np.integer)):
@@ -136,6 +333,8 @@ class CubeSatVectorEnv(gym.vector.VectorEnv):
         c.step(a)
         rewards = c.reward.copy()
         terminated, truncated = c.terminated.copy(), c.truncated.copy()
+        if self._step_limit is not None:
+            truncated = (c.episode_steps >= self._step_limit) & ~terminated
         if resetting.size:
             c.reset_lanes(resetting, [None] * resetting.size)
             rewards[resetting] = 0.0

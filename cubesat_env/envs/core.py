@@ -439,6 +439,51 @@ class BatchCore:
                 d["est_rate_err_deg_s"] = v[i_b]
         return d
 
+    def info_batch(self) -> dict[str, Any]:
+        """:meth:`info` of every lane at once, batched as gymnasium's vector envs do: each key
+        holds an array with the lanes first (nested dicts batched alike) and ``_key`` its mask
+        (all True: every lane reports every key). One copy of the info rows; the arrays are
+        views of it (a few microseconds at 1024 lanes)."""
+        (sl_q, sl_w, sl_r, sl_mag, sl_sun, vectors, est, i_t, i_rate, i_sun, i_terms, i_ok,
+         i_power, i_a, i_b, i_c) = self._info
+        rows = self.inf.copy()
+        d: dict[str, Any] = {
+            "t_s": rows[:, i_t],
+            "q_bi": rows[:, sl_q],
+            "omega_bi_b": rows[:, sl_w],
+            "rate_deg_s": rows[:, i_rate],
+            "r_i": rows[:, sl_r],
+            "mag_b_t": rows[:, sl_mag],
+            "sun_hat_b": rows[:, sl_sun],
+            "sun_fraction": rows[:, i_sun],
+            "reward_terms": {"state": rows[:, i_terms], "effort": rows[:, i_terms + 1],
+                             "terminal": rows[:, i_terms + 2]},
+            "success": rows[:, i_ok] > 0.5,
+            "power_w": rows[:, i_power],
+        }
+        for name, s in vectors:
+            d[name] = rows[:, s]
+        if self.is_pointing:
+            d["att_err_deg"] = rows[:, i_a]
+            d["target"] = np.array(TARGET_KINDS, dtype=object)[
+                self.task[:, K.T_KIND].astype(np.int64)]
+            d["wheel_torque_saturated"] = self.tsat.copy()
+            d["wheel_speed_saturated"] = self.ssat.copy()
+            d["star_tracker_valid"] = rows[:, i_b] > 0.5
+            d["star_tracker_fixes"] = rows[:, i_b].astype(np.int64)
+            if est:
+                d["est_att_err_deg"] = rows[:, i_c]
+        else:
+            d["magnetometer_valid"] = rows[:, i_a] > 0.5
+            if est:
+                d["est_rate_err_deg_s"] = rows[:, i_b]
+        ones = np.ones(self.n, dtype=np.bool_)
+        for key in list(d):
+            if isinstance(d[key], dict):
+                d[key].update({"_" + k: ones for k in list(d[key])})
+            d["_" + key] = ones
+        return d
+
 
 def _checked(options: dict, key: str, default: np.ndarray, shape: tuple) -> np.ndarray:
     if key not in options:

@@ -64,8 +64,12 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
 class DetumbleEnv(CubeSatEnv):
     __doc__ = _DOC
     task = "detumble"
+    # one frame per control period of the default task file (1 s); an instance made
+    # with another control_period_s carries its own render_fps
+    metadata = {**CubeSatEnv.metadata, "render_fps": 1}
 
 
 class DetumbleVectorEnv(CubeSatVectorEnv):
     __doc__ = "Native vector version of DetumbleEnv (one compiled call for all lanes).\n\n" + _DOC
     task = "detumble"
+    metadata = {**CubeSatVectorEnv.metadata, "render_fps": 1}

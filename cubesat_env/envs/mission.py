@@ -56,8 +56,12 @@ _DOC = """Take a tumbling CubeSat from separation to the mission pointing.
 class MissionEnv(CubeSatEnv):
     __doc__ = _DOC
     task = "mission"
+    # one frame per control period of the default task file (0.5 s); an instance made
+    # with another control_period_s carries its own render_fps
+    metadata = {**CubeSatEnv.metadata, "render_fps": 2}
 
 
 class MissionVectorEnv(CubeSatVectorEnv):
     __doc__ = "Native vector version of MissionEnv (one compiled call for all lanes).\n\n" + _DOC
     task = "mission"
+    metadata = {**CubeSatVectorEnv.metadata, "render_fps": 2}

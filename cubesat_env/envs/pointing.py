@@ -63,8 +63,12 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
 class PointingEnv(CubeSatEnv):
     __doc__ = _DOC
     task = "pointing"
+    # one frame per control period of the default task file (0.5 s); an instance made
+    # with another control_period_s carries its own render_fps
+    metadata = {**CubeSatEnv.metadata, "render_fps": 2}
 
 
 class PointingVectorEnv(CubeSatVectorEnv):
     __doc__ = "Native vector version of PointingEnv (one compiled call for all lanes).\n\n" + _DOC
     task = "pointing"
+    metadata = {**CubeSatVectorEnv.metadata, "render_fps": 2}

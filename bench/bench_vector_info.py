@@ -1,0 +1,65 @@
+#!/usr/bin/env python
+"""The native vector env's step with its full info (the single env's keys, batched with
+masks) against the 5-key info it returned before, side by side in one process.
+
+    python bench/bench_vector_info.py [--lanes N ...] [--seconds S] [--ids ID ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from cubesat_env.envs import DetumbleVectorEnv, MissionVectorEnv, PointingVectorEnv
+from cubesat_env.envs import kernels as K
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_throughput import calls_per_s  # noqa: E402  (bench/ helper)
+
+IDS = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv,
+       "CubeSat/Mission-v0": MissionVectorEnv}
+
+
+def five_key_infos(self) -> dict:
+    """The vector env's info before (t_s, rate_deg_s, success, power_w, att_err_deg)."""
+    inf = self.core.inf
+    ones = np.ones(self.num_envs, dtype=np.bool_)
+    info = {"t_s": inf[:, K.I_T].copy(), "_t_s": ones,
+            "rate_deg_s": inf[:, K.I_RATE].copy(), "_rate_deg_s": ones,
+            "success": inf[:, K.I_SUCCESS] > 0.5, "_success": ones,
+            "power_w": inf[:, K.I_POWER].copy(), "_power_w": ones}
+    if self.core.is_pointing:
+        info["att_err_deg"], info["_att_err_deg"] = inf[:, K.I_ATT_ERR].copy(), ones
+    return info
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--lanes", type=int, nargs="+", default=[1024])
+    ap.add_argument("--seconds", type=float, default=1.0, help="timing budget per figure [s]")
+    ap.add_argument("--ids", nargs="+", default=["CubeSat/Pointing-v0"], choices=list(IDS),
+                    metavar="ID")
+    args = ap.parse_args(argv)
+    for env_id in args.ids:
+        for n in args.lanes:
+            print(f"[info] {env_id} N = {n} ...", file=sys.stderr, flush=True)
+            env = IDS[env_id](num_envs=n)
+            env.reset(seed=0)
+            a = np.zeros((n, env.single_action_space.shape[0]), np.float32)
+            full = n * calls_per_s(lambda: env.step(a), args.seconds)
+            env._infos = five_key_infos.__get__(env)
+            five = n * calls_per_s(lambda: env.step(a), args.seconds)
+            del env._infos
+            full2 = n * calls_per_s(lambda: env.step(a), args.seconds)
+            full = max(full, full2)  # before and after the 5-key run: the least disturbed
+            print(f"{env_id} N = {n}: {full:,.0f} env-steps/s with the full info "
+                  f"({len([k for k in env._infos() if not k.startswith('_')])} keys), "
+                  f"{five:,.0f} with the 5-key info: ratio {full / five:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
