@@ -12,7 +12,7 @@ __version__ = "0.1.0"
 #: The registered horizon of each id: ceil(max_episode_s / control_period_s) of the default task
 #: file (configs/tasks/*.yaml; tests/test_specs.py checks they agree). gym.make wraps a
 #: TimeLimit of this many steps, make_vec passes it to the native vector env; kwargs that
-#: change the task's horizon: see docs/environment.md, "Episode length".
+#: change the task's horizon: see docs/gymnasium.md, "Episode length".
 MAX_EPISODE_STEPS = {
     "CubeSat/Detumble-v0": 17000,  # 17,000 s at 1 s
     "CubeSat/Pointing-v0": 1200,  # 600 s at 0.5 s

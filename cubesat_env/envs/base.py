@@ -4,7 +4,7 @@ Both are thin: they validate actions, call ``BatchCore.step`` once per control p
 translate its arrays. All physics lives in the compiled kernels; frames are drawn by
 :mod:`cubesat_env.viz.frame` (``render_mode="rgb_array"``, ``"human"``).
 
-The horizon (docs/environment.md, "Episode length"): ``max_episode_steps`` control periods.
+The horizon (docs/gymnasium.md, "Episode length"): ``max_episode_steps`` control periods.
 Its default is the task's ``ceil(max_episode_s / control_period_s)``, registered with every
 id. A ``max_episode_steps`` given to the class (``gym.make_vec`` passes one) replaces the
 task's seconds unless it is the registered default and the kwargs changed the task's horizon

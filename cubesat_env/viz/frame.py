@@ -153,7 +153,7 @@ class _Glyphs:
             m, adv = self._mask(part)
             if part != " ":
                 xi = int(round(x))
-                core.paste(color, (xi, y, xi + m.width, y + m.height), m.im)
+                core.paste(color + (255,), (xi, y, xi + m.width, y + m.height), m.im)
             x += adv
 
 
@@ -185,10 +185,14 @@ class FrameRenderer:
         self.small = _Glyphs(_font(12), Image, ImageDraw)
         self.title = title
         self._background = self._draw_background()
+        # one RGBA canvas, reset by an in-place paste: RGBA -> packed RGB bytes is the fast
+        # export (a fresh RGB image and its tobytes cost ~10x more)
+        self._canvas = self._background.copy()
+        self._draw = self._Draw.Draw(self._canvas)
 
     # ------------------------------------------------------------------ static parts
     def _draw_background(self):
-        img = self._Image.new("RGB", (self.width, self.height), BACKGROUND)
+        img = self._Image.new("RGBA", (self.width, self.height), BACKGROUND + (255,))
         d = self._Draw.Draw(img)
         v = self.view
         # the Earth below (nadir is straight down on the screen)
@@ -222,9 +226,10 @@ class FrameRenderer:
 
     # ------------------------------------------------------------------ one frame
     def render(self, scene: Scene) -> np.ndarray:
-        """The frame of one Scene: (height, width, 3) uint8, RGB."""
-        img = self._background.copy()
-        d = self._Draw.Draw(img)
+        """The frame of one Scene: (height, width, 3) uint8 RGB, a new read-only array (copy
+        it to draw on it)."""
+        img, d = self._canvas, self._draw
+        img.paste(self._background, (0, 0))
         dcm_li = dcm_lvlh_i(scene.r_i, scene.v_i)
         dcm_bi = quat_to_dcm(np.asarray(scene.q_bi, dtype=np.float64))
         cam = self.cam @ dcm_li  # rows right, up, out in ECI components
