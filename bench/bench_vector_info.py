@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -48,12 +49,12 @@ def main(argv=None) -> int:
             print(f"[info] {env_id} N = {n} ...", file=sys.stderr, flush=True)
             env = IDS[env_id](num_envs=n)
             env.reset(seed=0)
-            a = np.zeros((n, env.single_action_space.shape[0]), np.float32)
-            full = n * calls_per_s(lambda: env.step(a), args.seconds)
+            step = partial(env.step, np.zeros((n, env.single_action_space.shape[0]), np.float32))
+            full = n * calls_per_s(step, args.seconds)
             env._infos = five_key_infos.__get__(env)
-            five = n * calls_per_s(lambda: env.step(a), args.seconds)
+            five = n * calls_per_s(step, args.seconds)
             del env._infos
-            full2 = n * calls_per_s(lambda: env.step(a), args.seconds)
+            full2 = n * calls_per_s(step, args.seconds)
             full = max(full, full2)  # before and after the 5-key run: the least disturbed
             print(f"{env_id} N = {n}: {full:,.0f} env-steps/s with the full info "
                   f"({len([k for k in env._infos() if not k.startswith('_')])} keys), "

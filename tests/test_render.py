@@ -138,12 +138,43 @@ def test_unknown_render_mode_is_refused():
         cubesat_env.envs.DetumbleEnv(render_mode="ansi")
 
 
-def test_human_mode_without_a_display_fails_at_construction(monkeypatch):
+def test_human_mode_without_a_display_warns_once_and_runs(monkeypatch):
     import matplotlib
+
+    from cubesat_env.viz.window import FrameWindow
 
     monkeypatch.setattr(matplotlib, "get_backend", lambda: "agg")
     with pytest.raises(RuntimeError, match="rgb_array"):
-        gym.make("CubeSat/Detumble-v0", render_mode="human")
+        FrameWindow()
+    with pytest.warns(UserWarning, match="no interactive backend"):
+        env = gym.make("CubeSat/Detumble-v0", render_mode="human")
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    assert env.render() is None
+
+
+def test_human_mode_draws_into_the_window(monkeypatch):
+    """With an (assumed) interactive backend the frames reach the window's image artist."""
+    import matplotlib
+
+    matplotlib.use("agg")
+    import matplotlib.pyplot as plt
+
+    from cubesat_env.viz import window as W
+
+    monkeypatch.setattr(W, "interactive_backend", lambda: "fake")
+    monkeypatch.setattr(plt, "pause", lambda s: None)
+    monkeypatch.setattr(plt, "show", lambda block=False: None)
+    env = gym.make("CubeSat/Detumble-v0", render_mode="human")
+    env.reset(seed=0)
+    win = env.unwrapped._window
+    first = np.asarray(win._image.get_array()).copy()
+    env.step(env.action_space.sample())
+    now = np.asarray(win._image.get_array())
+    assert first.shape == SHAPE and (now != first).any()
+    np.testing.assert_array_equal(now, env.unwrapped._frame(0))
+    env.close()
+    assert env.unwrapped._window is None
 
 
 def test_vector_frames_are_the_single_envs_frames():
@@ -198,3 +229,37 @@ def test_record_video_writes_the_frames(tmp_path):
     assert np.diag(err).max() < 4.0  # of 255 levels (the text and edges carry the loss)
     assert min(np.abs(video[k + 1].astype(float) - video[k]).mean()
                for k in range(len(video) - 1)) > 0.05  # they change over time
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_env_checker_passes_with_rendering(env_id):
+    import warnings
+
+    from gymnasium.utils.env_checker import check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # but the headless human mode's one warning
+        warnings.filterwarnings("ignore", message=".*no interactive backend")
+        check_env(gym.make(env_id, render_mode="rgb_array").unwrapped)
+
+
+def test_vector_record_video_tiles_the_lanes(tmp_path):
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers.vector import RecordVideo
+    from moviepy import VideoFileClip
+
+    env = gym.make_vec("CubeSat/Detumble-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                       render_mode="rgb_array", max_episode_steps=4)
+    env = RecordVideo(env, str(tmp_path / "v"), episode_trigger=lambda e: e == 0)
+    env.reset(seed=0)
+    for _ in range(6):
+        env.step(np.zeros((2, 3), np.float32))
+    env.close()
+    files = sorted((tmp_path / "v").glob("*.mp4"))
+    assert len(files) == 1
+    clip = VideoFileClip(str(files[0]))
+    h, w = clip.size[1], clip.size[0]
+    n = sum(1 for _ in clip.iter_frames())
+    clip.close()
+    assert (h, w) in ((F.HEIGHT, 2 * F.WIDTH), (2 * F.HEIGHT, F.WIDTH))  # two lanes tiled
+    assert n == 5  # the reset frame and 4 steps: lane 0's episode

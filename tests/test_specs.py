@@ -87,7 +87,7 @@ def test_make_vec_max_episode_steps_truncates_every_lane_and_autoresets():
     np.testing.assert_allclose(info["t_s"], 2.5)
     _, r, te, tr, info = env.step(a)  # next-step autoreset
     assert (r == 0).all() and not (te | tr).any() and (info["t_s"] == 0).all()
-    for k in range(1, 6):
+    for _ in range(5):
         _, _, te, tr, _ = env.step(a)
     assert tr.all()
 
@@ -100,7 +100,7 @@ def test_make_vec_default_and_kwargs_horizons():
     env = vec("CubeSat/Detumble-v0", **kw)
     assert env.unwrapped.max_episode_steps == env.spec.max_episode_steps == 4
     env.reset(seed=1)
-    for k in range(1, 5):
+    for _ in range(4):
         _, _, te, tr, _ = env.step(np.zeros((2, 3)))
     assert tr.all() and not te.any()
     env = vec("CubeSat/Detumble-v0", max_episode_steps=2, **kw)
@@ -130,7 +130,9 @@ def test_vector_info_has_the_single_keys_batched_and_lane_k_equals_seed_s_plus_k
     v = vec(env_id, n)
     v_obs, v_info = v.reset(seed=seed)
     rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, (steps, n, v.single_action_space.shape[0])).astype(np.float32)
+    # small actions: no lane ends its episode (full torque spins a 3U past 10 deg/s in 3 s)
+    shape = (steps, n, v.single_action_space.shape[0])
+    actions = rng.uniform(-0.05, 0.05, shape).astype(np.float32)
     for a in actions:
         *_, v_info = v.step(a)
     singles = []

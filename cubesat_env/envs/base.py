@@ -107,8 +107,9 @@ class CubeSatEnv(gym.Env):
     :mod:`cubesat_env.viz.frame` ((384, 576, 3) uint8); ``"human"``: the same frame in a
     matplotlib window, drawn at every reset and step and paced to ``render_fps`` (one frame per
     control period: real time; set ``env.unwrapped.metadata["render_fps"]`` higher to speed
-    it up); without a display, construction raises RuntimeError. ``max_episode_steps``: see the
-    module docstring."""
+    it up); without a display, construction warns that no frames will be shown and the env
+    runs on (so gymnasium's check_env passes headless). ``max_episode_steps``: see the module
+    docstring."""
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 1}
     task = ""
@@ -135,7 +136,10 @@ class CubeSatEnv(gym.Env):
         if self.render_mode == "human":
             from ..viz.window import FrameWindow
 
-            self._window = FrameWindow(TASK_IDS[self.task])  # RuntimeError without a display
+            try:
+                self._window = FrameWindow(TASK_IDS[self.task])
+            except RuntimeError as e:  # headless: warn once here, then show nothing
+                gym.logger.warn(f"{e}; this env shows no frames")
 
     @property
     def max_episode_steps(self) -> int | None:
@@ -212,7 +216,8 @@ class CubeSatEnv(gym.Env):
         if self.core.np_random[0] is None:
             raise RuntimeError("call reset() before render()")
         if self.render_mode == "human":
-            self._window.show(self._frame(0), self.metadata["render_fps"])
+            if self._window is not None:
+                self._window.show(self._frame(0), self.metadata["render_fps"])
             return None
         return self._frame(0)
 
@@ -258,7 +263,7 @@ class CubeSatVectorEnv(gym.vector.VectorEnv):
         self.render_mode = _check_render_mode(render_mode, self.metadata["render_modes"])
         self.metadata = {**type(self).metadata, "render_fps": render_fps(self.task_spec)}
         if render_lanes is None:
-            render_lanes = min(num_envs, 4)
+            render_lanes = num_envs
         if not 1 <= render_lanes <= num_envs:
             raise ValueError(f"render_lanes must be in [1, num_envs = {num_envs}], got "
                              f"{render_lanes}")
@@ -297,9 +302,10 @@ class CubeSatVectorEnv(gym.vector.VectorEnv):
         return self.core.info_batch()
 
     def render(self) -> tuple[np.ndarray, ...] | None:
-        """Frames of the first ``render_lanes`` lanes (default min(num_envs, 4)): a tuple of
-        (384, 576, 3) uint8, as gymnasium's vector render convention (``RecordVideo`` of
-        gymnasium.wrappers.vector tiles them)."""
+        """Frames of the first ``render_lanes`` lanes: a tuple of (384, 576, 3) uint8. The
+        default, every lane, is gymnasium's vector convention (gymnasium.wrappers.vector's
+        RecordVideo tiles them and needs one per lane); a frame costs milliseconds, so with
+        many lanes pass ``render_lanes=k`` for lanes 0..k-1 and record them yourself."""
         if self.render_mode is None:
             gym.logger.warn("render() without a render_mode: make the env with "
                             'render_mode="rgb_array"')

@@ -2,9 +2,10 @@
 matplotlib window (one image artist, updated in place), paced to the env's ``render_fps``.
 
 Needs an interactive matplotlib backend (a display: X11/Wayland, macOS, Windows). Headless
-(no display, or ``MPLBACKEND=agg``) the window refuses at construction with RuntimeError, so
-an env made with ``render_mode="human"`` fails at once rather than at the first frame; use
-``render_mode="rgb_array"`` there (``gymnasium.wrappers.RecordVideo`` writes mp4 files), or
+(no display, or ``MPLBACKEND=agg``) the window refuses at construction with RuntimeError; an
+env made with ``render_mode="human"`` turns that into one warning at construction and shows
+nothing (gymnasium's check_env makes every declared render mode). Headless, use
+``render_mode="rgb_array"`` (``gymnasium.wrappers.RecordVideo`` writes mp4 files), or
 :mod:`cubesat_env.viz.rerun_log` for the rerun viewer after the run.
 """
 
