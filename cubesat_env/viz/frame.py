@@ -300,9 +300,13 @@ class FrameRenderer:
                     d.line((x1 - 5, y1 + 5, x1 + 5, y1 - 5), fill=c, width=2)
             gap = 12 if tip_disc else 6
             lx = x1 + (gap if dx >= 0 else -gap - self.small.width(label))
-            self.small.draw(img, (lx, y1 - 8), label, c, whole=True)
+            ly = y1 - 8
+            if dashed and n > 8:  # target labels beside the line: clear of a solid arrow on it
+                lx, ly = lx - 14 * dy / n, ly + 14 * dx / n
+            self.small.draw(img, (lx, ly), label, c, whole=True)
 
-        return depth * 0.5, draw
+        # ties (a target axis on nadir or the Sun): the dashed target axis on top
+        return depth * 0.5 + (1e-3 if dashed else 0.0), draw
 
     def _box(self, d, cam_b: np.ndarray) -> None:
         """The body: visible faces of the box, shaded by a fixed light, +z face tinted."""
@@ -334,3 +338,41 @@ class FrameRenderer:
             self.font.draw(img, (x, y), name, DIM_TEXT, whole=True)
             self.font.draw(img, (x + 58, y), value, TEXT)
             y += 24
+
+
+def main(argv=None) -> int:
+    """``python -m cubesat_env.viz.frame``: save the frame of an env after some steps."""
+    import argparse
+
+    ap = argparse.ArgumentParser(
+        prog="python -m cubesat_env.viz.frame",
+        description="Save the rgb_array frame of an env after --steps zero-action steps as PNG "
+                    "(the pictures of docs/gymnasium.md).")
+    ap.add_argument("--env", default="CubeSat/Pointing-v0", help="gymnasium id")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--steps", type=int, default=0, help="zero-action steps before the frame")
+    ap.add_argument("--target", help="reset option target (pointing tasks): inertial, nadir, sun")
+    ap.add_argument("--out", required=True, help="PNG path")
+    args = ap.parse_args(argv)
+    if args.steps < 0:
+        ap.error("--steps must be >= 0")
+    import gymnasium as gym
+
+    import cubesat_env  # noqa: F401  (registers the ids)
+
+    Image, _, _ = _pil()
+    env = gym.make(args.env, render_mode="rgb_array")
+    env.reset(seed=args.seed, options={"target": args.target} if args.target else None)
+    for _ in range(args.steps):
+        _, _, te, tr, _ = env.step(np.zeros(env.action_space.shape, np.float32))
+        if te or tr:
+            break
+    Image.fromarray(env.render()).save(args.out, optimize=True)
+    print(f"{args.out}: {args.env} seed {args.seed} after {args.steps} steps")
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())
