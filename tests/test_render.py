@@ -263,3 +263,18 @@ def test_vector_record_video_tiles_the_lanes(tmp_path):
     clip.close()
     assert (h, w) in ((F.HEIGHT, 2 * F.WIDTH), (2 * F.HEIGHT, F.WIDTH))  # two lanes tiled
     assert n == 5  # the reset frame and 4 steps: lane 0's episode
+
+
+def test_a_rendering_env_copies_and_pickles():
+    import copy
+    import pickle
+
+    env = gym.make("CubeSat/Detumble-v0", render_mode="rgb_array").unwrapped
+    env.reset(seed=0)
+    frame = env.render()
+    for twin in (copy.deepcopy(env), pickle.loads(pickle.dumps(env))):
+        np.testing.assert_array_equal(twin.render(), frame)
+        twin.step(np.zeros(3, np.float32))
+        env_frame = env.render()
+        assert (twin.render() != env_frame).any()  # the copy moved on, the original did not
+        np.testing.assert_array_equal(env_frame, frame)

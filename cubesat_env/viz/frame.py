@@ -166,6 +166,7 @@ class FrameRenderer:
                  height: int = HEIGHT):
         if width < 320 or height < 240:
             raise ValueError(f"frame size must be at least 320 x 240 px, got {width} x {height}")
+        self._args = (np.asarray(size_m, dtype=np.float64).copy(), title, width, height)
         Image, ImageDraw, _ = _pil()
         self._Image, self._Draw = Image, ImageDraw
         self.width, self.height = int(width), int(height)
@@ -189,6 +190,13 @@ class FrameRenderer:
         # export (a fresh RGB image and its tobytes cost ~10x more)
         self._canvas = self._background.copy()
         self._draw = self._Draw.Draw(self._canvas)
+
+    def __getstate__(self) -> dict:
+        """Copies and pickles carry the arguments; Pillow's objects are rebuilt."""
+        return {"args": self._args}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(*state["args"])
 
     # ------------------------------------------------------------------ static parts
     def _draw_background(self):

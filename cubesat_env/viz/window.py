@@ -53,6 +53,17 @@ class FrameWindow:
         self._fig = self._image = None
         self._last = 0.0
 
+    def __getstate__(self) -> dict:
+        """A copy (deepcopy, pickle) opens its own window at its first frame."""
+        return {"title": self.title}
+
+    def __setstate__(self, state: dict) -> None:
+        import matplotlib.pyplot as plt
+
+        self._plt, self.title = plt, state["title"]
+        self._fig = self._image = None
+        self._last = 0.0
+
     def show(self, frame: np.ndarray, fps: float) -> None:
         """Draw frame ((H, W, 3) uint8) and wait until 1 / fps s after the previous frame."""
         plt = self._plt
