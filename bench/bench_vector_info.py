@@ -1,6 +1,8 @@
 #!/usr/bin/env python
 """The native vector env's step with its full info (the single env's keys, batched with
-masks) against the 5-key info it returned before, side by side in one process.
+masks) against the 5-key info it returned before, side by side in one process, and the cost
+of building each info alone (the robust figure on a loaded machine: the step rates of both
+runs carry the machine's noise).
 
     python bench/bench_vector_info.py [--lanes N ...] [--seconds S] [--ids ID ...]
 """
@@ -18,7 +20,8 @@ from cubesat_env.envs import DetumbleVectorEnv, MissionVectorEnv, PointingVector
 from cubesat_env.envs import kernels as K
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_throughput import calls_per_s  # noqa: E402  (bench/ helper)
+from _timing import seconds_per_call  # noqa: E402  (bench/ helper)
+from bench_throughput import calls_per_s  # noqa: E402
 
 IDS = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv,
        "CubeSat/Mission-v0": MissionVectorEnv}
@@ -56,9 +59,14 @@ def main(argv=None) -> int:
             del env._infos
             full2 = n * calls_per_s(step, args.seconds)
             full = max(full, full2)  # before and after the 5-key run: the least disturbed
+            t_full = seconds_per_call(env._infos, args.seconds)
+            t_five = seconds_per_call(five_key_infos.__get__(env), args.seconds)
+            t_step = n / full
             print(f"{env_id} N = {n}: {full:,.0f} env-steps/s with the full info "
                   f"({len([k for k in env._infos() if not k.startswith('_')])} keys), "
-                  f"{five:,.0f} with the 5-key info: ratio {full / five:.3f}")
+                  f"{five:,.0f} with the 5-key info: ratio {full / five:.3f}; building the "
+                  f"info alone: {t_full * 1e6:.0f} us (full) vs {t_five * 1e6:.0f} us (5 keys), "
+                  f"{(t_full - t_five) / t_step:.1%} of this run's step")
     return 0
 
 
