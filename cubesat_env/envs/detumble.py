@@ -43,7 +43,8 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
     ## Episode End
     Terminated with success when the true |omega| stays below ``success_rate_deg_s``
     (default 1 deg/s) for ``success_dwell_s`` (60 s); terminated with failure above
-    ``failure_rate_deg_s`` (60 deg/s); truncated at ``max_episode_s`` (17,000 s, three orbits).
+    ``failure_rate_deg_s`` (60 deg/s); truncated at ``max_episode_s`` (17,000 s, three orbits:
+    the registered ``max_episode_steps`` = 17,000 control periods, docs/gymnasium.md).
 
     Domain randomisation (task keys, default off): ``randomize_inertia_fraction`` scales the
     principal moments by U(1 - f, 1 + f) per episode (physical bodies only),

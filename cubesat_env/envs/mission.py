@@ -44,7 +44,8 @@ _DOC = """Take a tumbling CubeSat from separation to the mission pointing.
     Terminated with success (+1) once the true error has stayed below ``success_error_deg``
     (0.1 deg) for ``success_dwell_s`` (30 s); with failure (-1) when |omega| exceeds
     ``failure_rate_deg_s`` (60 deg/s) or a wheel stays at its speed limit for
-    ``failure_wheel_saturated_s`` (10 s); truncated at ``max_episode_s`` (17,000 s).
+    ``failure_wheel_saturated_s`` (10 s); truncated at ``max_episode_s`` (17,000 s; registered
+    ``max_episode_steps`` = 34,000, docs/gymnasium.md).
 
     ## Arguments
     As PointingEnv (configs/tasks/mission.yaml); the spacecraft needs magnetorquers, reaction

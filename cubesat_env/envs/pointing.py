@@ -46,9 +46,9 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
     Terminated (failure, -1) when |omega| exceeds ``failure_rate_deg_s`` (10 deg/s) or a wheel
     stays within 1 % of its speed limit (or its speed guard acts) for
     ``failure_wheel_saturated_s`` (10 s: momentum saturation, the wheels need dumping);
-    truncated
-    at ``max_episode_s`` (600 s). ``info["success"]`` becomes true once the true error has stayed
-    below ``success_error_deg`` (0.1 deg) for ``success_dwell_s`` (30 s).
+    truncated at ``max_episode_s`` (600 s; registered ``max_episode_steps`` = 1,200,
+    docs/gymnasium.md). ``info["success"]`` becomes true once the true error has stayed below
+    ``success_error_deg`` (0.1 deg) for ``success_dwell_s`` (30 s).
 
     Domain randomisation (task keys, default off): ``randomize_inertia_fraction`` scales the
     principal moments by U(1 - f, 1 + f) per episode (physical bodies only),
