@@ -88,7 +88,7 @@ def step_limit(task_spec, max_episode_steps: int | None) -> int | None:
     return int(max_episode_steps)
 
 
-def render_fps(task_spec) -> float:
+def render_fps(task_spec) -> int | float:
     """Frames per simulated second: one frame per control period (real time)."""
     fps = 1.0 / task_spec.control_period_s
     return int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps
