@@ -119,9 +119,9 @@ def test_rgb_array_frames_of_every_task(env_id):
 
 
 def test_render_fps_follows_the_control_period():
-    env = gym.make("CubeSat/Pointing-v0", render_mode="rgb_array",
-                   overrides={"task": {"control_period_s": 0.25, "physics_dt_s": 0.05}},
-                   max_episode_steps=10)
+    with pytest.warns(UserWarning, match="max_episode_steps=2400"):  # the horizon changes too
+        env = gym.make("CubeSat/Pointing-v0", render_mode="rgb_array",
+                       overrides={"task": {"control_period_s": 0.25, "physics_dt_s": 0.05}})
     assert env.metadata["render_fps"] == 4
     assert gym.make("CubeSat/Detumble-v0").metadata["render_fps"] == 1
 
