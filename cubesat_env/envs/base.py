@@ -174,8 +174,10 @@ class CubeSatEnv(gym.Env):
                 f"max_episode_steps={own} to gym.make, which makes them agree")
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+        # the core validates the options first: a refused reset changes nothing, gym's
+        # np_random included
         self.core.reset_lanes(np.array([0]), [seed], options)
+        super().reset(seed=seed)
         self._needs_reset = False
         if self._window is not None:
             self._window.show(self._frame(0), self.metadata["render_fps"])
