@@ -233,6 +233,17 @@ POISONS = {"nan_rate": lambda core, k: core.state.omega_bi_b.__setitem__(k, np.n
            "absurd_rate": lambda core, k: core.state.omega_bi_b.__setitem__(k, 1e200)}
 
 
+def _same_lanes(info: dict, ref: dict, lanes: list[int]) -> None:
+    """The batched infos agree bit for bit on the given lanes (nested dicts included)."""
+    for key, v in ref.items():
+        if key.startswith("_") or key == "episode":
+            continue
+        if isinstance(v, dict):
+            _same_lanes(info[key], v, lanes)
+        else:
+            same(info[key][lanes], v[lanes])
+
+
 @pytest.mark.parametrize("poison", sorted(POISONS))
 @pytest.mark.parametrize("env_id", IDS)
 def test_a_non_finite_lane_ends_its_episode_and_autoresets(env_id, poison):
@@ -252,9 +263,7 @@ def test_a_non_finite_lane_ends_its_episode_and_autoresets(env_id, poison):
     POISONS[poison](venv.unwrapped.core, k)
     obs, rew, te, tr, info = venv.step(acts[4])
     obs_c, rew_c, te_c, tr_c, info_c = clean.step(acts[4])
-    for key, v in info_c.items():
-        if not key.startswith("_") and key != "episode":
-            same(info[key][[0, 2]], v[[0, 2]])
+    _same_lanes(info, info_c, [0, 2])
     assert te[k] and not tr[k] and np.isfinite(rew[k]) and rew[k] <= -1.0 + 1e-12
     assert np.all(np.isfinite(obs[k])) and np.all(np.abs(obs[k]) <= OBS_BOUND)
     assert info["numerical_failure"].tolist() == [False, True, False]
@@ -281,9 +290,7 @@ def test_a_non_finite_lane_ends_its_episode_and_autoresets(env_id, poison):
             same(o[0][k], s[0])
             same(o[1][k], s[1])
     for o, o_c in zip(out, out_c):
-        for key, v in o_c[4].items():
-            if not key.startswith("_") and key != "episode":
-                same(o[4][key][healthy], v[healthy])
+        _same_lanes(o[4], o_c[4], healthy)
 
 
 @pytest.mark.parametrize("env_id", IDS)
