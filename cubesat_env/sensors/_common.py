@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._checks import interval_text, non_finite, outside
 from .._stack import stack_empty
 from ..rng import normal_k
 
@@ -192,7 +193,7 @@ def perturb_direction_k(u, sigma_rad, rng_state, out):
 
 def _fmt_range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
     if lo is not None and hi is not None:
-        return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        return f"in {interval_text(lo, hi, lo_open, hi_open)}"
     if lo is not None:
         return f"{'>' if lo_open else '>='} {lo:g}"
     if hi is not None:
@@ -224,14 +225,9 @@ def check_array(
         else:
             raise ValueError(f"{owner}.{name} must be a scalar or have shape {shape}, "
                              f"got {arr.shape}")
-    if np.any(np.isnan(arr)) or (not allow_inf and not np.all(np.isfinite(arr))):
+    if non_finite(arr, allow_inf):
         raise ValueError(f"{owner}.{name} must be finite, got {arr.tolist()}")
-    bad = np.zeros(shape, dtype=bool)
-    if lo is not None:
-        bad |= (arr <= lo) if lo_open else (arr < lo)
-    if hi is not None:
-        bad |= (arr >= hi) if hi_open else (arr > hi)
-    if np.any(bad):
+    if np.any(outside(arr, lo, hi, lo_open, hi_open)):
         rng_txt = _fmt_range(lo, hi, lo_open, hi_open)
         u = f" {unit}" if unit else ""
         raise ValueError(f"{owner}.{name} must be {rng_txt}{u}, got {arr.tolist()}")
@@ -241,7 +237,9 @@ def check_array(
 def check_dcm(owner: str, name: str, value: ArrayLike, tol: float = 1e-9) -> NDArray[np.float64]:
     """A proper orthonormal (3, 3) matrix (a dcm_sb); ValueError naming ``owner.name``."""
     m = check_array(owner, name, value, (3, 3))
-    if np.max(np.abs(m @ m.T - np.eye(3))) > tol or np.linalg.det(m) < 0.0:
+    # |m_ij| <= 1 in a rotation matrix (tested first: m @ m.T of huge entries overflows)
+    if np.max(np.abs(m)) > 1.0 + tol or np.max(np.abs(m @ m.T - np.eye(3))) > tol \
+            or np.linalg.det(m) < 0.0:
         raise ValueError(f"{owner}.{name} must be a rotation matrix (orthonormal, det +1)")
     return m
 
