@@ -1,9 +1,10 @@
 #!/usr/bin/env python
 """The same 3U CubeSat in cubesat_env and in Basilisk: agreement over one orbit, and speed.
 
-Spacecraft ``configs/spacecraft/3U.yaml`` (locked inertia, three orthogonal wheels, Js = 5e-6
-kg m^2) on ``configs/orbits/leo_500.yaml`` (elements as written, no randomisation), point-mass
-gravity with the same mu, no disturbances, no friction, no saturation, RK4 at dt = 0.1 s in both.
+Spacecraft ``configs/spacecraft/3U.yaml`` (locked inertia with products of inertia, three
+orthogonal wheels, Js = 5e-6 kg m^2) on ``configs/orbits/leo_500.yaml`` (elements as written, no
+randomisation), point-mass gravity with the same mu, no disturbances (but in (d)), no friction,
+no saturation, RK4 at dt = 0.1 s in both.
 
 Scenarios, one orbit each (initial tumble about 6 deg/s, wheels at 400, -250, 150 rad/s):
   (a) torque-free;
@@ -13,7 +14,12 @@ Scenarios, one orbit each (initial tumble about 6 deg/s, wheels at 400, -250, 15
   (c) the profile of (b) held per 1 s control period, written from Python between
       ``ExecuteSimulation`` calls as an RL environment must;
   (b*) as (b) with amp = 0.1 mN m: the wheels drive the body to 0.8 rad/s and the motion is
-      chaotic, so no two correct integrators agree after an orbit (shown by "cond" below).
+      chaotic, so no two correct integrators agree after an orbit (shown by "cond" below);
+  (d) gravity gradient on (Basilisk's ``GravityGradientEffector``; ours
+      ``disturbances=["gravity_gradient"]``, evaluated in every RK4 stage), four wheels in a
+      pyramid (``pyramid_axes()``, Js = 5e-6 kg m^2, at 400, -250, 150, 300 rad/s) and the
+      commanded torques amp * (1, 0.8, 0.6, -0.7) * cos(2 pi t / (60, 90, 130, 75 s)) held per
+      0.1 s step.
 Reported: maxima over the orbit (sampled every 1 s) of the attitude difference (angle of the
 error quaternion) [rad], the rate difference |omega_ours - omega_bsk| [rad/s], the wheel-speed
 difference relative to the largest wheel speed [-], the position difference [m], and "cond":
@@ -56,7 +62,11 @@ import numpy as np
 
 try:
     from Basilisk.architecture import messaging, sysModel
-    from Basilisk.simulation import reactionWheelStateEffector, spacecraft
+    from Basilisk.simulation import (
+        GravityGradientEffector,
+        reactionWheelStateEffector,
+        spacecraft,
+    )
     from Basilisk.utilities import RigidBodyKinematics as rbk
     from Basilisk.utilities import SimulationBaseClass, macros, simIncludeGravBody, simIncludeRW
 
@@ -67,6 +77,7 @@ except Exception as exc:  # ImportError, or a broken binary wheel
 import cubesat_env  # noqa: F401  (registers the env ids)
 from cubesat_env import dynamics as D
 from cubesat_env import simulator as S
+from cubesat_env.actuators.wheels import pyramid_axes
 from cubesat_env.constants import MU_EARTH_M3_S2, WGS84_A_M
 from cubesat_env.envs.spec import resolve
 from cubesat_env.orbit import elements_to_state, orbital_period
@@ -82,22 +93,36 @@ TORQUE_PERIOD_S = np.array([60.0, 90.0, 130.0])
 TORQUE_AMP_NM = 3.0e-5  # scenario (b): wheel speeds stay in [-320, 460] rad/s (limit 650)
 CHAOTIC_AMP_NM = 1.0e-4  # scenario (b*): the body is driven to 0.8 rad/s; chaotic
 PERTURB_RAD_S = 1.0e-12  # conditioning: our own run with omega0 + this on each axis
+PYRAMID_WHEEL0_RAD_S = np.array([400.0, -250.0, 150.0, 300.0])
+PYRAMID_TORQUE_SHAPE = np.array([1.0, 0.8, 0.6, -0.7])
+PYRAMID_TORQUE_PERIOD_S = np.array([60.0, 90.0, 130.0, 75.0])
 
 
 class Scenario:
     """The shared physical set-up: 3U spacecraft, leo_500 orbit, initial state, step count,
-    and the wheel-torque profile amplitude torque_amp_nm [N m] (0: torque-free)."""
+    and the wheel-torque profile amplitude torque_amp_nm [N m] (0: torque-free); pyramid: four
+    wheels in a pyramid instead of the 3U's three; gravity_gradient: that torque on."""
 
     def __init__(self, orbits: float = 1.0, torque_amp_nm: float = 0.0,
-                 omega0_bi_b=OMEGA0_BI_B):
+                 omega0_bi_b=OMEGA0_BI_B, pyramid: bool = False,
+                 gravity_gradient: bool = False):
         self.torque_amp_nm = float(torque_amp_nm)
         self.omega0_bi_b = np.asarray(omega0_bi_b, dtype=np.float64)
+        self.orbits, self.pyramid, self.gravity_gradient = orbits, pyramid, gravity_gradient
         spec = resolve("pointing", spacecraft="3U", orbit="leo_500")
         sc, orb = spec.spacecraft, spec.orbit
         self.inertia_b = np.asarray(sc.inertia_b, dtype=np.float64)
-        self.axes_b = np.asarray(sc.wheels.axes_b, dtype=np.float64)
+        if pyramid:
+            self.axes_b = pyramid_axes()
+            self.wheel0_rad_s = PYRAMID_WHEEL0_RAD_S
+            self.torque_shape, self.torque_period_s = PYRAMID_TORQUE_SHAPE, PYRAMID_TORQUE_PERIOD_S
+        else:
+            self.axes_b = np.asarray(sc.wheels.axes_b, dtype=np.float64)
+            self.wheel0_rad_s = WHEEL0_RAD_S
+            self.torque_shape, self.torque_period_s = TORQUE_SHAPE, TORQUE_PERIOD_S
+        self.n_wheels = self.axes_b.shape[0]
         self.js = np.broadcast_to(np.asarray(sc.wheels.inertia_kgm2, float),
-                                  (self.axes_b.shape[0],)).copy()
+                                  (self.n_wheels,)).copy()
         self.mass_kg = float(sc.mass_kg)
         self.facets = sc.facets
         a = WGS84_A_M + orb.alt_km * 1e3
@@ -111,9 +136,15 @@ class Scenario:
         self.t_end_s = self.n_steps * DT_S
 
     def torque(self, t_s: float) -> np.ndarray:
-        """Commanded motor torque (3,) [N m] at t_s [s]: amp * shape * cos(2 pi t / period)
+        """Commanded motor torque (W,) [N m] at t_s [s]: amp * shape * cos(2 pi t / period)
         (zero-mean wheel-speed swing; sampled at the start of a hold and held by the caller)."""
-        return self.torque_amp_nm * TORQUE_SHAPE * np.cos(2.0 * np.pi * t_s / TORQUE_PERIOD_S)
+        return self.torque_amp_nm * self.torque_shape * np.cos(
+            2.0 * np.pi * t_s / self.torque_period_s)
+
+    def perturbed(self, d_omega_rad_s: float) -> Scenario:
+        """The same scenario with every initial rate component moved by d_omega_rad_s."""
+        return Scenario(self.orbits, self.torque_amp_nm, self.omega0_bi_b + d_omega_rad_s,
+                        self.pyramid, self.gravity_gradient)
 
 
 # ------------------------------------------------------------------------------------------
@@ -123,11 +154,12 @@ class Scenario:
 
 def ours_setup(sc: Scenario, n: int = 1):
     state = S.make_state(sc.epoch_jd_utc, np.tile(sc.r0_i, (n, 1)), np.tile(sc.v0_i, (n, 1)),
-                         sc.mass_kg, Q0_BI, sc.omega0_bi_b, WHEEL0_RAD_S)
+                         sc.mass_kg, Q0_BI, sc.omega0_bi_b, sc.wheel0_rad_s)
     params = S.make_params(n, sc.inertia_b, sc.axes_b, sc.js, sc.mass_kg, sc.facets,
                            (0.0, 0.0, 0.0))
     models = S.env_models(gravity="point_mass", magnetic="dipole", shadow="none",
-                          atmosphere="none", disturbances="none")
+                          atmosphere="none",
+                          disturbances=["gravity_gradient"] if sc.gravity_gradient else "none")
     out = S.make_env_outputs(n)
     S.sim_reset_env(state, params, models, out)
     return state, params, models, out
@@ -139,10 +171,10 @@ def _snap(state) -> np.ndarray:
 
 
 def ours_run(sc: Scenario, hold_s: float | None) -> np.ndarray:
-    """Trajectory (K + 1, 13) [q, omega, wheel, r] every RECORD_S; hold_s None: no torque
+    """Trajectory (K + 1, 10 + W) [q, omega, wheel, r] every RECORD_S; hold_s None: no torque
     (one sim_propagate call per record), else sc.torque held over hold_s (0.1 or 1.0 s)."""
     state, params, models, out = ours_setup(sc)
-    z3, u = np.zeros((1, 3)), np.zeros((1, 3))
+    z3, u = np.zeros((1, 3)), np.zeros((1, sc.n_wheels))
     mdot, ok = np.zeros(1), np.ones(1, dtype=np.bool_)
     rec = [_snap(state)]
     per_rec = int(round(RECORD_S / DT_S))
@@ -213,7 +245,8 @@ if BSK_ERROR is None:
 
 
 class BskSim:
-    """One Basilisk simulation of the scenario: hub + 3 balanced wheels + point-mass Earth."""
+    """One Basilisk simulation of the scenario: hub + balanced wheels + point-mass Earth (+ its
+    gravity gradient)."""
 
     def __init__(self, sc: Scenario, commander: bool, rw_first: bool, record: bool,
                  hub_inertia_b: np.ndarray | None = None):
@@ -240,7 +273,7 @@ class BskSim:
             rw = self.rw_factory.create("custom", sc.axes_b[i], Js=float(sc.js[i]),
                                         useRWfriction=False, useMaxTorque=False,
                                         useMinTorque=False, RWModel=messaging.BalancedWheels)
-            rw.Omega = float(WHEEL0_RAD_S[i])  # rad/s (the factory's Omega is in rpm)
+            rw.Omega = float(sc.wheel0_rad_s[i])  # rad/s (the factory's Omega is in rpm)
             rw.Omega_max = -1.0  # no speed saturation
             rw.cViscous = 0.0
         self.rw = reactionWheelStateEffector.ReactionWheelStateEffector()
@@ -254,12 +287,18 @@ class BskSim:
         else:
             self.cmd_msg = messaging.ArrayMotorTorqueMsg()
             self.payload = messaging.ArrayMotorTorqueMsgPayload()
-            self.payload.motorTorque = [0.0] * 3
+            self.payload.motorTorque = [0.0] * sc.n_wheels
             self.cmd_msg.write(self.payload)
             self.rw.rwMotorCmdInMsg.subscribeTo(self.cmd_msg)
         # higher priority runs first within a tick
         self.sim.AddModelToTask("task", hub, 200 if not rw_first else 100)
         self.sim.AddModelToTask("task", self.rw, 100 if not rw_first else 200)
+        if sc.gravity_gradient:
+            self.gg = GravityGradientEffector.GravityGradientEffector()
+            self.gg.ModelTag = "gravity_gradient"
+            self.gg.addPlanetName(earth.planetName)
+            hub.addDynamicEffector(self.gg)
+            self.sim.AddModelToTask("task", self.gg)
         self.hub = hub
         if record:
             self.rec_sc = hub.scStateOutMsg.recorder(macros.sec2nano(RECORD_S))
@@ -279,14 +318,14 @@ class BskSim:
 
     def snap(self) -> np.ndarray:
         st = self.hub.scStateOutMsg.read()
-        w = np.array(self.rw.rwSpeedOutMsg.read().wheelSpeeds[:3])
+        w = np.array(self.rw.rwSpeedOutMsg.read().wheelSpeeds[:self.sc.n_wheels])
         return np.concatenate([mrp_to_quat(np.array(st.sigma_BN)), st.omega_BN_B, w,
                                st.r_BN_N])
 
     def recorded(self) -> np.ndarray:
         q = mrp_to_quat(np.asarray(self.rec_sc.sigma_BN))
         return np.concatenate([q, np.asarray(self.rec_sc.omega_BN_B),
-                               np.asarray(self.rec_rw.wheelSpeeds)[:, :3],
+                               np.asarray(self.rec_rw.wheelSpeeds)[:, :self.sc.n_wheels],
                                np.asarray(self.rec_sc.r_BN_N)], axis=1)
 
 
@@ -320,21 +359,24 @@ def bsk_stepped(sc: Scenario, period_s: float, t_end_s: float) -> tuple[np.ndarr
 
 
 def differences(ours: np.ndarray, bsk: np.ndarray) -> dict[str, float]:
-    """Maxima over the samples of the differences between two (K, 13) trajectories."""
+    """Maxima over the samples of the differences between two (K, 10 + W) trajectories
+    [q, omega, wheel rates (W), r]."""
     if ours.shape != bsk.shape:
         raise ValueError(f"trajectory shapes differ: ours {ours.shape}, Basilisk {bsk.shape}")
+    w_end = ours.shape[1] - 3
     qa, qb = ours[:, :4], bsk[:, :4]
     dot = np.abs(np.sum(qa * qb, axis=1)).clip(0.0, 1.0)
     ang = 2.0 * np.arctan2(np.linalg.norm(qb[:, :1] * qa[:, 1:] - qa[:, :1] * qb[:, 1:]
                                           + np.cross(qb[:, 1:], qa[:, 1:]), axis=1), dot)
-    wheel_scale = np.abs(bsk[:, 7:10]).max()
+    wheel_scale = np.abs(bsk[:, 7:w_end]).max()
     return {
         "att_rad": float(ang.max()),
         "att_end_rad": float(ang[-1]),
         "rate_rad_s": float(np.linalg.norm(ours[:, 4:7] - bsk[:, 4:7], axis=1).max()),
-        "wheel_rel": float(np.abs(ours[:, 7:10] - bsk[:, 7:10]).max() / wheel_scale),
-        "wheel_end_rel": float(np.abs(ours[-1, 7:10] - bsk[-1, 7:10]).max() / wheel_scale),
-        "pos_m": float(np.linalg.norm(ours[:, 10:13] - bsk[:, 10:13], axis=1).max()),
+        "wheel_rel": float(np.abs(ours[:, 7:w_end] - bsk[:, 7:w_end]).max() / wheel_scale),
+        "wheel_end_rel": float(np.abs(ours[-1, 7:w_end] - bsk[-1, 7:w_end]).max()
+                               / wheel_scale),
+        "pos_m": float(np.linalg.norm(ours[:, w_end:] - bsk[:, w_end:], axis=1).max()),
     }
 
 
@@ -392,9 +434,7 @@ def conditioning(sc: Scenario, hold_s: float | None, ours: np.ndarray) -> float:
     """Max attitude difference [rad] between our run and our own run with every initial rate
     component perturbed by PERTURB_RAD_S: how far roundoff-level differences can grow in this
     scenario (a bound on the agreement any two correct integrators can reach)."""
-    pert = Scenario(sc.n_steps * DT_S / sc.period_s, sc.torque_amp_nm,
-                    sc.omega0_bi_b + PERTURB_RAD_S)
-    return differences(ours, ours_run(pert, hold_s))["att_rad"]
+    return differences(ours, ours_run(sc.perturbed(PERTURB_RAD_S), hold_s))["att_rad"]
 
 
 def run(quick: bool = False, convention_checks: bool = False, progress: bool = True) -> dict:
@@ -432,6 +472,11 @@ def run(quick: bool = False, convention_checks: bool = False, progress: bool = T
         hub = sc_a.inertia_b - np.einsum("k,ki,kj->ij", sc_a.js, sc_a.axes_b, sc_a.axes_b)
         res["a_hub_minus_js"] = differences(ours_a, bsk_batch(sc_a, False, hub)[0])
         res["b_rw_first"] = differences(ours_b, bsk_batch(sc_b, True, rw_first=True)[0])
+    say("[basilisk] (d) gravity gradient, four-wheel pyramid, wheel-torque profile ...")
+    sc_d = Scenario(orbits, TORQUE_AMP_NM, pyramid=True, gravity_gradient=True)
+    ours_d = ours_run(sc_d, DT_S)
+    res["d"] = (differences(ours_d, bsk_batch(sc_d, commander=True)[0])
+                | {"cond_rad": conditioning(sc_d, DT_S, ours_d)})
     say("[basilisk] (c) stepped from Python per 1 s period ...")
     bsk_c, t_stepped = bsk_stepped(sc_b, 1.0, sc_b.t_end_s)
     ours_c = ours_run(sc_b, 1.0)
@@ -462,6 +507,7 @@ def report(res: dict) -> str:
              "b": f"(b) wheel torques {amp:g} mN m, 0.1 s hold",
              "c": "(c) as (b), 1 s hold, stepped",
              "b_chaotic": f"(b*) wheel torques {amp_x:g} mN m (chaotic)",
+             "d": "(d) gravity gradient, 4-wheel pyramid",
              "a_hub_minus_js": "(a) if I_hub = J - sum Js g g^T",
              "b_rw_first": "(b) if wheel effector runs before hub"}
     for key, name in names.items():

@@ -5,7 +5,8 @@ Each part is the same compiled kernel the task step calls, timed in its own comp
 N lanes (one core, no Python in the loop), next to the whole compiled step
 (``BatchCore.step``, serial) on the same lanes:
 
-* attitude: one RK4 substep of the rigid body + wheels (x substeps per control period);
+* attitude: one RK4 substep of the rigid body + wheels with every external torque evaluated in
+  each stage, and the stage inputs of the substep (x substeps per control period);
 * actuators: the magnetorquer (detumble) or reaction-wheel (pointing) model per substep;
 * orbit: one RK4 step of the period (J2 + held drag/SRP force);
 * environment: IGRF field, Sun/Moon (cached), shadow, density, disturbance torques/force;
@@ -28,6 +29,7 @@ from numba import literally, njit, types
 from cubesat_env import simulator as S
 from cubesat_env._packed import pack, unpack
 from cubesat_env._stack import stack_empty, stack_zeros
+from cubesat_env.coupled import HELD_ROWS
 from cubesat_env.actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from cubesat_env.actuators.wheels import reaction_wheel_k
 from cubesat_env.envs import kernels as K
@@ -47,13 +49,19 @@ from cubesat_env.estimation.mekf import (
 
 @njit(cache=True, _nrt=False)
 def _attitude(table, layout, dt, reps):
-    state, params, wheel_u = unpack(table, literally(layout))
+    state, params, models, out, wheel_u, r_end, v_end = unpack(table, literally(layout))
     nw = state.wheel_rate.shape[1]
     x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
-    work, tau = stack_empty((5, MAX_ATT_STATE)), stack_zeros(3)
+    work = stack_empty((5, MAX_ATT_STATE))
+    held = stack_empty((3, HELD_ROWS, 3))
+    dip = stack_zeros(3)
+    r_s, v_s = stack_empty(3), stack_empty(3)
     for _ in range(reps):
         for n in range(state.q_bi.shape[0]):
-            S._attitude_lane(n, state, params, tau, wheel_u[n], dt, 0, x, y, work)
+            # one substep as in the task step: its stage inputs, then the coupled RK4 step
+            K._held_substep(n, 1, 4, 4.0 * dt, state, params, models, out, r_end[n], v_end[n],
+                            dip, held, r_s, v_s)
+            S._attitude_lane(n, state, params, models, held, wheel_u[n], dt, 0, x, y, work)
 
 
 @njit(cache=True, _nrt=False)
@@ -177,8 +185,11 @@ def parts(task: str, n: int, reps: int) -> list[tuple[str, float]]:
             c.step(a)
         whole = min(whole, (time.perf_counter() - t0) / reps / n * 1e6)
     wheel_u = np.zeros((n, c.n_wheels))
-    rows = [("attitude RK4 substeps", n_sub * _per_lane_us(
-        _attitude, (c.state, c.params, wheel_u), (dt,), n, reps))]
+    r_end = c.state.r_i + c.state.v_i * period
+    v_end = c.state.v_i.copy()
+    rows = [("attitude RK4 substeps (torques in every stage)", n_sub * _per_lane_us(
+        _attitude, (c.state, c.params, c.models, c.out, wheel_u, r_end, v_end), (dt,), n,
+        reps))]
     if c.is_pointing:
         rows.append(("reaction wheels (per substep)", n_sub * _per_lane_us(
             _wheels, (c.state, c.rw, c.wheel_u_net, c.wheel_u_motor, c.tsat, c.ssat), (dt,), n,

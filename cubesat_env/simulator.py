@@ -2,16 +2,21 @@
 
 One compiled step advances the whole batch:
 
-1. the environment stored for the current state (field, Sun, shadow, density, disturbance
-   torque and force, evaluated at the end of the previous step or at :func:`sim_reset_env`)
-   is held over the step (zero-order hold; the disturbances vary on orbital time scales,
-   so at dt = 0.1 s the hold error is ~1e-4 of a torque that is itself ~1e-9 N m);
-2. the orbit takes one RK4 step with gravity, the disturbance force rotated to ECI (with the
-   attitude at the start of the step) and
-   divided by the mass (drag + SRP), and the thrust (``orbit.orbit_rk4_step``);
-3. the attitude takes one step with control + disturbance torque (``dynamics.attitude_step``);
-4. the environment is evaluated at the new state and stored, so that sensors read the field,
-   Sun and shadow of the state they measure and the next step's forces use the same numbers.
+1. the orbit takes one RK4 step with gravity, the disturbance force of the step start (drag +
+   SRP, evaluated at the end of the previous step or at :func:`sim_reset_env`, rotated to ECI
+   with the attitude at the start of the step) divided by the mass, and the thrust
+   (``orbit.orbit_rk4_step``); the force is held over the step;
+2. the attitude-independent environment is evaluated at the new orbit state: field, Sun
+   (cached), shadow, density, solar pressure;
+3. the attitude takes one RK4 step (``coupled.coupled_step_k``) in which *every* external
+   torque is evaluated in each stage from that stage's attitude: gravity gradient, drag, SRP,
+   residual dipole (``models.disturbances``) and the caller's body-fixed control torque. Their
+   inertial inputs at the stage times come from the step's two ends: the position and velocity
+   by cubic Hermite interpolation (fourth order), the field, density and pressure linear
+   (second order; docs/environment.md, "Torques inside the step", gives the error);
+4. the new state is committed and the attitude-dependent environment (field and Sun in body
+   axes, disturbance torque and force) evaluated at it, so that sensors read the field, Sun
+   and shadow of the state they measure and the next step's force uses the same numbers.
 
 The Sun and Moon positions move slowly: each lane caches them and recomputes when its clock has
 moved more than ``sun_update_s`` (default 60 s: the Sun moves 0.0007 deg, the Moon 0.008 deg).
@@ -27,10 +32,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from . import dynamics
-from ._stack import stack_empty
+from ._stack import stack_empty, stack_zeros
 from .atmosphere import ATMOSPHERE_MODELS, air_velocity_rel_i_k, density_k
 from .constants import DAY_S, MU_EARTH_M3_S2
+from .coupled import HELD_ROWS, coupled_step_k, held_dipole_k, held_fill_k, hermite_k
 from .disturbances import Facets, disturbance_flags, disturbance_torque_force_k, tile_facets
 from .eclipse import SHADOW_MODELS, shadow_fraction_k
 from .ephemeris import moon_position_i_k, sun_position_i_k
@@ -209,21 +214,38 @@ def _environment_one(n, state, params, models, out, work):
 
 
 @njit(cache=True, inline="always")
+def _sun_cache(n, jd, state, models):
+    """Recompute lane n's cached Sun and Moon if its clock moved more than sun_update_s."""
+    if abs(jd - state.ephem_jd_utc[n]) * DAY_S > models.sun_update_s:
+        sun_position_i_k(jd, state.sun_i[n])
+        moon_position_i_k(jd, state.moon_i[n])
+        state.ephem_jd_utc[n] = jd
+
+
+@njit(cache=True, inline="always")
 def environment_after_field(n, jd, state, params, models, out, work):
     """:func:`_environment_one` at UTC Julian date jd (the lane's clock) once out.mag_i[n]
     holds the field (the task steps synthesise the field of a chunk of lanes at once:
     :func:`magnetic.igrf_synth_lanes_k`)."""
     r_i = state.r_i[n]
-    q = state.q_bi[n]
-    if abs(jd - state.ephem_jd_utc[n]) * DAY_S > models.sun_update_s:
-        sun_position_i_k(jd, state.sun_i[n])
-        moon_position_i_k(jd, state.moon_i[n])
-        state.ephem_jd_utc[n] = jd
+    _sun_cache(n, jd, state, models)
     sun_i = state.sun_i[n]
     nu = shadow_fraction_k(r_i, sun_i, models.shadow)
+    out.nu[n] = nu
+    out.rho_kg_m3[n] = density_k(r_i, jd, models.atmosphere)
+    out.pressure_n_m2[n] = solar_pressure_k(r_i, sun_i, nu)
+    environment_body(n, state, params, models, out, work)
+
+
+@njit(cache=True, inline="always")
+def environment_body(n, state, params, models, out, work):
+    """The attitude-dependent part of lane n's environment: the field and Sun in body axes and
+    the disturbance torque and force at the current attitude, from out.mag_i, nu, rho and
+    pressure of the current state (work (10, 3) scratch)."""
+    r_i = state.r_i[n]
+    q = state.q_bi[n]
+    sun_i = state.sun_i[n]
     quat_rotate_k(q, out.mag_i[n], out.mag_b[n])
-    rho = density_k(r_i, jd, models.atmosphere)
-    p = solar_pressure_k(r_i, sun_i, nu)
     # body-axes inputs of the disturbance models: work rows 6.. are scratch
     s_rel, v_rel_i, v_rel_b, r_b = work[6], work[7], work[8], work[9]
     for j in range(3):
@@ -236,11 +258,9 @@ def environment_after_field(n, jd, state, params, models, out, work):
     air_velocity_rel_i_k(r_i, state.v_i[n], v_rel_i)
     quat_rotate_k(q, v_rel_i, v_rel_b)
     quat_rotate_k(q, r_i, r_b)
-    out.nu[n] = nu
-    out.rho_kg_m3[n] = rho
-    out.pressure_n_m2[n] = p
     disturbance_torque_force_k(models.disturbances, r_b, params.inertia_b[n], models.mu_m3_s2,
-                               v_rel_b, rho, out.sun_hat_b[n], p, out.mag_b[n], params.m_res_b[n],
+                               v_rel_b, out.rho_kg_m3[n], out.sun_hat_b[n],
+                               out.pressure_n_m2[n], out.mag_b[n], params.m_res_b[n],
                                params.area_m2[n], params.normal_b[n], params.cop_b[n],
                                params.cd[n], params.rho_s[n], params.rho_d[n],
                                out.torque_dist_b[n], out.force_dist_b[n])
@@ -260,29 +280,59 @@ def sim_step(state, params, models, torque_ctrl_b, wheel_torque, force_thrust_b,
              dt_s, method, out, ok):
     """Advance N spacecraft by dt_s (see the module docstring for the order of operations).
 
-    torque_ctrl_b (N, 3) [N m] external control torque (magnetorquers, thrusters);
-    wheel_torque (N, W) [N m] wheel motor torques; force_thrust_b (N, 3) [N] thrust in body
-    axes; mdot_kg_s (N,) propellant flow; method a ``dynamics`` integration code. ok (N,)
-    receives False where a spacecraft's new state would be non-finite: that spacecraft's
-    attitude and orbit are left as they were (the front end raises).
+    torque_ctrl_b (N, 3) [N m] external control torque (magnetorquers, thrusters), body-fixed
+    and held over the step; wheel_torque (N, W) [N m] wheel motor torques; force_thrust_b
+    (N, 3) [N] thrust in body axes; mdot_kg_s (N,) propellant flow; method a ``dynamics``
+    integration code. ok (N,) receives False where a spacecraft's new state would be
+    non-finite: that spacecraft's attitude and orbit are left as they were (the front end
+    raises).
     """
     nw = state.wheel_rate.shape[1]
     work = stack_empty((10, 3))
     x, y = np.empty(7 + nw), np.empty(7 + nw)
     att_work = np.empty((5, 7 + nw))
-    tau = stack_empty(3)
+    held = stack_empty((3, HELD_ROWS, 3))
+    b_end, b_mid = stack_empty(3), stack_empty(3)
+    r_mid, v_mid = stack_empty(3), stack_empty(3)
+    zero3 = stack_zeros(3)
     r_new, v_new, m_new = stack_empty((1, 3)), stack_empty((1, 3)), stack_empty(1)
+    mu = models.mu_m3_s2
     for n in range(state.t_s.shape[0]):
+        ok[n] = orbit_lane(n, state, params, models, out, force_thrust_b[n], mdot_kg_s[n],
+                           dt_s, r_new, v_new, m_new)
+        if not ok[n]:
+            continue
+        # the attitude-independent environment at the end of the step (stored at the commit)
+        jd1 = state.epoch_jd_utc[n] + (state.t_s[n] + dt_s) / DAY_S
+        _sun_cache(n, jd1, state, models)
+        sun_i = state.sun_i[n]
+        _mag_field_i_work_k(r_new[0], jd1, models.magnetic, models.mag_g_t, models.mag_h_t,
+                            models.mag_epochs_yr, models.mag_nmax, work[:6], b_end)
+        nu1 = shadow_fraction_k(r_new[0], sun_i, models.shadow)
+        rho1 = density_k(r_new[0], jd1, models.atmosphere)
+        p1 = solar_pressure_k(r_new[0], sun_i, nu1)
+        # the attitude torques' inputs at the RK4 stage times: the orbit by Hermite
+        # interpolation of the step's ends, field, density and pressure linear between them
+        rho0, p0 = out.rho_kg_m3[n], out.pressure_n_m2[n]
+        hermite_k(state.r_i[n], state.v_i[n], r_new[0], v_new[0], dt_s, 0.5, r_mid, v_mid)
         for j in range(3):
-            tau[j] = torque_ctrl_b[n, j] + out.torque_dist_b[n, j]
-        orbit_ok = orbit_lane(n, state, params, models, out, force_thrust_b[n], mdot_kg_s[n],
-                              dt_s, r_new, v_new, m_new)
-        att_ok = _attitude_lane(n, state, params, tau, wheel_torque[n], dt_s, method, x, y,
-                                att_work)
-        ok[n] = orbit_ok and att_ok
+            b_mid[j] = 0.5 * (out.mag_i[n, j] + b_end[j])
+        tau = torque_ctrl_b[n]
+        held_fill_k(held[0], state.r_i[n], state.v_i[n], sun_i, out.mag_i[n], rho0, p0, mu, tau)
+        held_fill_k(held[1], r_mid, v_mid, sun_i, b_mid, 0.5 * (rho0 + rho1), 0.5 * (p0 + p1),
+                    mu, tau)
+        held_fill_k(held[2], r_new[0], v_new[0], sun_i, b_end, rho1, p1, mu, tau)
+        for k in range(3):
+            held_dipole_k(held[k], models.disturbances, zero3, params.m_res_b[n])
+        ok[n] = _attitude_lane(n, state, params, models, held, wheel_torque[n], dt_s, method,
+                               x, y, att_work)
         if ok[n]:
             _commit_attitude(n, state, y)
-            commit_orbit_env(n, state, params, models, out, dt_s, r_new, v_new, m_new, work)
+            commit_orbit(n, state, dt_s, r_new, v_new, m_new)
+            for j in range(3):
+                out.mag_i[n, j] = b_end[j]
+            out.nu[n], out.rho_kg_m3[n], out.pressure_n_m2[n] = nu1, rho1, p1
+            environment_body(n, state, params, models, out, work)
 
 
 @njit(cache=True)
@@ -314,10 +364,11 @@ def sim_reset_env_lanes(state, params, models, out, lanes):
 
 
 @njit(cache=True, inline="always")
-def _attitude_lane(n, state, params, torque_b, wheel_torque, dt_s, method, x, y, work):
-    """One attitude step of lane n into y (7 + W,) without committing it; torque_b (3,) is the
-    total external torque, wheel_torque (W,) the motor torques; x (7 + W,) and work
-    (5, 7 + W) scratch. Returns False if the result is non-finite."""
+def _attitude_lane(n, state, params, models, held, wheel_torque, dt_s, method, x, y, work):
+    """One attitude step of lane n into y (7 + W,) without committing it, every external
+    torque evaluated in each RK4 stage from held (3, HELD_ROWS, 3) (``coupled.coupled_step_k``);
+    wheel_torque (W,) the motor torques; x (7 + W,) and work (5, 7 + W) scratch. Returns False
+    if the result is non-finite."""
     nw = state.wheel_rate.shape[1]
     for j in range(4):
         x[j] = state.q_bi[n, j]
@@ -325,8 +376,10 @@ def _attitude_lane(n, state, params, torque_b, wheel_torque, dt_s, method, x, y,
         x[4 + j] = state.omega_bi_b[n, j]
     for j in range(nw):
         x[7 + j] = state.wheel_rate[n, j]
-    dynamics._step_one(x, params.inertia_b[n], params.inertia_rate_b[n], params.wheel_axis_b[n],
-                       params.wheel_inertia[n], torque_b, wheel_torque, dt_s, method, work, y)
+    coupled_step_k(x, params.inertia_b[n], params.inertia_rate_b[n], params.wheel_axis_b[n],
+                   params.wheel_inertia[n], held, models.disturbances, params.area_m2[n],
+                   params.normal_b[n], params.cop_b[n], params.cd[n], params.rho_s[n],
+                   params.rho_d[n], wheel_torque, dt_s, method, work, y)
     for j in range(7 + nw):
         if not np.isfinite(y[j]):
             return False
@@ -344,9 +397,10 @@ def _commit_attitude(n, state, y):
 
 
 @njit(cache=True, inline="always")
-def attitude_lane_step(n, state, params, torque_b, wheel_torque, dt_s, method, x, y, work):
+def attitude_lane_step(n, state, params, models, held, wheel_torque, dt_s, method, x, y, work):
     """:func:`_attitude_lane` and commit; returns False (state untouched) if non-finite."""
-    good = _attitude_lane(n, state, params, torque_b, wheel_torque, dt_s, method, x, y, work)
+    good = _attitude_lane(n, state, params, models, held, wheel_torque, dt_s, method, x, y,
+                          work)
     if good:
         _commit_attitude(n, state, y)
     return good

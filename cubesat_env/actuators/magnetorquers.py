@@ -20,6 +20,9 @@ The cross product is evaluated with error-free products (Dekker 1971) so that ea
 is accurate to its own last bits: torque_b . mag_b_t = 0 to ~2 eps |torque_b||mag_b_t| at any
 angle between dipole and field (the plain form only reaches eps |m||B|^2, i.e. eps / sin).
     power_w  = sum_k R_k (m^2)_mean,k / gain_k^2          resistive loss i^2 R [W]
+The task steps' attitude integration takes the step-mean dipole_b into every RK4 stage and
+crosses it there with the field in that stage's body frame (``cubesat_env.coupled``); torque_b
+above, with the field at the step's start attitude, is reported, not integrated.
 The seed's example: 84 turns, 0.02 m^2, 0.04 A -> 0.0672 A m^2; in 40 000 nT the largest torque
 (dipole perpendicular to B) is 2.69e-6 N m (the seed rounds to 3e-6).
 

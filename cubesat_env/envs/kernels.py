@@ -9,11 +9,14 @@ Layouts (shared with :mod:`cubesat_env.envs.core`):
 
 Lanes run stage by stage (orbit, actuator + attitude substeps, environment, sensors, estimator,
 episode logic) over chunks of lanes, so each stage's code stays hot in the instruction cache.
-Within a control period the actuators and the attitude advance in ``physics_dt_s`` substeps;
-the environment (field, Sun, shadow, density, disturbance torque and force) is evaluated once
-at the end of the period and held over the next one (it changes on orbital time scales), and
-the orbit takes one RK4 step of the period (force rotated to ECI with the attitude at the
-start of the period, as in ``simulator.sim_step``). Each lane is independent: the ``*_parallel``
+Within a control period the orbit takes one RK4 step of the period first (force rotated to ECI
+with the attitude at the start of the period, as in ``simulator.sim_step``), then the actuators
+and the attitude advance in ``physics_dt_s`` substeps. Each substep is one coupled RK4 step
+(``cubesat_env.coupled``): gravity-gradient, drag, SRP, residual-dipole and coil torques are
+evaluated in every stage from that stage's attitude, with the orbit at the stage time (Hermite
+interpolation of the period's RK4 step) and the field, Sun, density and pressure of the
+period's start held over the period (docs/environment.md gives the error of that hold). The
+environment is evaluated once at the end of the period (what the sensors measure). Each lane is independent: the ``*_parallel``
 drivers spread lanes over the cores (numba prange), the serial ones serve small batches.
 
 The step drivers take (action, table, layout): everything after the action comes packed in one
@@ -39,6 +42,7 @@ from .._stack import stack_empty, stack_zeros
 from ..actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from ..actuators.wheels import reaction_wheel_k
 from ..constants import DAY_S
+from ..coupled import HELD_ROWS, held_dipole_k, held_fill_k, hermite_k
 from ..estimation.mekf import (
     mekf_propagate_k,
     mekf_update_star_tracker_k,
@@ -346,20 +350,45 @@ def environment_stage(lo, hi, state, params, models, out, ok):
 
 @njit(cache=True, inline="always")
 def _coils_substep(n, cmd, state, out, mtq, m_coil, dipole_b, torque_b, current_a, dt, mag_b,
-                   tau, dipole_sum):
-    """Lane n's coils over one substep: the ECI field is held over the period, in body axes
-    it turns with the body (rotated with this substep's attitude into mag_b (3,) scratch).
-    Adds the coil torque to tau (3,) and the substep-mean dipole to dipole_sum (3,); returns
-    the electrical energy [J]."""
+                   dipole_sum):
+    """Lane n's coils over one substep: dipole_b[n] their substep-mean dipole (the exact mean
+    of the first-order coil response; the attitude step crosses it with the field in each RK4
+    stage's body frame), added to dipole_sum (3,); torque_b[n] the coil torque at the
+    substep's start attitude (the ECI field held over the period, rotated into mag_b (3,)
+    scratch). Returns the electrical energy [J]."""
     quat_rotate_k(state.q_bi[n], out.mag_i[n], mag_b)
     energy = dt * magnetorquer_k(cmd, MTQ_CMD_NORMALIZED, mtq.axes_b[n],
                                  mtq.dipole_per_amp_am2_a[n], mtq.resistance_ohm[n],
                                  mtq.max_current_a[n], mtq.max_dipole_am2[n], mtq.tau_s[n], dt,
                                  mag_b, m_coil[n], dipole_b[n], torque_b[n], current_a[n])
     for j in range(3):
-        tau[j] += torque_b[n, j]
         dipole_sum[j] += dipole_b[n, j]
     return energy
+
+
+@njit(cache=True, inline="always")
+def _held_substep(n, k, n_sub, period, state, params, models, out, r1, v1, dipole, held, r_s,
+                  v_s):
+    """The stage inputs held (3, HELD_ROWS, 3) of substep k of n_sub of lane n's control
+    period (``coupled``): the orbit at the stage times by Hermite interpolation between the
+    period's start (the state) and its end r1, v1 (3,) (the orbit stage's result, not yet
+    committed); the field, density, pressure and Sun of the period's start held over it; the
+    coils' substep-mean dipole (3,) plus the residual dipole. Row 0 is the previous substep's
+    row 2 for k > 0."""
+    mu = models.mu_m3_s2
+    r0, v0 = state.r_i[n], state.v_i[n]
+    zero3 = stack_zeros(3)
+    first = 0 if k == 0 else 1
+    if k > 0:
+        for row in range(HELD_ROWS):
+            for j in range(3):
+                held[0, row, j] = held[2, row, j]
+    for st in range(first, 3):
+        hermite_k(r0, v0, r1, v1, period, (k + 0.5 * st) / n_sub, r_s, v_s)
+        held_fill_k(held[st], r_s, v_s, state.sun_i[n], out.mag_i[n], out.rho_kg_m3[n],
+                    out.pressure_n_m2[n], mu, zero3)
+    for st in range(3):
+        held_dipole_k(held[st], models.disturbances, dipole, params.m_res_b[n])
 
 
 @njit(cache=True, _nrt=False)
@@ -382,11 +411,12 @@ def _detumble_lanes(lo, hi, action, table, layout):
     x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
     work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
     wheel_u = stack_zeros(MAX_WHEELS)[:nw]
-    tau = stack_empty(3)
     mag_b = stack_empty(3)
     dipole_sum = stack_empty(3)
+    held = stack_empty((3, HELD_ROWS, 3))
+    r_s, v_s = stack_empty(3), stack_empty(3)
     _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
-    # 2. coils and attitude in substeps
+    # 2. coils and attitude in substeps, every torque evaluated in each RK4 stage
     for n in range(lo, hi):
         i = n - lo
         e = 0.0
@@ -397,13 +427,14 @@ def _detumble_lanes(lo, hi, action, table, layout):
         energy = 0.0
         dipole_sum[:] = 0.0
         good = ok[n]
-        for _ in range(n_sub):
-            for j in range(3):
-                tau[j] = out.torque_dist_b[n, j]
+        for s_k in range(n_sub):
             energy += _coils_substep(n, cmd, state, out, mtq, m_coil, dipole_b, torque_b,
-                                     current_a, dt, mag_b, tau, dipole_sum)
+                                     current_a, dt, mag_b, dipole_sum)
             if good:
-                good = attitude_lane_step(n, state, params, tau, wheel_u, dt, 0, x, y, work)
+                _held_substep(n, s_k, n_sub, period, state, params, models, out, r_new[i],
+                              v_new[i], dipole_b[n], held, r_s, v_s)
+                good = attitude_lane_step(n, state, params, models, held, wheel_u, dt, 0, x, y,
+                                          work)
         ok[n] = good
         power_w[n] = energy / period
         for j in range(3):
@@ -750,8 +781,10 @@ def _pointing_lanes(lo, hi, action, table, layout):
     k_coils = m_coil.shape[1]  # 0 for pointing; the mission adds magnetorquers
     n_heads = st_out.shape[0] // state.q_bi.shape[0]
     cmd = stack_empty(MAX_COILS)[:k_coils]
-    tau = stack_empty(3)
     mag_b = stack_empty(3)
+    held = stack_empty((3, HELD_ROWS, 3))
+    no_coils = stack_zeros(3)
+    r_s, v_s = stack_empty(3), stack_empty(3)
     dipole_sum = stack_empty(3)
     r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
     m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
@@ -778,21 +811,23 @@ def _pointing_lanes(lo, hi, action, table, layout):
         energy = 0.0
         good = ok[n]
         dipole_sum[:] = 0.0
-        for _ in range(n_sub):
+        for s_k in range(n_sub):
             energy += dt * reaction_wheel_k(
                 u_cmd, state.wheel_rate[n], rw.max_torque_nm[n], rw.max_speed_rad_s[n],
                 rw.knee_speed_rad_s[n], rw.coulomb_nm[n], rw.viscous_nms[n],
                 rw.omega_eps_rad_s[n], rw.efficiency[n], rw.winding_loss_w_nm2[n],
                 rw.idle_power_w[n], rw.accel_gain_rad_s2_nm[n], rw.guard_band_rad_s2[n], dt,
                 wheel_u_net[n], wheel_u_motor[n], tsat[n], ssat[n])
-            for j in range(3):
-                tau[j] = out.torque_dist_b[n, j]
+            coil_dipole = no_coils
             if k_coils > 0:
                 energy += _coils_substep(n, cmd, state, out, mtq, m_coil, dipole_b, torque_b,
-                                         current_a, dt, mag_b, tau, dipole_sum)
+                                         current_a, dt, mag_b, dipole_sum)
+                coil_dipole = dipole_b[n]
             if good:
-                good = attitude_lane_step(n, state, params, tau, wheel_u_net[n], dt, 0, x, y,
-                                          work)
+                _held_substep(n, s_k, n_sub, period, state, params, models, out, r_new[i],
+                              v_new[i], coil_dipole, held, r_s, v_s)
+                good = attitude_lane_step(n, state, params, models, held, wheel_u_net[n], dt, 0,
+                                          x, y, work)
         ok[n] = good
         power_w[n] = energy / period
         if k_coils > 0:

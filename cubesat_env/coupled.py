@@ -1,0 +1,244 @@
+"""The coupled attitude step: every attitude-dependent torque evaluated in every RK4 stage.
+
+Gravity-gradient, aerodynamic, solar-pressure and magnetic (residual dipole + coils) torques
+depend on the attitude: in body axes they turn with the body. A torque evaluated once and held
+in body axes over a step lags the attitude of a tumbling body by half a step, so the attitude
+error of the step becomes first order in dt (issue 15: ~4e-3 rad per orbit at dt = 0.1 s with
+gravity gradient and products of inertia). Here each RK4 stage rotates the *inertial*
+quantities into its own body frame (the stage's quaternion) and evaluates the torques there, so
+the step keeps RK4's fourth order (tests/test_coupled.py).
+
+Inputs at the three stage times of a step (s = 0, 1/2, 1 of the step), ``held`` (3, HELD_ROWS, 3):
+    H_R    unit position r_i / |r_i| (ECI)
+    H_V    unit velocity relative to the co-rotating air (ECI)
+    H_S    unit spacecraft -> Sun direction (ECI)
+    H_B    geomagnetic field B_i [T] (ECI)
+    H_M    body-fixed magnetic dipole [A m^2] (coils at this time + the residual dipole)
+    H_TAU  body-fixed torque [N m] (thrusters, a caller's control torque)
+    H_SCAL [3 mu / |r|^3 [1/s^2], 0.5 rho |v_rel|^2 [Pa], solar pressure (shadowed) [Pa]]
+The caller fills them (:func:`held_fill_k`, :func:`held_dipole_k`, :func:`hermite_k`): ``simulator.sim_step``
+interpolates everything over its step, the task kernels interpolate the orbit over the
+control period and hold the field, density and pressure over it (docs/environment.md, "Torques
+inside the step", gives the error of each hold).
+
+Torques in the body frame of a stage with quaternion q (not necessarily unit: RK4's stage
+quaternions are off by O(dt^2); the DCM is scaled by 1/|q|^2, which is exact for any q):
+    gravity gradient  k_gg u x (J u),            u = R r_hat           (disturbances.py)
+    aero             -q_dyn (sum_f w_f c_f) x u,  u = R v_hat, w_f = C_D,f A_f max(n_f . u, 0)
+    SRP              (sum_f k_s,f c_f) x u + sum_f k_n,f (c_f x n_f),  u = R s_hat,
+                     k_s,f = -P A_f cos_f (1 - rho_s,f), k_n,f = -2 P A_f cos_f (rho_s,f cos_f
+                     + rho_d,f / 3), cos_f = max(n_f . u, 0)
+    magnetic          m x (R B)
+The same models as ``disturbances.disturbance_torque_force_k`` (regrouped per facet, without
+branches), which the environment still uses for the reported torque and the orbit's force.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._stack import stack_empty
+from .atmosphere import air_velocity_rel_i_k
+from .disturbances import DIST_AERO, DIST_GRAVITY_GRADIENT, DIST_RESIDUAL_DIPOLE, DIST_SRP
+from .dynamics import EULER, RK4_EXACT_QUAT, _attitude_deriv_minv_k, _effective_inertia_inverse_k
+from .rotations import quat_propagate_exact_k
+
+__all__ = [
+    "HELD_ROWS",
+    "H_B",
+    "H_M",
+    "H_R",
+    "H_S",
+    "H_SCAL",
+    "H_TAU",
+    "H_V",
+    "coupled_step_k",
+    "held_fill_k",
+    "held_dipole_k",
+    "hermite_k",
+    "stage_torque_k",
+]
+
+H_R, H_V, H_S, H_B, H_M, H_TAU, H_SCAL = 0, 1, 2, 3, 4, 5, 6
+HELD_ROWS = 7
+
+
+@njit(cache=True, inline="always")
+def stage_torque_k(q, h, flags, inertia, area, normal, cop, cd, rho_s, rho_d, out):
+    """Total external torque (3,) [N m] in the body frame of quaternion q (4,) (any norm > 0)
+    from the inputs h (HELD_ROWS, 3) of this stage's time; flags: the DIST_* mask (the
+    magnetic term is always on: h[H_M] holds whatever dipole is there)."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    s = 1.0 / (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    s2 = 2.0 * s
+    # dcm_bi of q / |q| (rotations.quat_to_dcm_k)
+    d00 = (q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * s
+    d01 = (q1 * q2 + q0 * q3) * s2
+    d02 = (q1 * q3 - q0 * q2) * s2
+    d10 = (q1 * q2 - q0 * q3) * s2
+    d11 = (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * s
+    d12 = (q0 * q1 + q2 * q3) * s2
+    d20 = (q0 * q2 + q1 * q3) * s2
+    d21 = (q2 * q3 - q0 * q1) * s2
+    d22 = (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * s
+    # magnetic: m x (R B)
+    b = h[H_B]
+    bx = d00 * b[0] + d01 * b[1] + d02 * b[2]
+    by = d10 * b[0] + d11 * b[1] + d12 * b[2]
+    bz = d20 * b[0] + d21 * b[1] + d22 * b[2]
+    m = h[H_M]
+    tx = h[H_TAU, 0] + m[1] * bz - m[2] * by
+    ty = h[H_TAU, 1] + m[2] * bx - m[0] * bz
+    tz = h[H_TAU, 2] + m[0] * by - m[1] * bx
+    if flags & DIST_GRAVITY_GRADIENT:
+        r = h[H_R]
+        ux = d00 * r[0] + d01 * r[1] + d02 * r[2]
+        uy = d10 * r[0] + d11 * r[1] + d12 * r[2]
+        uz = d20 * r[0] + d21 * r[1] + d22 * r[2]
+        j = inertia
+        jx = j[0, 0] * ux + j[0, 1] * uy + j[0, 2] * uz
+        jy = j[1, 0] * ux + j[1, 1] * uy + j[1, 2] * uz
+        jz = j[2, 0] * ux + j[2, 1] * uy + j[2, 2] * uz
+        k = h[H_SCAL, 0]
+        tx += k * (uy * jz - uz * jy)
+        ty += k * (uz * jx - ux * jz)
+        tz += k * (ux * jy - uy * jx)
+    n_f = area.shape[0]
+    q_dyn = h[H_SCAL, 1]
+    if flags & DIST_AERO and q_dyn > 0.0:
+        v = h[H_V]
+        ux = d00 * v[0] + d01 * v[1] + d02 * v[2]
+        uy = d10 * v[0] + d11 * v[1] + d12 * v[2]
+        uz = d20 * v[0] + d21 * v[1] + d22 * v[2]
+        wx, wy, wz = 0.0, 0.0, 0.0
+        for f in range(n_f):
+            c = max(normal[f, 0] * ux + normal[f, 1] * uy + normal[f, 2] * uz, 0.0)
+            w = cd[f] * area[f] * c
+            wx += w * cop[f, 0]
+            wy += w * cop[f, 1]
+            wz += w * cop[f, 2]
+        tx -= q_dyn * (wy * uz - wz * uy)
+        ty -= q_dyn * (wz * ux - wx * uz)
+        tz -= q_dyn * (wx * uy - wy * ux)
+    p = h[H_SCAL, 2]
+    if flags & DIST_SRP and p > 0.0:
+        sv = h[H_S]
+        ux = d00 * sv[0] + d01 * sv[1] + d02 * sv[2]
+        uy = d10 * sv[0] + d11 * sv[1] + d12 * sv[2]
+        uz = d20 * sv[0] + d21 * sv[1] + d22 * sv[2]
+        ax, ay, az = 0.0, 0.0, 0.0
+        for f in range(n_f):
+            nx, ny, nz = normal[f, 0], normal[f, 1], normal[f, 2]
+            c = max(nx * ux + ny * uy + nz * uz, 0.0)
+            a = -p * area[f] * c
+            k_s = a * (1.0 - rho_s[f])
+            k_n = a * 2.0 * (rho_s[f] * c + rho_d[f] / 3.0)
+            cx, cy, cz = cop[f, 0], cop[f, 1], cop[f, 2]
+            ax += k_s * cx
+            ay += k_s * cy
+            az += k_s * cz
+            tx += k_n * (cy * nz - cz * ny)
+            ty += k_n * (cz * nx - cx * nz)
+            tz += k_n * (cx * ny - cy * nx)
+        tx += ay * uz - az * uy
+        ty += az * ux - ax * uz
+        tz += ax * uy - ay * ux
+    out[0], out[1], out[2] = tx, ty, tz
+
+
+@njit(cache=True, inline="always")
+def coupled_step_k(x, inertia, inertia_rate, axes, js, held, flags, area, normal, cop, cd,
+                   rho_s, rho_d, wheel_torque, dt, method, work, out):
+    """Advance one spacecraft's packed state x = [q, omega, wheel_rate] (7 + W,) by dt into out,
+    the torque of each stage from that stage's attitude (:func:`stage_torque_k`, inputs
+    held[0] at the step start, held[1] at its middle, held[2] at its end); wheel_torque (W,)
+    held over the step; method a ``dynamics`` code (RK4, RK4_EXACT_QUAT, EULER); work
+    (5, 7 + W) scratch. The order of ``dynamics._step_one`` (which takes one constant
+    torque)."""
+    n = x.shape[0]
+    k1, k2, k3, k4, xt = work[0], work[1], work[2], work[3], work[4]
+    tau = stack_empty(3)
+    minv = _effective_inertia_inverse_k(inertia, axes, js)  # shared by the stages
+    stage_torque_k(x, held[0], flags, inertia, area, normal, cop, cd, rho_s, rho_d, tau)
+    _attitude_deriv_minv_k(x, inertia, inertia_rate, axes, js, tau, wheel_torque, minv, k1)
+    if method == EULER:
+        for j in range(n):
+            out[j] = x[j] + dt * k1[j]
+    else:
+        for j in range(n):
+            xt[j] = x[j] + 0.5 * dt * k1[j]
+        stage_torque_k(xt, held[1], flags, inertia, area, normal, cop, cd, rho_s, rho_d, tau)
+        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, tau, wheel_torque, minv,
+                               k2)
+        for j in range(n):
+            xt[j] = x[j] + 0.5 * dt * k2[j]
+        stage_torque_k(xt, held[1], flags, inertia, area, normal, cop, cd, rho_s, rho_d, tau)
+        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, tau, wheel_torque, minv,
+                               k3)
+        for j in range(n):
+            xt[j] = x[j] + dt * k3[j]
+        stage_torque_k(xt, held[2], flags, inertia, area, normal, cop, cd, rho_s, rho_d, tau)
+        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, tau, wheel_torque, minv,
+                               k4)
+        for j in range(n):
+            out[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if method == RK4_EXACT_QUAT:
+            for j in range(3):
+                xt[j] = 0.5 * (x[4 + j] + out[4 + j])
+            quat_propagate_exact_k(x[:4], xt[:3], dt, out[:4])
+    qn = np.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
+    for j in range(4):
+        out[j] /= qn
+
+
+@njit(cache=True, inline="always")
+def held_fill_k(h, r_i, v_i, sun_i, mag_i, rho, pressure, mu, tau_b):
+    """Inputs h (HELD_ROWS, 3) of one stage time from the ECI state r_i, v_i (3,) [m, m/s],
+    the Sun sun_i (3,) [m], the field mag_i (3,) [T], density rho [kg/m^3], solar pressure
+    [Pa] and the body-fixed torque tau_b (3,) [N m]; the dipole row H_M is
+    :func:`held_dipole_k`'s.
+    """
+    r2 = r_i[0] * r_i[0] + r_i[1] * r_i[1] + r_i[2] * r_i[2]
+    rn = math.sqrt(r2)
+    vr = stack_empty(3)
+    air_velocity_rel_i_k(r_i, v_i, vr)
+    v2 = vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2]
+    vn = math.sqrt(v2)
+    inv_v = 1.0 / vn if vn > 0.0 else 0.0
+    sx, sy, sz = sun_i[0] - r_i[0], sun_i[1] - r_i[1], sun_i[2] - r_i[2]
+    sn = math.sqrt(sx * sx + sy * sy + sz * sz)
+    inv_s = 1.0 / sn if sn > 0.0 else 0.0
+    h[H_S, 0], h[H_S, 1], h[H_S, 2] = sx * inv_s, sy * inv_s, sz * inv_s
+    for j in range(3):
+        h[H_R, j] = r_i[j] / rn
+        h[H_V, j] = vr[j] * inv_v
+        h[H_B, j] = mag_i[j]
+        h[H_TAU, j] = tau_b[j]
+    h[H_SCAL, 0] = 3.0 * mu / (r2 * rn)
+    h[H_SCAL, 1] = 0.5 * rho * v2
+    h[H_SCAL, 2] = pressure
+
+
+@njit(cache=True, inline="always")
+def hermite_k(r0, v0, r1, v1, span, s, r_out, v_out):
+    """Cubic Hermite interpolation of an orbit arc at fraction s of its span [s]: r_out,
+    v_out (3,) from the end states r0, v0, r1, v1 (3,). Position error O(span^4 |r''''|)."""
+    s2 = s * s
+    s3 = s2 * s
+    h00, h10, h01, h11 = 2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, 3.0 * s2 - 2.0 * s3, s3 - s2
+    g00, g10, g11 = (6.0 * s2 - 6.0 * s) / span, 3.0 * s2 - 4.0 * s + 1.0, 3.0 * s2 - 2.0 * s
+    for j in range(3):
+        r_out[j] = h00 * r0[j] + h10 * span * v0[j] + h01 * r1[j] + h11 * span * v1[j]
+        v_out[j] = g00 * (r0[j] - r1[j]) + g10 * v0[j] + g11 * v1[j]
+
+
+@njit(cache=True, inline="always")
+def held_dipole_k(h, flags, dipole_b, m_res_b):
+    """Dipole row H_M of h: dipole_b (3,) [A m^2] (coils) plus the residual dipole m_res_b (3,)
+    when DIST_RESIDUAL_DIPOLE is in flags."""
+    res = 1.0 if flags & DIST_RESIDUAL_DIPOLE else 0.0
+    for j in range(3):
+        h[H_M, j] = dipole_b[j] + res * m_res_b[j]

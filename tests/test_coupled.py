@@ -1,0 +1,225 @@
+"""The coupled attitude step keeps RK4's fourth order with every torque on (issue 15).
+
+Every attitude-dependent torque (gravity gradient, drag, SRP, residual dipole, coils) is
+evaluated in each RK4 stage from that stage's attitude (``cubesat_env.coupled``). Held in body
+axes over a step, the torque lags the attitude of a tumbling body and the error becomes first
+order in dt (the code before this change: error ratio ~2 per halving). Here the error against
+a fine-dt reference drops ~16x per halving, in ``simulator.sim_step`` and in every task step.
+
+The rounding floor: each step rounds the state by about eps, so after N steps of the reference
+the accumulated rounding is ~eps N (a random walk gives eps sqrt(N)); only halvings whose
+errors lie 10x above that floor enter the ratio (there truncation dominates).
+"""
+
+import numpy as np
+import pytest
+
+from cubesat_env import dynamics as D
+from cubesat_env import simulator as S
+from cubesat_env.constants import MU_EARTH_M3_S2, WGS84_A_M
+from cubesat_env.coupled import HELD_ROWS, coupled_step_k, held_dipole_k, held_fill_k
+from cubesat_env.disturbances import box_facets, disturbance_torque_force
+from cubesat_env.envs.core import BatchCore
+from cubesat_env.envs.spec import resolve
+from cubesat_env.orbit import elements_to_state
+from cubesat_env.rotations import quat_rotate
+
+EPS = np.finfo(float).eps
+INERTIA = np.array([[0.0410, 0.0004, -0.0002], [0.0004, 0.0415, 0.0003],
+                    [-0.0002, 0.0003, 0.0072]])  # 3U with products of inertia
+Q0 = np.array([0.8, 0.3, -0.4, 0.33]) / np.linalg.norm([0.8, 0.3, -0.4, 0.33])
+W0 = np.radians([3.0, -2.0, 5.0])  # tumbling, ~6 deg/s
+
+
+def _angle(qa, qb):
+    """Rotation angle [rad] between two unit quaternions (accurate for small angles)."""
+    v = qa[0] * qb[1:] - qb[0] * qa[1:] + np.cross(qa[1:], qb[1:])
+    return 2.0 * np.arctan2(np.linalg.norm(v), abs(np.dot(qa, qb)))
+
+
+def _floor(n_steps):
+    return EPS * n_steps
+
+
+def _check_fourth_order(errors, n_ref):
+    """Ratios of successive errors (dt halved each time) where truncation dominates."""
+    floor = 10.0 * _floor(n_ref)
+    ratios = [a / b for a, b in zip(errors, errors[1:]) if b > floor]
+    assert len(ratios) >= 2, (errors, floor)
+    assert min(ratios) > 12.0, (ratios, errors)
+    assert max(ratios) < 20.0, (ratios, errors)
+    return ratios
+
+
+# ------------------------------------------------------------------------------------------
+# the stage torque is the disturbance model
+# ------------------------------------------------------------------------------------------
+
+
+def test_stage_torque_equals_the_disturbance_model_at_any_attitude():
+    from numba import njit
+
+    from cubesat_env.coupled import stage_torque_k
+
+    @njit
+    def torque(q, h, flags, j, a, n, c, cd, rs, rd):
+        out = np.empty(3)
+        stage_torque_k(q, h, flags, j, a, n, c, cd, rs, rd, out)
+        return out
+
+    fac = box_facets("3U", com_offset_m=(0.002, -0.001, 0.005), rho_s=0.1, rho_d=0.3)
+    rng = np.random.default_rng(3)
+    r_i, _ = elements_to_state(WGS84_A_M + 500e3, 0.0, 1.2, 0.3, 0.0, 0.5)
+    v_rel_i = rng.normal(size=3) * 7e3
+    s_i = rng.normal(size=3)
+    s_i /= np.linalg.norm(s_i)
+    b_i = rng.normal(size=3) * 3e-5
+    m_b = np.array([0.01, -0.02, 0.005])
+    rho, p = 1e-12, 4.5e-6
+    h = np.zeros((HELD_ROWS, 3))
+    h[0] = r_i / np.linalg.norm(r_i)
+    h[1] = v_rel_i / np.linalg.norm(v_rel_i)
+    h[2], h[3], h[4] = s_i, b_i, m_b
+    h[6] = [3 * MU_EARTH_M3_S2 / np.linalg.norm(r_i) ** 3, 0.5 * rho * v_rel_i @ v_rel_i, p]
+    for _ in range(20):
+        q = rng.normal(size=4)
+        qs = q * rng.uniform(0.5, 2.0)  # any norm: the stage quaternions are not unit
+        q /= np.linalg.norm(q)
+        got = torque(qs, h, 15, INERTIA, fac.area_m2, fac.normal_b, fac.cop_b, fac.cd,
+                     fac.rho_s, fac.rho_d)
+        tau, _ = disturbance_torque_force(15, fac, quat_rotate(q, r_i), INERTIA,
+                                          quat_rotate(q, v_rel_i), rho, quat_rotate(q, s_i), p,
+                                          quat_rotate(q, b_i), m_b)
+        scale = np.abs(tau).max()
+        assert np.abs(got - tau).max() < 1e3 * EPS * scale
+
+
+# ------------------------------------------------------------------------------------------
+# simulator.sim_step
+# ------------------------------------------------------------------------------------------
+
+
+def _sim_run(dt, t_end):
+    """A tumbling 3U (products of inertia, wheels spinning and torqued, a control torque,
+    the residual dipole) with every disturbance on, 500 km sun-synchronous orbit."""
+    r, v = elements_to_state(WGS84_A_M + 500e3, 0.001, np.radians(97.4), 0.3, 0.2, 0.1,
+                             MU_EARTH_M3_S2)
+    fac = box_facets("3U", com_offset_m=(0.002, -0.001, 0.005), rho_s=0.1, rho_d=0.3)
+    state = S.make_state(2461000.5, r, v, 4.0, Q0, W0, [400.0, -250.0, 150.0])
+    params = S.make_params(1, INERTIA, np.eye(3), np.full(3, 5e-6), 4.0, fac,
+                           (0.01, -0.005, 0.02))
+    models = S.env_models(disturbances="all")
+    out = S.make_env_outputs(1)
+    S.sim_reset_env(state, params, models, out)
+    ok = np.ones(1, dtype=np.bool_)
+    n = int(round(t_end / dt))
+    S.sim_propagate(state, params, models, np.array([[1e-7, -2e-7, 5e-8]]),
+                    np.array([[1e-5, -1e-5, 2e-5]]), np.zeros((1, 3)), np.zeros(1), dt, D.RK4,
+                    n, out, ok)
+    assert ok[0]
+    return state.q_bi[0].copy(), state.omega_bi_b[0].copy(), n
+
+
+def test_simulator_converges_at_fourth_order_with_every_disturbance():
+    t_end = 100.0
+    q_ref, w_ref, n_ref = _sim_run(0.0125, t_end)
+    errors = []
+    for dt in (0.4, 0.2, 0.1, 0.05):
+        q, w, _ = _sim_run(dt, t_end)
+        errors.append(_angle(q, q_ref))
+    # before: [3.7e-5, 1.9e-5, 9.3e-6, 4.7e-6] rad, ratio 2 (first order)
+    _check_fourth_order(errors, n_ref)
+
+
+def test_coupled_step_with_no_torque_inputs_is_the_constant_torque_step():
+    """Zero field, dipole and disturbances: the coupled step is dynamics' RK4 step with the
+    body-fixed torque, to the last bits (the same stage order)."""
+    from numba import njit
+
+    @njit
+    def step(x, j, jd, axes, js, h, area, normal, cop, cd, rs, rd, u, dt):
+        out = np.empty_like(x)
+        work = np.empty((5, x.shape[0]))
+        coupled_step_k(x, j, jd, axes, js, h, 0, area, normal, cop, cd, rs, rd, u, dt, 0, work,
+                       out)
+        return out
+
+    fac = box_facets("1U")
+    x = np.concatenate([Q0, W0, [100.0, -50.0, 20.0]])
+    tau = np.array([1e-6, -2e-6, 3e-7])
+    u = np.array([1e-5, 0.0, -1e-5])
+    h = np.zeros((3, HELD_ROWS, 3))
+    h[:, 5] = tau
+    got = step(x, INERTIA, np.zeros((3, 3)), np.eye(3), np.full(3, 5e-6), h, fac.area_m2,
+               fac.normal_b, fac.cop_b, fac.cd, fac.rho_s, fac.rho_d, u, 0.1)
+    q, w, wr = Q0[None].copy(), W0[None].copy(), np.array([[100.0, -50.0, 20.0]])
+    ok = np.ones(1, dtype=np.bool_)
+    D.attitude_step(q, w, wr, INERTIA[None], np.zeros((1, 3, 3)), np.eye(3)[None],
+                    np.full((1, 3), 5e-6), tau[None], u[None], 0.1, D.RK4, ok)
+    want = np.concatenate([q[0], w[0], wr[0]])
+    assert np.abs(got - want).max() <= 4 * EPS * np.abs(want).max()
+
+
+def test_held_fill_and_dipole_rows():
+    from numba import njit
+
+    @njit
+    def fill(r, v, sun, b, rho, p, tau, flags, dip, m_res):
+        h = np.zeros((HELD_ROWS, 3))
+        held_fill_k(h, r, v, sun, b, rho, p, MU_EARTH_M3_S2, tau)
+        held_dipole_k(h, flags, dip, m_res)
+        return h
+
+    r = np.array([7.0e6, 0.0, 0.0])
+    v = np.array([0.0, 7.5e3, 0.0])
+    sun = np.array([1.5e11, 1.0e9, 0.0])
+    h = fill(r, v, sun, np.ones(3), 2e-12, 4e-6, np.full(3, 2.0), 8, np.ones(3), np.full(3, 3.0))
+    assert np.allclose(h[0], [1, 0, 0])
+    assert np.allclose(h[1], [0, 1, 0])  # v - w_E x r along y
+    assert np.allclose(h[2], (sun - r) / np.linalg.norm(sun - r))
+    assert np.allclose(h[4], 4.0) and np.allclose(h[5], 2.0)
+    assert h[6, 0] == pytest.approx(3 * MU_EARTH_M3_S2 / 7e6 ** 3, rel=1e-14)
+    assert h[6, 2] == 4e-6
+    h = fill(r, v, sun, np.ones(3), 0.0, 0.0, np.zeros(3), 0, np.ones(3), np.full(3, 3.0))
+    assert np.allclose(h[4], 1.0)  # residual dipole off
+
+
+# ------------------------------------------------------------------------------------------
+# the task steps
+# ------------------------------------------------------------------------------------------
+
+
+def _task_run(task, n_sub, periods, action):
+    """True attitude after `periods` control periods of a constant action, physics_dt_s =
+    period / n_sub, every disturbance on, a tumbling start, frictionless wheels (the wheel
+    model holds its net torque over a substep: the drive's discrete update) and coils without
+    lag (tau_s = 0: the constant command is a constant dipole from t = 0; with the 20 ms lag
+    the first substep's transient enters as its exact mean, an O(dt) term of its own)."""
+    period = {"detumble": 1.0, "pointing": 0.5, "mission": 0.5}[task]
+    task_over = {"physics_dt_s": period / n_sub, "observation_source": "truth",
+                 "max_episode_s": 1e4}
+    if task == "pointing":
+        task_over["initial_rate_max_deg_s"] = 5.0
+    sc_over = {"reaction_wheels": {"coulomb_nm": 0.0, "viscous_nms": 0.0},
+               "magnetorquers": {"tau_s": 0.0}}
+    spec = resolve(task, overrides={"task": task_over, "spacecraft": sc_over})
+    assert spec.models["disturbances"] == "all"
+    core = BatchCore(spec, 1, parallel=False)
+    core.reset_lanes(np.arange(1), [7])
+    a = np.array([action], dtype=np.float64)
+    for _ in range(periods):
+        core.step(a)
+    assert core.ok[0]
+    return core.state.q_bi[0].copy(), n_sub * periods
+
+
+@pytest.mark.parametrize("task, action", [
+    ("detumble", [0.5, -0.3, 0.8]),  # constant coil command
+    ("pointing", [0.02, -0.015, 0.01]),  # constant wheel torques
+    ("mission", [0.02, -0.015, 0.01, 0.5, -0.3, 0.8]),  # wheels and coils
+])
+def test_task_steps_converge_at_fourth_order_with_every_disturbance(task, action):
+    periods = {"detumble": 60, "pointing": 120, "mission": 120}[task]
+    q_ref, n_ref = _task_run(task, 128, periods, action)
+    errors = [_angle(_task_run(task, n, periods, action)[0], q_ref) for n in (2, 4, 8, 16)]
+    _check_fourth_order(errors, n_ref)
