@@ -121,8 +121,9 @@ class Scenario:
             self.wheel0_rad_s = WHEEL0_RAD_S
             self.torque_shape, self.torque_period_s = TORQUE_SHAPE, TORQUE_PERIOD_S
         self.n_wheels = self.axes_b.shape[0]
-        self.js = np.broadcast_to(np.asarray(sc.wheels.inertia_kgm2, float),
-                                  (self.n_wheels,)).copy()
+        js = np.asarray(sc.wheels.inertia_kgm2, float)  # the 3U's wheels (all alike)
+        self.js = (np.full(self.n_wheels, float(js.flat[0])) if pyramid
+                   else np.broadcast_to(js, (self.n_wheels,)).copy())
         self.mass_kg = float(sc.mass_kg)
         self.facets = sc.facets
         a = WGS84_A_M + orb.alt_km * 1e3

@@ -29,9 +29,9 @@ from numba import literally, njit, types
 from cubesat_env import simulator as S
 from cubesat_env._packed import pack, unpack
 from cubesat_env._stack import stack_empty, stack_zeros
-from cubesat_env.coupled import HELD_ROWS
 from cubesat_env.actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from cubesat_env.actuators.wheels import reaction_wheel_k
+from cubesat_env.coupled import HELD_ROWS
 from cubesat_env.envs import kernels as K
 from cubesat_env.envs.core import BatchCore
 from cubesat_env.envs.kernels import MAX_ATT_STATE, MAX_COILS, MAX_WHEELS

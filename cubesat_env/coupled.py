@@ -8,18 +8,18 @@ gravity gradient and products of inertia). Here each RK4 stage rotates the *iner
 quantities into its own body frame (the stage's quaternion) and evaluates the torques there, so
 the step keeps RK4's fourth order (tests/test_coupled.py).
 
-Inputs at the three stage times of a step (s = 0, 1/2, 1 of the step), ``held`` (3, HELD_ROWS, 3):
+Inputs at the three stage times of a step (s = 0, 1/2, 1), ``held`` (3, HELD_ROWS, 3):
     H_R    unit position r_i / |r_i| (ECI)
     H_V    unit velocity relative to the co-rotating air (ECI)
     H_S    unit spacecraft -> Sun direction (ECI)
     H_B    geomagnetic field B_i [T] (ECI)
-    H_M    body-fixed magnetic dipole [A m^2] (coils at this time + the residual dipole)
+    H_M    body-fixed magnetic dipole [A m^2] (the coils' step mean + the residual dipole)
     H_TAU  body-fixed torque [N m] (thrusters, a caller's control torque)
     H_SCAL [3 mu / |r|^3 [1/s^2], 0.5 rho |v_rel|^2 [Pa], solar pressure (shadowed) [Pa]]
-The caller fills them (:func:`held_fill_k`, :func:`held_dipole_k`, :func:`hermite_k`): ``simulator.sim_step``
-interpolates everything over its step, the task kernels interpolate the orbit over the
-control period and hold the field, density and pressure over it (docs/environment.md, "Torques
-inside the step", gives the error of each hold).
+The caller fills them (:func:`held_fill_k`, :func:`held_dipole_k`, :func:`hermite_k`):
+``simulator.sim_step`` interpolates everything over its step, the task kernels interpolate the
+orbit over the control period and hold the field, density and pressure over it
+(docs/environment.md, "Torques inside the step", gives the error of each hold).
 
 Torques in the body frame of a stage with quaternion q (not necessarily unit: RK4's stage
 quaternions are off by O(dt^2); the DCM is scaled by 1/|q|^2, which is exact for any q):

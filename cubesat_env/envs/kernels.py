@@ -16,8 +16,9 @@ and the attitude advance in ``physics_dt_s`` substeps. Each substep is one coupl
 evaluated in every stage from that stage's attitude, with the orbit at the stage time (Hermite
 interpolation of the period's RK4 step) and the field, Sun, density and pressure of the
 period's start held over the period (docs/environment.md gives the error of that hold). The
-environment is evaluated once at the end of the period (what the sensors measure). Each lane is independent: the ``*_parallel``
-drivers spread lanes over the cores (numba prange), the serial ones serve small batches.
+environment is evaluated once at the end of the period (what the sensors measure). Each lane is
+independent: the ``*_parallel`` drivers spread lanes over the cores (numba prange), the serial
+ones serve small batches.
 
 The step drivers take (action, table, layout): everything after the action comes packed in one
 int64 table (:mod:`cubesat_env._packed`), so a call unboxes two arrays instead of ~100, and the
