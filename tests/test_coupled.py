@@ -127,7 +127,8 @@ def test_simulator_converges_at_fourth_order_with_every_disturbance():
     for dt in (0.4, 0.2, 0.1, 0.05):
         q, w, _ = _sim_run(dt, t_end)
         errors.append(_angle(q, q_ref))
-    # before: [3.7e-5, 1.9e-5, 9.3e-6, 4.7e-6] rad, ratio 2 (first order)
+    # measured: [2.3e-6, 1.4e-7, 8.9e-9, 5.8e-10] rad, ratios 15.9, 15.9, 15.4; the torques
+    # held over the step (the code before): [1.2e-4, 5.8e-5, 2.7e-5, 1.2e-5] rad, ratio 2.1
     _check_fourth_order(errors, n_ref)
 
 
