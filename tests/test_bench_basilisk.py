@@ -75,3 +75,19 @@ def test_wrong_hub_inertia_convention_is_detected():
     hub = sc.inertia_b - np.einsum("k,ki,kj->ij", sc.js, sc.axes_b, sc.axes_b)
     d = bb.differences(bb.ours_run(sc, None), bb.bsk_batch(sc, False, hub)[0])
     assert d["att_rad"] > 1e-5
+
+
+@needs_bsk
+def test_gravity_gradient_and_pyramid_agree_with_basilisk_over_60_s():
+    # case (d): Basilisk's GravityGradientEffector, four pyramid wheels, commanded torques,
+    # the non-diagonal 3U inertia. Each RK4 stage evaluates the gravity gradient at its own
+    # attitude on both sides; with the torque held over the step (the code before) the rate
+    # differs by ~1e-7 rad/s within the minute.
+    sc = bb.Scenario(60.0 / bb.Scenario().period_s, bb.TORQUE_AMP_NM, pyramid=True,
+                     gravity_gradient=True)
+    assert sc.n_wheels == 4
+    d = bb.differences(bb.ours_run(sc, bb.DT_S), bb.bsk_batch(sc, commander=True)[0])
+    assert d["att_rad"] < 1e-8
+    assert d["rate_rad_s"] < 1e-12
+    assert d["wheel_rel"] < 1e-12
+    assert d["pos_m"] < 1e-6
