@@ -6,6 +6,7 @@ STAMP := $(VENV)/.installed
 EXTRAS ?= dev,train,viz
 
 .PHONY: demo test test-slow bench bench-basilisk lint venv clean clean-cache
+.PHONY: sweep-demo test-ray
 
 $(STAMP): pyproject.toml constraints.txt Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -44,6 +45,20 @@ bench-basilisk: $(STAMP)
 	test -x .venv-bsk/bin/python || $(PYTHON) -m venv .venv-bsk
 	test -f .venv-bsk/.installed || { .venv-bsk/bin/python -m pip install --quiet -c constraints.txt -e '.[dev]' bsk && touch .venv-bsk/.installed; }
 	$(PY) bench/run_all.py --modules --bsk-python .venv-bsk/bin/python
+
+# Ray (docs/ray.md): the ray extra on top of the default ones, then a 4-trial sweep (minutes)
+RAY_STAMP := $(VENV)/.installed-ray
+$(RAY_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[$(EXTRAS),ray]'
+	touch $(RAY_STAMP)
+
+sweep-demo: $(RAY_STAMP)
+	rm -rf sweeps/detumble_ppo_demo
+	$(TRAIN_ENV) $(PY) -m agents.sweep configs/sweeps/detumble_ppo_demo.yaml --name demo
+	@echo "summary: sweeps/detumble_ppo_demo/summary.md, plot: sweeps/detumble_ppo_demo/best_trials.png"
+
+test-ray: $(RAY_STAMP)
+	$(TRAIN_ENV) $(PY) -m pytest -q tests/test_ray.py
 
 lint: $(STAMP)
 	$(PY) -m ruff check cubesat_env tests bench agents train.py
