@@ -510,9 +510,8 @@ def main(argv: list[str] | None = None) -> Path:
         (sweep_dir / "runs").mkdir(parents=True, exist_ok=True)
         (sweep_dir / "sweep.yaml").write_text(yaml.safe_dump(spec, sort_keys=False))
 
-    from agents.rl import resolve_hyperparams as _resolve
-    warm_kernels(spec["env"], _resolve(spec["algo"], spec["env"], _nest(spec["hyperparams"]))[0]
-                 .get("env_kwargs", {}))
+    hp, _ = resolve_hyperparams(spec["algo"], spec["env"], _nest(spec["hyperparams"]))
+    warm_kernels(spec["env"], hp.get("env_kwargs", {}))
     init_ray(args.address, args.num_cpus)
     trainable = _trainable(spec)
     if args.resume:
