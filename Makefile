@@ -58,7 +58,7 @@ sweep-demo: $(RAY_STAMP)
 	@echo "summary: sweeps/detumble_ppo_demo/summary.md, plot: sweeps/detumble_ppo_demo/best_trials.png"
 
 test-ray: $(RAY_STAMP)
-	$(TRAIN_ENV) $(PY) -m pytest -q tests/test_ray.py
+	$(TRAIN_ENV) $(PY) -m pytest -q -m "" tests/test_ray.py
 
 lint: $(STAMP)
 	$(PY) -m ruff check cubesat_env tests bench agents train.py

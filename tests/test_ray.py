@@ -1,5 +1,6 @@
 """Ray Tune sweeps (agents.sweep) and RLlib (cubesat_env.envs.rllib, agents.rllib). Skipped
-without the ``ray`` extra (``make test-ray`` installs it and runs this file). Tiny budgets:
+without the ``ray`` extra; the Ray runs (minutes: Ray start-up, trials, an interrupted sweep)
+are marked slow. ``make test-ray`` installs the extra and runs the whole file. Tiny budgets:
 the tests check the plumbing (trials, reports, run folders, resume, RLlib iterations and the
 evaluation agent), not learning."""
 
@@ -149,6 +150,7 @@ def test_env_creator_errors_name_the_key(cfg, message):
 # RLlib PPO
 
 
+@pytest.mark.slow
 def test_rllib_ppo_two_iterations_and_evaluation(ray_local):
     """Two PPO iterations with 2 remote env runners on the native vector env: the sampled
     env steps add up, the weights move, the observation filter has statistics, and the
@@ -208,6 +210,7 @@ def _rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow
 def test_sweep_runs_trials_and_summarizes(tmp_path, ray_local):
     """2 trials: each a train.py run folder, every evaluation reported (2 per trial), the
     summary table sorted by the metric and the plot written."""
@@ -234,6 +237,7 @@ def test_sweep_runs_trials_and_summarizes(tmp_path, ray_local):
     assert "| trial | seed |" in (out / "summary.md").read_text()
 
 
+@pytest.mark.slow
 def test_sweep_resumes_after_interruption(tmp_path):
     """Ctrl-C a sweep once a trial has reported (and train.py has checkpointed), then
     --resume: the interrupted trials continue with train.py --resume and every trial
