@@ -96,6 +96,8 @@ def ppo_config(env_id: str, hp: dict, *, env_runners: int = 2, envs_per_runner: 
            .env_runners(num_env_runners=runners, num_envs_per_env_runner=per_runner,
                         gym_env_vectorize_mode=vectorize, num_cpus_per_env_runner=1,
                         rollout_fragment_length="auto",
+                        # RLlib's 60-s default returns an empty iteration on a busy machine
+                        sample_timeout_s=600.0,
                         **({"env_to_module_connector": _filter} if norm_obs else {}))
            .training(lr=lr, gamma=float(hp.get("gamma", 0.99)),
                      lambda_=float(hp.get("gae_lambda", 0.95)), clip_param=float(clip),

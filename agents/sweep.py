@@ -391,7 +391,8 @@ def _plot(rows: list[dict], curves: dict, spec: dict, path: Path) -> None:
     if base is not None:
         ax.axhline(base, color="k", ls="--", lw=1, label="baseline (classical controller)")
     ax.set_xlabel("env steps")
-    ax.set_ylabel(metric.replace("agent_", ""))
+    ax.set_ylabel(metric.replace("agent_", "") + (
+        f" ({spec['nan_value']:g} where undefined)" if spec.get("nan_value") is not None else ""))
     ax.set_title(f"{spec['env']} {spec['algo']}: best {len(rows)} trials")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
