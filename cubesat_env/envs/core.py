@@ -11,6 +11,7 @@ single env reset with seed s + k reproduces lane k of a vector env reset with se
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -44,6 +45,7 @@ from ..sensors import (
 )
 from ..sensors import reset_lanes as reset_sensor_lanes
 from . import kernels as K
+from .options import check_orbit, check_reset_options
 from .spec import TARGET_KINDS, EnvSpec
 
 #: per-lane noise streams: gyro, magnetometer, star tracker head 0, fine sun sensor, then one
@@ -58,6 +60,27 @@ def _random_unit(gen: np.random.Generator, shape=()) -> np.ndarray:
 
 #: From this many lanes on, the step spreads lanes over the cores (numba prange).
 PARALLEL_MIN_LANES = 64
+
+#: Observation bound: every observation is normalised (O(1)); the bound only excludes the
+#: impossible (gyros saturate at a few hundred deg/s, i.e. obs of a few hundred at most).
+OBS_BOUND = 1.0e4
+
+#: Attributes of a BatchCore that are not per-lane state: the spec and its derived sizes and
+#: flags, the models and task parameters shared by every lane, the nominal noise copies, the
+#: compiled entry point and its packed table, and views rebuilt from other arrays.
+_NOT_LANE_STATE = frozenset({
+    "spec", "n", "parallel", "is_mission", "is_pointing", "n_wheels", "n_heads", "act_dim",
+    "obs_dim", "models", "tp", "np_random", "n_failed", "_noise0", "_info", "_entry", "_args",
+    "_packed_args", "episode_return", "episode_steps"})
+#: Per-lane state with one row per star-tracker head (row k H + h: head h of lane k).
+_HEAD_MAJOR = frozenset({"st_p", "st_s", "st_out", "st_valid", "st_cov"})
+#: Derived, never copied or pickled: the compiled entry point (a closure), the packed table
+#: of raw addresses into this core's arrays (:mod:`cubesat_env._packed`), views of other
+#: arrays, and the models (rebuilt from the spec: read-only shared constants, whose numba
+#: type a copy must keep, or the kernel would compile again for the copy).
+_TRANSIENT = ("_entry", "_args", "_packed_args", "episode_return", "episode_steps", "models")
+#: The format tag of a lane snapshot (:meth:`BatchCore.get_lane_state`).
+SNAPSHOT_FORMAT = "cubesat_env.lane_state/1"
 
 
 class BatchCore:
@@ -79,9 +102,7 @@ class BatchCore:
         js = np.asarray(wheels.inertia_kgm2) if wheels is not None else np.zeros(0)
         self.params = S.make_params(n, sc.inertia_b, axes, js, sc.mass_kg, sc.facets,
                                     sc.residual_dipole_am2)
-        m = spec.models
-        self.models = S.env_models(m["gravity"], m["magnetic"], m["shadow"], m["atmosphere"],
-                                   m["disturbances"])
+        self.models = self._env_models()
         z = np.zeros
         self.state = S.SimState(z(n), z(n), z((n, 3)), z((n, 3)), np.full(n, sc.mass_kg),
                                 np.tile([1.0, 0, 0, 0], (n, 1)), z((n, 3)), z((n, n_w)),
@@ -153,10 +174,123 @@ class BatchCore:
         self.terms = z((n, 3))
         self.ok = np.ones(n, dtype=np.bool_)
         self.stats = z((n, 2))  # episode return, episode steps (written by the kernels)
-        self.episode_return, self.episode_steps = self.stats[:, 0], self.stats[:, 1]
         self.inf = z((n, K.info_size(spec.task, n_w)))  # info rows (kernels.I_*)
-        self._entry = None
+        self.n_failed = 0  # lanes whose physics went non-finite in the last step
         self._info = self._info_layout()
+        self._nominal_noise()
+        self._derived()
+
+    def _env_models(self) -> S.EnvModels:
+        """The model selection of the spec (its field-model coefficients are the module's
+        read-only arrays, shared by every core)."""
+        m = self.spec.models
+        return S.env_models(m["gravity"], m["magnetic"], m["shadow"], m["atmosphere"],
+                            m["disturbances"])
+
+    def _derived(self) -> None:
+        """The views and the lazily built entry point (after __init__ and after a copy)."""
+        self.episode_return, self.episode_steps = self.stats[:, 0], self.stats[:, 1]
+        self._entry = None
+
+    # ---------------------------------------------------------------------------- copies
+    def __getstate__(self) -> dict[str, Any]:
+        """State for pickle and copy.deepcopy: every array, without the compiled entry point
+        and the packed table (raw addresses into *these* arrays: a copy repacks its own)."""
+        d = self.__dict__.copy()
+        for name in _TRANSIENT:
+            d.pop(name, None)
+        return d
+
+    def __setstate__(self, d: dict[str, Any]) -> None:
+        """Restore from :meth:`__getstate__`. Every array is made owned, writeable and
+        aligned (unpickling may hand out read-only views of a buffer, e.g. pickle protocol 5
+        out of band), keeping arrays that were one object one object."""
+        memo: dict[int, Any] = {}
+        self.__dict__.update({k: _owned(v, memo) for k, v in d.items()})
+        self.models = self._env_models()
+        self._derived()
+
+    # ---------------------------------------------------------------------------- snapshots
+    def _lane_arrays(self) -> list[tuple[str, np.ndarray, int]]:
+        """(name, array, rows per lane) of every per-lane state array: every attribute not in
+        _NOT_LANE_STATE, NamedTuples flattened to ``attr.field``; lane k owns rows
+        k r .. (k + 1) r - 1 of the leading axis."""
+        out = []
+        for name, v in self.__dict__.items():
+            if name in _NOT_LANE_STATE:
+                continue
+            rows = self.n_heads if name in _HEAD_MAJOR else 1
+            if isinstance(v, np.ndarray):
+                leaves = [(name, v)]
+            elif isinstance(v, tuple) and hasattr(v, "_fields"):
+                leaves = [(f"{name}.{f}", a) for f, a in zip(v._fields, v)]
+            else:
+                raise TypeError(f"BatchCore.{name}: {type(v).__name__} is neither a per-lane "
+                                "array nor declared shared (_NOT_LANE_STATE)")
+            for key, a in leaves:
+                if not isinstance(a, np.ndarray) or a.ndim == 0 or a.shape[0] != self.n * rows:
+                    raise TypeError(f"BatchCore.{key}: expected an array with {self.n * rows} "
+                                    f"rows, got {getattr(a, 'shape', type(a).__name__)}")
+                out.append((key, a, rows))
+        return out
+
+    def get_lane_state(self, k: int) -> dict[str, Any]:
+        """Snapshot of lane k: plain numpy arrays and dicts (picklable, independent of this
+        core). It holds every per-lane array (the physical state, the sensors' clocks, held
+        readings and biases, the xoshiro noise streams, the MEKF, the task's timers and
+        targets, the domain-randomised parameters, the observation, reward and info rows)
+        and the state of the lane's numpy Generator (the draws at its next reset).
+        :meth:`set_lane_state` restores it into any lane of a core of the same task, spec and
+        shape, and the lane continues bit-identically."""
+        k = self._lane_index(k)
+        gen = self.np_random[k]
+        arrays = {key: a[k * r:(k + 1) * r].copy() for key, a, r in self._lane_arrays()}
+        return {"format": SNAPSHOT_FORMAT, "task": self.spec.task, "arrays": arrays,
+                "np_random": None if gen is None else gen.bit_generator.state}
+
+    def set_lane_state(self, k: int, snap: dict[str, Any]) -> None:
+        """Restore lane k from :meth:`get_lane_state` (of this or another core with the same
+        task and shapes). Written in place (the packed table stays valid); ValueError naming
+        the key if the snapshot does not fit, and then nothing is changed."""
+        k = self._lane_index(k)
+        if not isinstance(snap, dict) or snap.get("format") != SNAPSHOT_FORMAT:
+            raise ValueError(f"set_state: not a lane snapshot (format {SNAPSHOT_FORMAT!r})")
+        if snap.get("task") != self.spec.task:
+            raise ValueError(f"set_state: snapshot of task {snap.get('task')!r}, this env is "
+                             f"{self.spec.task!r}")
+        arrays = snap.get("arrays")
+        lane = self._lane_arrays()
+        want = {key for key, _, _ in lane}
+        if not isinstance(arrays, dict) or set(arrays) != want:
+            got = set(arrays) if isinstance(arrays, dict) else set()
+            raise ValueError(f"set_state: snapshot arrays do not match this env: missing "
+                             f"{sorted(want - got)}, unknown {sorted(got - want)}")
+        new = []
+        for key, a, r in lane:
+            v = np.asarray(arrays[key])
+            if v.shape != (r,) + a.shape[1:] or not np.can_cast(v.dtype, a.dtype, "same_kind"):
+                raise ValueError(f"set_state: snapshot {key} has shape {v.shape} and dtype "
+                                 f"{v.dtype}; this env needs {(r,) + a.shape[1:]} {a.dtype}")
+            new.append((a[k * r:(k + 1) * r], v))
+        state = snap.get("np_random")
+        gen = None
+        if state is not None:
+            try:
+                bitgen = getattr(np.random, state["bit_generator"])()
+                bitgen.state = state
+            except (AttributeError, KeyError, TypeError, ValueError) as e:
+                raise ValueError(f"set_state: snapshot np_random is not a numpy bit generator "
+                                 f"state ({e})") from None
+            gen = np.random.Generator(bitgen)
+        for dst, v in new:
+            dst[...] = v
+        self.np_random[k] = gen
+        self.n_failed = int(np.count_nonzero(~self.ok))
+
+    def _lane_index(self, k: Any) -> int:
+        if not isinstance(k, (int, np.integer)) or not 0 <= k < self.n:
+            raise ValueError(f"lane index must be an int in [0, {self.n}), got {k!r}")
+        return int(k)
 
     # ---------------------------------------------------------------------------- set-up
     def _task_params(self) -> np.ndarray:
@@ -180,44 +314,61 @@ class BatchCore:
 
     # ---------------------------------------------------------------------------- reset
     def reset_lanes(self, lanes: np.ndarray, seeds: list[int | None],
-                    options: dict[str, Any] | None = None) -> None:
-        """Reset the given lanes; seeds[i] (or None: continue the lane's generator)."""
+                    options: dict[str, Any] | list[dict[str, Any] | None] | None = None) -> None:
+        """Reset the given lanes; seeds[i] (or None: continue the lane's generator).
+
+        options: the reset options of every lane (a dict) or one per lane (a list). All are
+        validated (:func:`.options.check_reset_options`) before anything changes: a ValueError
+        leaves every lane and its generator as it was."""
         lanes = np.asarray(lanes, dtype=np.int64)
-        for lane, seed in zip(lanes, seeds):
-            if seed is not None or self.np_random[lane] is None:
-                self.np_random[lane] = np.random.default_rng(np.random.SeedSequence(seed))
-            self._init_lane(int(lane), self.np_random[lane], options or {})
+        if isinstance(options, list):
+            if len(options) != lanes.size:
+                raise ValueError(f"reset options: {len(options)} option dicts for "
+                                 f"{lanes.size} lanes")
+            opts = [check_reset_options(self.spec, x) for x in options]
+        else:
+            opts = [check_reset_options(self.spec, options)] * lanes.size
+        gens = [np.random.default_rng(np.random.SeedSequence(seed))
+                if seed is not None or self.np_random[lane] is None else self.np_random[lane]
+                for lane, seed in zip(lanes, seeds)]
+        for gen, o in zip(gens, opts):
+            if ("r_i" in o) != ("v_i" in o):  # the orbit with the drawn partner, on a copy
+                _, r, v, _ = self._draw_orbit(copy.deepcopy(gen))
+                check_orbit(o.get("r_i", r), o.get("v_i", v),
+                            "r_i with the drawn v_i" if "r_i" in o else "v_i with the drawn r_i")
+        for lane, gen, o in zip(lanes, gens, opts):
+            self.np_random[lane] = gen
+            self._init_lane(int(lane), gen, o)
         S.sim_reset_env_lanes(self.state, self.params, self.models, self.out, lanes)
         self._first_samples(lanes)
 
-    def _init_lane(self, k: int, gen: np.random.Generator, options: dict[str, Any]) -> None:
-        spec, o, p = self.spec, self.spec.orbit, self.spec.params
-        allowed = {"q_bi", "omega_bi_b", "wheel_rate_rad_s", "r_i", "v_i", "epoch_jd_utc",
-                   "target", "q_ri"}
-        unknown = set(options) - allowed
-        if unknown:
-            raise ValueError(f"reset options: unknown key(s) {sorted(unknown)}; allowed: "
-                             f"{sorted(allowed)}")
-        st = self.state
-        self.rng[k] = stream_states(int(gen.integers(2**63)), self.rng.shape[1])
+    def _draw_orbit(self, gen: np.random.Generator) -> tuple[int, np.ndarray, np.ndarray, float]:
+        """The first draws of a reset: (noise stream seed, r_i [m], v_i [m/s], epoch [JD])."""
+        o = self.spec.orbit
+        stream_seed = int(gen.integers(2**63))
         raan = gen.uniform(0, 360) if o.randomize_raan else o.raan_deg
         nu = gen.uniform(0, 360) if o.randomize_anomaly else o.true_anom_deg
         r, v = orbit.elements_to_state(WGS84_A_M + o.alt_km * 1e3, o.ecc, np.radians(o.inc_deg),
                                        np.radians(raan), np.radians(o.argp_deg), np.radians(nu))
-        st.epoch_jd_utc[k] = float(options.get("epoch_jd_utc", o.epoch_jd_utc
-                                               + gen.uniform(0, o.epoch_spread_days)))
-        st.r_i[k] = _checked(options, "r_i", r, (3,))
-        st.v_i[k] = _checked(options, "v_i", v, (3,))
+        return stream_seed, r, v, o.epoch_jd_utc + gen.uniform(0, o.epoch_spread_days)
+
+    def _init_lane(self, k: int, gen: np.random.Generator, options: dict[str, Any]) -> None:
+        """Draw and set lane k's initial state; options: validated (check_reset_options)."""
+        spec, p = self.spec, self.spec.params
+        st = self.state
+        stream_seed, r, v, epoch = self._draw_orbit(gen)
+        self.rng[k] = stream_states(stream_seed, self.rng.shape[1])
+        st.epoch_jd_utc[k] = float(options.get("epoch_jd_utc", epoch))
+        st.r_i[k] = options.get("r_i", r)
+        st.v_i[k] = options.get("v_i", v)
         st.t_s[k] = 0.0
         st.mass_kg[k] = spec.spacecraft.mass_kg
         self.task[k] = 0.0
         if self.is_pointing:
             kind = options.get("target", spec.targets[int(gen.integers(len(spec.targets)))])
-            if kind not in TARGET_KINDS:
-                raise ValueError(f"reset options: target {kind!r} not one of {TARGET_KINDS}")
             self.task[k, K.T_KIND] = TARGET_KINDS.index(kind)
             q_ri = quat_normalize(gen.normal(size=4))
-            self.task[k, K.T_Q_REF:K.T_Q_REF + 4] = _checked(options, "q_ri", q_ri, (4,))
+            self.task[k, K.T_Q_REF:K.T_Q_REF + 4] = options.get("q_ri", q_ri)
             # the sun target needs this episode's Sun (the environment, evaluated after the
             # attitude is drawn, computes the same value at t = 0)
             st.sun_i[k] = sun_position_i(st.epoch_jd_utc[k])
@@ -236,12 +387,12 @@ class BatchCore:
             q0, w0 = self._tumbling_start(k, gen)
             wheel0 = np.zeros(self.n_wheels)
         self._randomize_lane(k, gen)
-        st.q_bi[k] = quat_normalize(_checked(options, "q_bi", q0, (4,)))
+        st.q_bi[k] = options["q_bi"] if "q_bi" in options else quat_normalize(q0)
         # initial knowledge: the deployer's (detumble) or the ground's (pointing, every
         # tracker head blinded at t = 0) attitude, 1 deg (1 sigma) per axis off the truth
         self.q_start[k] = quat_mul(st.q_bi[k], prv_to_quat(gen.normal(size=3) * np.radians(1.0)))
-        st.omega_bi_b[k] = _checked(options, "omega_bi_b", w0, (3,))
-        st.wheel_rate[k] = _checked(options, "wheel_rate_rad_s", wheel0, (self.n_wheels,))
+        st.omega_bi_b[k] = options.get("omega_bi_b", w0)
+        st.wheel_rate[k] = options.get("wheel_rate_rad_s", wheel0)
         self.stats[k] = 0.0
         self.ok[k] = True
 
@@ -366,17 +517,33 @@ class BatchCore:
         episode statistics and the info rows.
 
         action (N, A) C-contiguous float64 of the right shape (checked by the front end);
-        ValueError, with every lane left as it was, if any value is not finite."""
+        ValueError, with every lane left as it was, if any value is not finite. A lane whose
+        physics goes non-finite does not raise: it is terminated as a failure
+        (:meth:`_numerical_failure`; ``n_failed`` counts them) and the others are untouched."""
         if self._entry is None:
             self._entry, self._args = self._compiled_step()
         bad = self._entry(action, *self._args)
         if bad < 0:
             raise ValueError("action must be finite (values in [-1, 1]; larger are clipped), "
                              f"got {action}")
+        self.n_failed = bad
         if bad:
-            bad = np.flatnonzero(~self.ok)
-            raise FloatingPointError(f"lanes {bad.tolist()}: the physics produced a non-finite "
-                                     "state; it was kept at its last finite value")
+            self._numerical_failure()
+
+    def _numerical_failure(self) -> None:
+        """Lanes whose physics went non-finite this step (``ok`` False): the kernel kept their
+        state at its last finite value, terminated their episode as a failure (terminal -1,
+        no state term); their observation is made finite here (NaN -> 0, clipped to
+        +-OBS_BOUND) so that nothing non-finite reaches a learner. The other lanes are not
+        touched. :meth:`info` flags them (``numerical_failure``)."""
+        for k in np.flatnonzero(~self.ok):
+            np.clip(np.nan_to_num(self.obs[k], nan=0.0), -OBS_BOUND, OBS_BOUND, out=self.obs[k])
+
+    def failure_message(self, k: int) -> str:
+        """Why lane k's episode ended on a numerical failure (the ``info`` message)."""
+        return (f"numerical failure: the physics produced a non-finite state at t = "
+                f"{self.state.t_s[k]:.6g} s (the state was kept at its last finite value and "
+                "the episode ended as a failure)")
 
     def _info_layout(self) -> tuple:
         """Slices and indices of the info row (kernels.I_*), resolved once per core (a module
@@ -437,13 +604,80 @@ class BatchCore:
             d["magnetometer_valid"] = v[i_a] > 0.5  # I_MTM_VALID, I_EST_RATE_ERR
             if est:
                 d["est_rate_err_deg_s"] = v[i_b]
+        if self.n_failed and not self.ok[k]:
+            d["numerical_failure"] = True
+            d["numerical_failure_msg"] = self.failure_message(k)
         return d
 
+    def info_batch(self) -> dict[str, Any]:
+        """:meth:`info` of every lane at once, batched as gymnasium's vector envs do: each key
+        holds an array with the lanes first (nested dicts batched alike) and ``_key`` its mask
+        (all True: every lane reports every key). One copy of the info rows; the arrays are
+        views of it (a few microseconds at 1024 lanes)."""
+        (sl_q, sl_w, sl_r, sl_mag, sl_sun, vectors, est, i_t, i_rate, i_sun, i_terms, i_ok,
+         i_power, i_a, i_b, i_c) = self._info
+        rows = self.inf.copy()
+        d: dict[str, Any] = {
+            "t_s": rows[:, i_t],
+            "q_bi": rows[:, sl_q],
+            "omega_bi_b": rows[:, sl_w],
+            "rate_deg_s": rows[:, i_rate],
+            "r_i": rows[:, sl_r],
+            "mag_b_t": rows[:, sl_mag],
+            "sun_hat_b": rows[:, sl_sun],
+            "sun_fraction": rows[:, i_sun],
+            "reward_terms": {"state": rows[:, i_terms], "effort": rows[:, i_terms + 1],
+                             "terminal": rows[:, i_terms + 2]},
+            "success": rows[:, i_ok] > 0.5,
+            "power_w": rows[:, i_power],
+        }
+        for name, s in vectors:
+            d[name] = rows[:, s]
+        if self.is_pointing:
+            d["att_err_deg"] = rows[:, i_a]
+            d["target"] = np.array(TARGET_KINDS, dtype=object)[
+                self.task[:, K.T_KIND].astype(np.int64)]
+            d["wheel_torque_saturated"] = self.tsat.copy()
+            d["wheel_speed_saturated"] = self.ssat.copy()
+            d["star_tracker_valid"] = rows[:, i_b] > 0.5
+            d["star_tracker_fixes"] = rows[:, i_b].astype(np.int64)
+            if est:
+                d["est_att_err_deg"] = rows[:, i_c]
+        else:
+            d["magnetometer_valid"] = rows[:, i_a] > 0.5
+            if est:
+                d["est_rate_err_deg_s"] = rows[:, i_b]
+        ones = np.ones(self.n, dtype=np.bool_)
+        for key in list(d):
+            if isinstance(d[key], dict):
+                d[key].update({"_" + k: ones for k in list(d[key])})
+            d["_" + key] = ones
+        return d
 
-def _checked(options: dict, key: str, default: np.ndarray, shape: tuple) -> np.ndarray:
-    if key not in options:
-        return np.asarray(default, dtype=np.float64)
-    a = np.asarray(options[key], dtype=np.float64)
-    if a.shape != shape or not np.all(np.isfinite(a)):
-        raise ValueError(f"reset options: {key} must be {shape} finite numbers, got {a!r}")
-    return a
+class OwnsArrays:
+    """Mixin of the front ends: after unpickling, every array attribute is owned and
+    writeable (pickle protocol 5 may hand out read-only views of its buffers)."""
+
+    def __setstate__(self, d: dict[str, Any]) -> None:
+        memo: dict[int, Any] = {}
+        self.__dict__.update({k: _owned(v, memo) for k, v in d.items()})
+
+
+def _owned(x: Any, memo: dict[int, Any]) -> Any:
+    """x with every array (in tuples, NamedTuples and lists) owned, writeable, aligned and C
+    contiguous: arrays already so are kept, others copied; memo (id -> result) keeps one
+    object one object."""
+    if id(x) in memo:
+        return memo[id(x)]
+    if isinstance(x, np.ndarray):
+        ok = x.flags.owndata and x.flags.writeable and x.flags.aligned and x.flags.c_contiguous
+        y = x if ok else np.array(x, order="C", copy=True)
+    elif isinstance(x, tuple) and hasattr(x, "_fields"):
+        y = type(x)(*(_owned(v, memo) for v in x))
+    elif isinstance(x, (tuple, list)):
+        y = type(x)(_owned(v, memo) for v in x)
+    else:
+        return x
+    memo[id(x)] = y
+    return y
+

@@ -43,7 +43,8 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
     ## Episode End
     Terminated with success when the true |omega| stays below ``success_rate_deg_s``
     (default 1 deg/s) for ``success_dwell_s`` (60 s); terminated with failure above
-    ``failure_rate_deg_s`` (60 deg/s); truncated at ``max_episode_s`` (17,000 s, three orbits).
+    ``failure_rate_deg_s`` (60 deg/s); truncated at ``max_episode_s`` (17,000 s, three orbits:
+    the registered ``max_episode_steps`` = 17,000 control periods, docs/gymnasium.md).
 
     Domain randomisation (task keys, default off): ``randomize_inertia_fraction`` scales the
     principal moments by U(1 - f, 1 + f) per episode (physical bodies only),
@@ -53,19 +54,26 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
     ``spacecraft`` ("1U", "3U", "6U", a YAML path or a dict), ``orbit`` (name, path or dict),
     ``task_config`` (path or dict replacing configs/tasks/detumble.yaml), ``overrides``
     ({"spacecraft": {...}, "orbit": {...}, "task": {...}} merged on top), and
-    ``observation_source``. Invalid values raise ``ConfigError`` naming file, key and range.
+    ``observation_source``. Invalid values raise ``ConfigError`` naming file, key and range
+    (the rules and the CubeSat-class physical ranges: docs/configuration.md).
     ``reset(options=...)`` accepts ``q_bi``, ``omega_bi_b``, ``wheel_rate_rad_s``, ``r_i``,
-    ``v_i``, ``epoch_jd_utc``. ``info`` carries the true state (``q_bi``, ``omega_bi_b``,
-    ``wheel_rate_rad_s``, ``rate_deg_s``, ``r_i``), the period-mean dipole, the field
-    (``mag_b_t``), the unit Sun vector (``sun_hat_b``), the power and the reward terms.
+    ``v_i``, ``epoch_jd_utc``, each validated before the env changes (a ValueError naming the
+    option leaves the env as it was; unit quaternions within 1e-3 of norm 1 are normalised,
+    other norms refused; docs/configuration.md). ``info`` carries the true state (``q_bi``,
+    ``omega_bi_b``, ``wheel_rate_rad_s``, ``rate_deg_s``, ``r_i``), the period-mean dipole,
+    the field (``mag_b_t``), the unit Sun vector (``sun_hat_b``), the power and the reward terms.
 """
 
 
 class DetumbleEnv(CubeSatEnv):
     __doc__ = _DOC
     task = "detumble"
+    # one frame per control period of the default task file (1 s); an instance made
+    # with another control_period_s carries its own render_fps
+    metadata = {**CubeSatEnv.metadata, "render_fps": 1}
 
 
 class DetumbleVectorEnv(CubeSatVectorEnv):
     __doc__ = "Native vector version of DetumbleEnv (one compiled call for all lanes).\n\n" + _DOC
     task = "detumble"
+    metadata = {**CubeSatVectorEnv.metadata, "render_fps": 1}
