@@ -11,10 +11,10 @@ lr <- learning_rate (lin_<x>: linear to 0), train batch <- n_envs x n_steps, min
 batch_size, num_epochs <- n_epochs, gamma, lambda_ <- gae_lambda, clip_param <- clip_range,
 vf_loss_coeff <- vf_coef, entropy_coeff <- ent_coef, grad_clip (global norm) <- max_grad_norm,
 no KL penalty and no value clipping (as SB3), an MLP of policy_kwargs.net_arch /
-activation with separate policy and value networks and a state-independent log std
+activation_fn with separate policy and value networks and a state-independent log std
 (log_std_init), observations mean/std-filtered (RLlib's MeanStdFilter, clip 10) when
-normalize.obs. n_envs lanes are split over the env runners. RLlib has no return
-normalisation: rewards are used as they are (normalize.reward is ignored; PPO standardises the
+normalize's norm_obs. n_envs lanes are split over the env runners. RLlib has no return
+normalisation: rewards are used as they are (norm_reward is ignored; PPO standardises the
 advantages either way).
 
 Every --eval-freq env steps (and at the end) the deterministic policy (the action
@@ -77,12 +77,13 @@ def ppo_config(env_id: str, hp: dict, *, env_runners: int = 2, envs_per_runner: 
             raise ConfigError("<rllib>: policy_kwargs.net_arch: separate pi/vf sizes are not "
                               "supported here; give one list")
         arch = arch["pi"]
-    act = pk.get("activation", "tanh")
+    act = pk.get("activation_fn", pk.get("activation", "tanh"))  # agents.rl's resolved name
     if act not in ("tanh", "relu", "elu", "silu", "swish", "linear"):
-        raise ConfigError(f"<rllib>: policy_kwargs.activation: {act!r} has no RLlib "
+        raise ConfigError(f"<rllib>: policy_kwargs.activation_fn: {act!r} has no RLlib "
                           "equivalent (tanh, relu, elu, silu)")
-    norm = hp.get("normalize", {})
-    norm_obs = bool(norm.get("obs")) if isinstance(norm, dict) else bool(norm)
+    norm = hp.get("normalize", {})  # agents.rl resolves it to VecNormalize's kwargs
+    norm_obs = (bool(norm.get("norm_obs", norm.get("obs"))) if isinstance(norm, dict)
+                else bool(norm))
     clip_obs = float(norm.get("clip_obs", 10.0)) if isinstance(norm, dict) else 10.0
 
     name = register()

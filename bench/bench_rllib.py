@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> None:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--iterations", type=int, default=3, help="PPO iterations of 32768 steps")
     ap.add_argument("--obs-filter", action="store_true",
-                    help="RLlib's MeanStdFilter on (normalize.obs); default off")
+                    help="RLlib's MeanStdFilter on (normalize's norm_obs); default off")
     args = ap.parse_args(argv)
     import torch
 
@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(1)
     hp, _ = resolve_hyperparams("ppo", ENV)
     batch = int(hp["n_envs"]) * int(hp["n_steps"])
-    rl_hp = dict(hp, normalize={"obs": args.obs_filter, "reward": False})
+    rl_hp = dict(hp, normalize={"norm_obs": args.obs_filter, "norm_reward": False})
     rows = []
     w, c = bench_sb3(hp, args.iterations * batch)
     rows.append(("train.py (SB3 PPO, VecNormalize)", args.iterations * batch, w, c))
