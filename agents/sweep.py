@@ -50,8 +50,10 @@ import yaml  # noqa: E402
 
 from agents.rl import ConfigError, resolve_hyperparams  # noqa: E402
 from agents.train import EVAL_KEYS, TASK_SHORT  # noqa: E402
+from cubesat_env._layout import config_dir  # noqa: E402
 
-SWEEPS_DIR = Path(__file__).resolve().parents[1] / "configs" / "sweeps"
+#: the shipped sweep files (the checkout's configs/sweeps, or the installed package data)
+SWEEPS_DIR = config_dir() / "sweeps"
 SAMPLERS = ("uniform", "loguniform", "randint", "choice", "grid")
 _KEYS = {"env", "algo", "metric", "mode", "nan_value", "num_samples", "seeds", "hyperparams",
          "space", "scheduler", "cpus_per_trial", "max_concurrent_trials"}

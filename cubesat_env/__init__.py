@@ -3,6 +3,9 @@
 Importing the package registers ``CubeSat/Detumble-v0``, ``CubeSat/Pointing-v0`` and
 ``CubeSat/Mission-v0`` with
 Gymnasium (single and native vector entry points); the simulator is imported on first use.
+Compiled kernels are cached in ``.numba_cache/main`` of a source checkout, in a per-user folder
+for an installed package (:mod:`cubesat_env._layout`); ``python -m cubesat_env.compile``
+(``cubesat-compile``) compiles them all ahead.
 
 It also sets ``OMP_WAIT_POLICY=PASSIVE`` unless the variable is already set: numba's OpenMP
 workers otherwise spin after every parallel step, and on busy cores the spinning takes the
@@ -13,7 +16,10 @@ come before any numba ``parallel=True`` function runs (docs/benchmarks.md, "Thre
 
 import os as _os
 
+from . import _layout
+
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+_layout.configure_numba_cache()  # numba's cache folder; before any submodule imports numba
 
 import gymnasium as _gym  # noqa: E402
 

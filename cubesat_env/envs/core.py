@@ -19,6 +19,7 @@ from numba.core import types
 
 from .. import orbit
 from .. import simulator as S
+from .._jit_notice import compile_notice
 from .._packed import pack
 from ..actuators.magnetorquers import MagnetorquerParams
 from ..constants import WGS84_A_M
@@ -85,6 +86,8 @@ SNAPSHOT_FORMAT = "cubesat_env.lane_state/1"
 
 class BatchCore:
     """N lanes of one task (``spec.task`` is "detumble" or "pointing")."""
+
+    _reset_kernels_loaded = False  # set on the first reset (which loads or compiles them)
 
     def __init__(self, spec: EnvSpec, n: int, parallel: bool | None = None):
         if n < 1:
@@ -292,6 +295,11 @@ class BatchCore:
             raise ValueError(f"lane index must be an int in [0, {self.n}), got {k!r}")
         return int(k)
 
+    @property
+    def variant(self) -> str:
+        """Which step kernel runs: "parallel" (lanes spread over the cores) or "serial"."""
+        return "parallel" if self.parallel else "serial"
+
     # ---------------------------------------------------------------------------- set-up
     def _task_params(self) -> np.ndarray:
         s, p = self.spec, self.spec.params
@@ -320,6 +328,10 @@ class BatchCore:
         options: the reset options of every lane (a dict) or one per lane (a list). All are
         validated (:func:`.options.check_reset_options`) before anything changes: a ValueError
         leaves every lane and its generator as it was."""
+        if not self._reset_kernels_loaded:  # the first reset loads or compiles its kernels
+            self._reset_kernels_loaded = True
+            with compile_notice(f"the {self.spec.task} reset kernels"):
+                return self.reset_lanes(lanes, seeds, options)
         lanes = np.asarray(lanes, dtype=np.int64)
         if isinstance(options, list):
             if len(options) != lanes.size:
@@ -508,8 +520,9 @@ class BatchCore:
         table, layout = pack(self._packed_args)
         sig = (kernel.typeof_pyval(np.zeros((self.n, self.act_dim))), kernel.typeof_pyval(table),
                types.literal(layout))
-        if sig not in kernel.overloads:
-            kernel.compile(sig)
+        if sig not in kernel.overloads:  # from numba's disk cache, or compiled (announced)
+            with compile_notice(f"the {self.spec.task} step kernel ({self.variant})"):
+                kernel.compile(sig)
         return kernel.overloads[sig].entry_point, (table, layout)
 
     def step(self, action: np.ndarray) -> None:
