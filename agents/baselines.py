@@ -32,14 +32,31 @@ def _fraction_of_limit(u: np.ndarray, u_max: np.ndarray) -> np.ndarray:
     return u / scale / u_max
 
 
+#: B-dot saturation forms of :class:`BDotAgent`
+BDOT_SATURATIONS = ("scale", "clip", "sign")
+
+
 class BDotAgent:
     """Rate-form B-dot (Montalvo eq 68, normalised gain of Avanzini & Giulietti 2012) on the
-    Detumble observation: m = k (omega x B) / |B|^2, scaled into the coil limits."""
+    Detumble observation: m = k (omega x B) / |B|^2 with k = gain_scale times the optimal
+    gain of ``cubesat_env.control.bdot_gain_optimal``, brought into the coil limits by
+    ``saturation``:
+      "scale" (default): linear, then all coils scaled by one factor so none exceeds its
+        limit (direction kept; at high gain the largest coil runs at its limit);
+      "clip": linear, each coil clipped to its limit (at high gain the per-coil sign law);
+      "sign": bang-bang, m_j = m_max_j sign((omega x B)_j), every coil at its limit
+        whenever its component is non-zero (the gain plays no part).
+    Every form keeps omega . tau <= 0 (docstring of cubesat_env.control.bdot)."""
 
-    def __init__(self, spec: EnvSpec, gain_scale: float = 1.0):
+    def __init__(self, spec: EnvSpec, gain_scale: float = 1.0, saturation: str = "scale"):
+        if saturation not in BDOT_SATURATIONS:
+            raise ValueError(f"saturation must be one of {BDOT_SATURATIONS}, got {saturation!r}")
+        if not (np.isfinite(gain_scale) and gain_scale > 0):
+            raise ValueError(f"gain_scale must be finite and > 0, got {gain_scale!r}")
         sc, o = spec.spacecraft, spec.orbit
         n = np.sqrt(MU_EARTH_M3_S2 / (WGS84_A_M + o.alt_km * 1e3) ** 3)
         j_min = float(np.linalg.eigvalsh(sc.inertia_b)[0])
+        self.gain_scale, self.saturation = float(gain_scale), saturation
         self.gain = gain_scale * float(bdot_gain_optimal(n, np.radians(o.inc_deg), j_min))
         self.limit = np.asarray(sc.magnetorquers.dipole_limit_am2, dtype=np.float64)
         self.rate_scale = np.radians(spec.params["rate_scale_deg_s"])
@@ -47,8 +64,11 @@ class BDotAgent:
     def predict(self, obs, state=None, episode_start=None, deterministic=True
                 ) -> tuple[np.ndarray, Any]:
         obs = np.asarray(obs, dtype=np.float64)
-        m = bdot_rate(obs[..., 3:6] * self.rate_scale, obs[..., :3] * MAG_SCALE_T, self.gain,
-                      max_dipole_am2=self.limit)
+        omega, mag = obs[..., 3:6] * self.rate_scale, obs[..., :3] * MAG_SCALE_T
+        if self.saturation == "sign":
+            return np.sign(np.cross(omega, mag)).astype(np.float32), state
+        m = bdot_rate(omega, mag, self.gain, max_dipole_am2=self.limit,
+                      saturation=self.saturation)
         return (m / self.limit).astype(np.float32), state
 
 

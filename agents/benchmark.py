@@ -12,20 +12,26 @@ state, read-only), never from the observation the agent sees. Definitions (docs/
 detumble
   success_rate             episodes ending in success (true rate < success_rate_deg_s held for
                            success_dwell_s), fraction
-  detumble_s / _orbits     end time minus the dwell (successful episodes; median and p95)
+  detumble_s / _orbits     settle time of the true rate (agents.metrics; median and p95)
   dipole_effort            mean over control steps and coils of clip(action)^2, in [0, 1]
   mtq_energy_j             magnetorquer electrical energy over the episode [J]
 pointing
   success_rate             episodes whose true error stayed below success_error_deg for
                            success_dwell_s at least once, fraction
-  settle_s                 start of that first dwell: time it completed minus the dwell [s]
-  steady_state_err_deg     per episode the median true error over its last 20 % of time [deg]
-  overshoot_deg            per episode the largest true error after the error first entered
-                           the success threshold [deg] (episodes that entered)
+  settle_s                 settle time of the true error: start of its first dwell [s]
+  steady_state_err_deg     median true error over the settling dwell [deg] (settled episodes)
+  final_err_deg            median true error over the episode's last dwell [deg]
+  overshoot_deg            largest true error from its first entry into the threshold to the
+                           end of the settling dwell [deg] (settled episodes)
   peak_wheel_momentum_nms  max over time of |sum_j J_j wheel_rate_j axis_j| [N m s]
   torque_effort            mean over control steps and wheels of clip(action)^2, in [0, 1]
   torque_impulse_nms       integral of |commanded wheel torque in body axes| dt [N m s]
-  wheel_energy_j           wheel electrical energy over the episode [J]
+  wheel_energy_j           electrical energy over the episode [J] (the mission: wheels + coils)
+
+The time, steady-state, overshoot and energy definitions live in agents.metrics, the same for
+every task. With --front, the classical family (B-dot over its gains, the PD over its
+bandwidths, from configs/baselines/tuned.yaml) also runs on the same seeds and the table adds
+its time-versus-energy Pareto front and where each agent sits (OUT/front.png).
 
 Writes OUT/benchmark.csv, OUT/benchmark.md (one row per agent), OUT/episodes.csv (one row per
 agent and episode), OUT/distributions.png and OUT/examples.png; with --rerun, a rerun recording
@@ -59,7 +65,7 @@ from cubesat_env.envs import (
 )
 from cubesat_env.envs.spec import EnvSpec
 
-from . import baselines
+from . import baselines, metrics
 
 #: env id -> (task, vector env class, single env class)
 ENVS: dict[str, tuple[str, type, type]] = {
@@ -71,7 +77,9 @@ ENVS: dict[str, tuple[str, type, type]] = {
 #: baseline name -> (class name in agents.baselines, tasks it acts on)
 BASELINES: dict[str, tuple[str, tuple[str, ...]]] = {
     "bdot": ("BDotAgent", ("detumble",)),
+    "bdot_tuned": ("BDotAgent", ("detumble",)),  # parameters from configs/baselines/tuned.yaml
     "pd": ("QuaternionPDAgent", ("pointing",)),
+    "pd_tuned": ("QuaternionPDAgent", ("pointing",)),
     "mode": ("ModeManagerAgent", ("mission",)),
 }
 
@@ -96,11 +104,13 @@ COLUMNS: dict[str, list[tuple[str, str, str]]] = {
         ("settle_s_p95", "settle p95 [s]", "{:.0f}"),
         ("steady_state_err_deg_median", "ss err median [deg]", "{:.3g}"),
         ("steady_state_err_deg_p95", "ss err p95 [deg]", "{:.3g}"),
+        ("final_err_deg_median", "final err median [deg]", "{:.3g}"),
         ("overshoot_deg_median", "overshoot median [deg]", "{:.3g}"),
         ("overshoot_deg_p95", "overshoot p95 [deg]", "{:.3g}"),
         ("peak_wheel_momentum_nms_p95", "peak H_w p95 [N m s]", "{:.2e}"),
         ("torque_effort_mean", "torque effort", "{:.2e}"),
         ("torque_impulse_nms_median", "torque impulse median [N m s]", "{:.2e}"),
+        ("wheel_energy_j_median", "energy median [J]", "{:.3g}"),
     ],
 }
 
@@ -109,7 +119,8 @@ COLUMNS["mission"] = COLUMNS["pointing"]  # the mission ends at the pointing suc
 
 EPISODE_KEYS = {
     "detumble": ["detumble_s", "detumble_orbits", "dipole_effort", "mtq_energy_j"],
-    "pointing": ["settle_s", "steady_state_err_deg", "overshoot_deg", "peak_wheel_momentum_nms",
+    "pointing": ["settle_s", "steady_state_err_deg", "final_err_deg", "overshoot_deg",
+                 "peak_wheel_momentum_nms",
                  "torque_effort", "torque_impulse_nms", "wheel_energy_j"],
 }
 EPISODE_KEYS["mission"] = EPISODE_KEYS["pointing"]
@@ -135,9 +146,12 @@ def baseline_names(env_id: str) -> list[str]:
             if task in tasks and hasattr(baselines, cls)]
 
 
-def make_agent(name_or_path: Any, env_id: str, spec: EnvSpec) -> tuple[str, Any]:
+def make_agent(name_or_path: Any, env_id: str, spec: EnvSpec,
+               tuned: str | Path | None = None) -> tuple[str, Any]:
     """(display name, agent with SB3 predict) for a baseline name, a trained-run path or an
     object with ``predict`` (its ``name`` attribute, else its class name, is the label).
+    "<family>_tuned" baselines take their parameters from the tuned YAML ``tuned`` (default
+    configs/baselines/tuned.yaml, written by ``python -m agents.tune``).
 
     Trained runs load through ``agents.rl.load_agent`` (imported only here); their ``env_id``
     must equal env_id."""
@@ -151,7 +165,12 @@ def make_agent(name_or_path: Any, env_id: str, spec: EnvSpec) -> tuple[str, Any]
     name = str(name_or_path)
     valid = baseline_names(env_id)
     if name in BASELINES and name in valid:
-        return name, getattr(baselines, BASELINES[name][0])(spec)
+        kwargs: dict[str, Any] = {}
+        if name.endswith("_tuned"):
+            from .tune import tuned_params
+
+            kwargs = tuned_params(name[:-len("_tuned")], tuned)
+        return name, getattr(baselines, BASELINES[name][0])(spec, **kwargs)
     if name in BASELINES and hasattr(baselines, BASELINES[name][0]):
         raise ValueError(f"agent {name!r} does not act on {env_id}; valid choices: "
                          f"{valid} or a path to a trained run")
@@ -278,15 +297,18 @@ def run_episodes(env_id: str, agent: Any, episodes: int, seed: int = 0,
     lane = np.arange(n)
     t_end = t[steps, lane]
     success = np.array(succ_h)[steps - 1, lane]
-    succ_rows = np.vstack([np.zeros((1, n), bool), np.array(succ_h)]) & live
-    first = np.where(success, np.argmax(succ_rows, axis=0), 0)
     dwell = spec.params["success_dwell_s"]
-    t_success = np.where(success, t[first, lane] - dwell, np.nan)
+    power = np.array(power_h)  # (T, N): row i-1 = control period i
 
     def per_step_sum(hist: list[np.ndarray]) -> np.ndarray:
         h = np.vstack([np.zeros((1, n)), np.array(hist)])
         return np.where(live, h, 0.0).sum(axis=0)
 
+    def episode(k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        m = steps[k] + 1
+        return t[:m, k], x[:m, k]
+
+    rate = np.array(rate_h)
     res: dict[str, Any] = {
         "task": task, "env_id": env_id, "episodes": n, "seed": int(seed),
         "seeds": int(seed) + lane, "orbit_period_s": orbit_period_s(spec),
@@ -294,26 +316,25 @@ def run_episodes(env_id: str, agent: Any, episodes: int, seed: int = 0,
         "env_steps_per_s": n_steps * n / wall if wall > 0 else np.nan,
         "steps": steps, "t_end_s": t_end, "success": success, "failed": failed,
         "return": per_step_sum(reward_h),
-        "t_s": t, "rate_deg_s": np.array(rate_h),
+        "t_s": t, "rate_deg_s": rate,
     }
     effort = per_step_sum(effort_h) / steps
-    energy = per_step_sum(power_h) * period
+    energy = np.array([metrics.energy_j(power[:steps[k], k], period) for k in lane])
     if not pointing:
-        res.update(detumble_s=t_success, detumble_orbits=t_success / res["orbit_period_s"],
-                   dipole_effort=effort, mtq_energy_j=energy,
-                   threshold=spec.params["success_rate_deg_s"])
+        thr = spec.params["success_rate_deg_s"]
+        t_det = np.array([metrics.settle_time_s(*episode(k, rate), thr, dwell) for k in lane])
+        res.update(detumble_s=t_det, detumble_orbits=t_det / res["orbit_period_s"],
+                   dipole_effort=effort, mtq_energy_j=energy, threshold=thr)
         return res
     err = np.array(err_h)  # (T+1, N), row 0 = reset
     thr = spec.params["success_error_deg"]
-    inside = (err < thr) & (rows <= steps)
-    entered = inside.any(axis=0)
-    first_in = np.argmax(inside, axis=0)
-    after = (rows >= first_in) & (rows <= steps) & entered
-    overshoot = np.where(entered, np.max(np.where(after, err, -np.inf), axis=0), np.nan)
-    tail = (t >= 0.8 * t_end) & (rows <= steps)
-    ss = np.array([np.median(err[tail[:, k], k]) for k in range(n)])
+    per = {name: np.array([fn(*episode(k, err)) for k in lane]) for name, fn in (
+        ("settle_s", lambda a, b: metrics.settle_time_s(a, b, thr, dwell)),
+        ("steady_state_err_deg", lambda a, b: metrics.steady_state(a, b, thr, dwell)),
+        ("final_err_deg", lambda a, b: metrics.final_value(a, b, dwell)),
+        ("overshoot_deg", lambda a, b: metrics.overshoot(a, b, thr, dwell)))}
     mom = np.array(mom_h)
-    res.update(settle_s=t_success, steady_state_err_deg=ss, overshoot_deg=overshoot,
+    res.update(**per,
                peak_wheel_momentum_nms=np.max(np.where(rows <= steps, mom, 0.0), axis=0),
                torque_effort=effort, torque_impulse_nms=per_step_sum(torque_h) * period,
                wheel_energy_j=energy, att_err_deg=err, threshold=thr)
@@ -343,6 +364,95 @@ def summarize(res: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+# ------------------------------------------------------------------------------- Pareto fronts
+#: task -> (family in the tuned YAML, time metric, energy metric, time unit)
+FRONTS = {"detumble": ("bdot", "detumble_orbits", "mtq_energy_j", "orbits"),
+          "pointing": ("pd", "settle_s", "wheel_energy_j", "s")}
+
+
+def family_members(task: str, tuned: str | Path | None = None) -> list[tuple[str, dict]]:
+    """(label, parameters) of the classical family whose front the benchmark draws: B-dot
+    over the tuned YAML's swept gains at the tuned saturation form (plus the sign form when
+    swept); the PD over the swept bandwidths at the tuned damping and slew-rate limit."""
+    from .tune import load_tuned, tuned_params
+
+    family = FRONTS[task][0]
+    best = tuned_params(family, tuned)
+    points = load_tuned(tuned)[family].get("tuning", {}).get("points", [])
+    if family == "bdot":
+        gains = sorted({float(p["gain_scale"]) for p in points
+                        if p["saturation"] == best["saturation"]} | {1.0})
+        out = [(f"bdot x{g:g} {best['saturation']}",
+                {"gain_scale": g, "saturation": best["saturation"]}) for g in gains]
+        if any(p["saturation"] == "sign" for p in points) and best["saturation"] != "sign":
+            out.append(("bdot sign", {"gain_scale": 1.0, "saturation": "sign"}))
+        return out
+    wns = sorted({float(p["wn_rad_s"]) for p in points} | {float(best["wn_rad_s"])})
+    return [(f"pd wn {w:g}", {**best, "wn_rad_s": w}) for w in wns]
+
+
+def pareto(env_id: str, rows: dict[str, dict[str, Any]], episodes: int, seed: int,
+           env_kwargs: dict | None = None, tuned: str | Path | None = None,
+           progress: bool = True) -> dict[str, Any]:
+    """The classical family's time-versus-energy Pareto front on the benchmark's seeds, and
+    where each benchmarked agent sits on it.
+
+    Returns {"points": [{label, params, success_rate, time, energy}], "front": indices of the
+    non-dominated points (agents.metrics.pareto_front of median time, median energy),
+    "agents": {agent: {time, energy, dominated, front_time_at_energy, front_energy_at_time}},
+    "time_key", "energy_key", "unit"}."""
+    task = task_of(env_id)
+    if task not in FRONTS:
+        raise ValueError(f"no classical family front for {env_id} (valid: detumble, pointing)")
+    family, tkey, ekey, unit = FRONTS[task]
+    cls = getattr(baselines, BASELINES[family][0])
+    vec_cls = ENVS[env_id][1]
+    points = []
+    for label, params in family_members(task, tuned):
+        venv = vec_cls(num_envs=int(episodes), **(env_kwargs or {}))
+        row = summarize(run_episodes(env_id, cls(venv.core.spec, **params), episodes, seed,
+                                     env_kwargs, progress=progress, desc=label, venv=venv))
+        points.append({"label": label, "params": params, "success_rate": row["success_rate"],
+                       "time": row[f"{tkey}_median"], "time_p95": row[f"{tkey}_p95"],
+                       "energy": row[f"{ekey}_median"]})
+    tm = np.array([p["time"] for p in points])
+    en = np.array([p["energy"] for p in points])
+    front = metrics.pareto_front(tm, en)
+    ft, fe = tm[front], en[front]
+    placed = {}
+    for name, row in rows.items():
+        t_a, e_a = row[f"{tkey}_median"], row[f"{ekey}_median"]
+        placed[name] = {"time": t_a, "energy": e_a, "success_rate": row["success_rate"],
+                        "dominated": metrics.dominated_by(t_a, e_a, ft, fe),
+                        "front_time_at_energy": metrics.front_value_at(e_a, fe, ft),
+                        "front_energy_at_time": metrics.front_value_at(t_a, ft, fe)}
+    return {"points": points, "front": front, "agents": placed, "time_key": tkey,
+            "energy_key": ekey, "unit": unit}
+
+
+def format_front(fr: dict[str, Any]) -> str:
+    """Markdown: the family's points (front marked) and the agents' places."""
+    u = fr["unit"]
+    lines = [f"| family point | success | median time [{u}] | p95 time [{u}] | median energy [J]"
+             " | on the front |", "|---|---|---|---|---|---|"]
+    on = set(int(i) for i in fr["front"])
+    for i, p in enumerate(fr["points"]):
+        lines.append(f"| {p['label']} | {p['success_rate']:.0%} | {p['time']:.3g} | "
+                     f"{p['time_p95']:.3g} | {p['energy']:.3g} | {'yes' if i in on else ''} |")
+    lines += ["", f"| agent | success | median time [{u}] | median energy [J] | dominated by the "
+              f"front | front's time at its energy [{u}] | front's energy at its time [J] |",
+              "|---|---|---|---|---|---|---|"]
+
+    def g(v):
+        return "-" if not np.isfinite(v) else f"{v:.3g}"
+
+    for name, a in fr["agents"].items():
+        lines.append(f"| {name} | {a['success_rate']:.0%} | {g(a['time'])} | {g(a['energy'])} | "
+                     f"{'yes' if a['dominated'] else 'no'} | {g(a['front_time_at_energy'])} | "
+                     f"{g(a['front_energy_at_time'])} |")
+    return "\n".join(lines)
+
+
 # ------------------------------------------------------------------------------- output
 def format_table(rows: dict[str, dict[str, Any]], task: str) -> str:
     """Markdown table, agents as rows."""
@@ -357,8 +467,10 @@ def format_table(rows: dict[str, dict[str, Any]], task: str) -> str:
 
 
 def write_outputs(out_dir: Path, env_id: str, rows: dict[str, dict], results: dict[str, dict],
-                  examples: int, env_kwargs: dict | None) -> dict[str, Path]:
-    """benchmark.csv, benchmark.md, episodes.csv and the PNGs in out_dir; returns the paths."""
+                  examples: int, env_kwargs: dict | None,
+                  front: dict[str, Any] | None = None) -> dict[str, Path]:
+    """benchmark.csv, benchmark.md, episodes.csv and the PNGs in out_dir (front.png with a
+    :func:`pareto` result); returns the paths."""
     from . import plots
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -386,6 +498,12 @@ def write_outputs(out_dir: Path, env_id: str, rows: dict[str, dict], results: di
           f"{first['seed'] + first['episodes'] - 1}, env kwargs {json.dumps(env_kwargs or {})};"
           " metric definitions in docs/benchmark.md.",
           "", format_table(rows, task), ""]
+    if front is not None:
+        md += [f"## Time-versus-energy Pareto front of the classical family (median "
+               f"{front['time_key']} vs median {front['energy_key']}, same seeds)", "",
+               format_front(front), ""]
+        paths["front"] = plots.plot_front(front, out_dir / "front.png",
+                                          title=f"{env_id}: {first['episodes']} seeded episodes")
     paths["md"].write_text("\n".join(md))
     plot_task = "pointing" if task == "mission" else task  # the mission ends in pointing
     paths["distributions"] = plots.plot_distributions(results, plot_task,
@@ -446,13 +564,17 @@ def record_rerun(env_id: str, agents: dict[str, Any], seeds: Sequence[int], path
 def benchmark(env_id: str, agents: Sequence[Any] | None = None, episodes: int = 100,
               seed: int = 0, env_kwargs: dict | None = None, out_dir: str | Path | None = None,
               examples: int = 1, rerun: str | None = None, spawn: bool = False,
-              progress: bool = True) -> dict[str, Any]:
+              progress: bool = True, tuned: str | Path | None = None,
+              front: bool = False) -> dict[str, Any]:
     """Evaluate every agent on the same ``episodes`` seeded initial conditions.
 
     agents: baseline names, trained-run paths or objects with SB3 ``predict`` (default: the
-    task's classical controller). Returns {"rows": {agent: summary row}, "results": {agent:
-    per-episode arrays of :func:`run_episodes`}, "table": Markdown table, "paths": written
-    files (when out_dir is given)}.
+    task's classical controller); tuned: the tuned YAML of the "*_tuned" baselines and the
+    front (default configs/baselines/tuned.yaml); front: also run the classical family over
+    its swept parameters on the same seeds (:func:`pareto`). Returns {"rows": {agent: summary
+    row}, "results": {agent: per-episode arrays of :func:`run_episodes`}, "table": Markdown
+    table, "front": :func:`pareto`'s result or None, "paths": written files (when out_dir is
+    given)}.
     """
     task = task_of(env_id)
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
@@ -463,7 +585,7 @@ def benchmark(env_id: str, agents: Sequence[Any] | None = None, episodes: int = 
     vec_cls = ENVS[env_id][1]
     agents = list(agents) if agents else [DEFAULT_AGENT[task]]
     venv = vec_cls(num_envs=int(episodes), **(env_kwargs or {}))
-    made = [make_agent(a, env_id, venv.core.spec) for a in agents]
+    made = [make_agent(a, env_id, venv.core.spec, tuned) for a in agents]
     labels = _unique([lab for lab, _ in made])
     built = dict(zip(labels, (ag for _, ag in made)))
     results, rows = {}, {}
@@ -472,10 +594,12 @@ def benchmark(env_id: str, agents: Sequence[Any] | None = None, episodes: int = 
         results[name] = run_episodes(env_id, agent, episodes, seed, env_kwargs,
                                      progress=progress, desc=name, venv=v)
         rows[name] = summarize(results[name])
+    fr = pareto(env_id, rows, episodes, seed, env_kwargs, tuned, progress) if front else None
     out: dict[str, Any] = {"rows": rows, "results": results, "table": format_table(rows, task),
-                           "paths": {}}
+                           "front": fr, "paths": {}}
     if out_dir is not None:
-        out["paths"] = write_outputs(Path(out_dir), env_id, rows, results, examples, env_kwargs)
+        out["paths"] = write_outputs(Path(out_dir), env_id, rows, results, examples, env_kwargs,
+                                     fr)
     if rerun:
         out["paths"]["rerun"] = Path(record_rerun(
             env_id, built, [seed + k for k in range(max(1, min(examples, episodes)))], rerun,
@@ -500,7 +624,8 @@ def main(argv: list[str] | None = None) -> None:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="CubeSat/Detumble-v0", choices=sorted(ENVS))
     ap.add_argument("--agents", nargs="+", default=None, metavar="AGENT",
-                    help="baseline names (bdot: detumble, pd: pointing) and/or paths to "
+                    help="baseline names (bdot, bdot_tuned: detumble; pd, pd_tuned: pointing; "
+                         "mode: mission) and/or paths to "
                          "trained runs (default: the env's classical controller)")
     ap.add_argument("--episodes", type=int, default=100, help="K seeded episodes (default 100)")
     ap.add_argument("--seed", type=int, default=0, help="episode k uses seed S + k (default 0)")
@@ -514,6 +639,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--rerun", default=None, metavar="OUT.rrd",
                     help="record single-env rollouts of the example seeds to a rerun file")
     ap.add_argument("--spawn", action="store_true", help="with --rerun: open a live viewer")
+    ap.add_argument("--tuned", default=None, metavar="YAML",
+                    help="tuned baselines for bdot_tuned / pd_tuned and --front (default "
+                         "configs/baselines/tuned.yaml, written by python -m agents.tune)")
+    ap.add_argument("--front", action="store_true",
+                    help="also run the classical family over its tuned sweep on the same seeds "
+                         "and report its time-versus-energy Pareto front (front.png)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
     task = task_of(args.env)
@@ -521,13 +652,17 @@ def main(argv: list[str] | None = None) -> None:
     try:
         env_kwargs = _parse_env_kwargs(args.env_kwargs)
         res = benchmark(args.env, args.agents, args.episodes, args.seed, env_kwargs, out_dir,
-                        args.examples, args.rerun, args.spawn, progress=not args.no_progress)
+                        args.examples, args.rerun, args.spawn, progress=not args.no_progress,
+                        tuned=args.tuned, front=args.front)
     except (ValueError, RuntimeError, OSError) as e:
         sys.exit(f"error: {e}")
     first = next(iter(res["results"].values()))
     print(f"{args.env}: {args.episodes} seeded episodes (seeds {args.seed}.."
           f"{args.seed + args.episodes - 1}), env kwargs {json.dumps(env_kwargs)}")
     print(res["table"])
+    if res["front"] is not None:
+        print()
+        print(format_front(res["front"]))
     if task == "detumble":
         print(f"(1 orbit = {first['orbit_period_s']:.0f} s; times = end of the episode minus "
               f"the {first['success_dwell_s']:.0f} s dwell, successful episodes)")

@@ -134,3 +134,43 @@ def plot_time_histories(histories: Mapping[str, Sequence[Mapping[str, Any]]], ta
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_front(front: Mapping[str, Any], path: str | Path, title: str | None = None) -> Path:
+    """Time-versus-energy plot of a classical family and the benchmarked agents.
+
+    front: agents.benchmark.pareto's result ("points": family points with "label", "time",
+    "energy"; "front": indices of the non-dominated ones; "agents": name -> "time",
+    "energy"; "time_key", "energy_key", "unit"). Family points grey, the Pareto front a line
+    through its points, agents as labelled stars. Energy on a log axis."""
+    plt = _plt()
+    path = Path(path)
+    fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    pts = front["points"]
+    tm = np.array([p["time"] for p in pts], float)
+    en = np.array([p["energy"] for p in pts], float)
+    ax.scatter(tm, en, color="0.6", s=22, label="family points", zorder=2)
+    idx = np.asarray(front["front"], int)
+    if idx.size:
+        ax.plot(tm[idx], en[idx], "-o", color="C0", ms=5, lw=1.5, label="Pareto front",
+                zorder=3)
+    for p, t, e in zip(pts, tm, en):
+        if np.isfinite(t) and np.isfinite(e):
+            ax.annotate(p["label"], (t, e), fontsize=7, color="0.35", xytext=(3, 3),
+                        textcoords="offset points")
+    for i, (name, a) in enumerate(front["agents"].items()):
+        if np.isfinite(a["time"]) and np.isfinite(a["energy"]):
+            ax.scatter([a["time"]], [a["energy"]], marker="*", s=160, color=f"C{i + 1}",
+                       edgecolor="k", lw=0.5, label=name, zorder=4)
+    if np.all(en[np.isfinite(en)] > 0):
+        ax.set_yscale("log")
+    ax.set_xlabel(f"median {front['time_key']} [{front['unit']}]")
+    ax.set_ylabel(f"median {front['energy_key']} [J]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
