@@ -85,7 +85,12 @@ def evaluate_point(family: str, params: dict[str, Any], seed: int, episodes: int
     agent = cls(venv.core.spec, **params)
     res = run_episodes(env_id, agent, episodes, seed, env_kwargs, progress=progress,
                        desc=f"{family} {params}", venv=venv)
-    return {**params, **_summary(res, tkey, ekey)}
+    out = {**params, **_summary(res, tkey, ekey)}
+    if progress:
+        print(f"{family} {params}: success {out['success_rate']:.0%}, median "
+              f"{out[f'{tkey}_median']:.4g}, energy {out[f'{ekey}_median']:.4g} J",
+              file=sys.stderr, flush=True)
+    return out
 
 
 #: family -> (env id, agent class, time metric, energy metric)
@@ -216,7 +221,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--full", action="store_true", help="the full grids instead of the small")
     ap.add_argument("--gains", default=None, help="B-dot gain scales, comma-separated")
     ap.add_argument("--saturations", default=None,
-                    help=f"B-dot saturation forms, comma-separated, of {baselines.BDOT_SATURATIONS}")
+                    help=f"B-dot saturation forms, comma-separated: "
+                         f"{baselines.BDOT_SATURATIONS}")
     ap.add_argument("--wn", default=None, help="PD bandwidths [rad/s], comma-separated")
     ap.add_argument("--zeta", default=None, help="PD dampings, comma-separated")
     ap.add_argument("--max-rate", default=None, help="PD slew-rate limits [deg/s], comma-sep.")

@@ -111,7 +111,8 @@ def test_pointing_numbers_equal_an_independent_run(pnt):
                                                   3)
     thr, dwell = spec.params["success_error_deg"], spec.params["success_dwell_s"]
     period = spec.control_period_s
-    settle, ss, overshoot = np.full(K, np.nan), np.zeros(K), np.full(K, np.nan)
+    settle, ss, overshoot = np.full(K, np.nan), np.full(K, np.nan), np.full(K, np.nan)
+    final = np.zeros(K)
     for k in range(K):
         t, e = h["t"][:, k], h["err"][:, k]
         m = np.isfinite(t)
@@ -122,21 +123,24 @@ def test_pointing_numbers_equal_an_independent_run(pnt):
             if run * period >= dwell - 1e-9:
                 settle[k] = t[i] - dwell
                 break
-        ss[k] = np.median(e[t >= 0.8 * t[-1]])
-        inside = np.flatnonzero(e < thr)
-        if inside.size:
-            overshoot[k] = e[inside[0]:].max()
+        final[k] = np.median(e[1:][t[1:] > t[-1] - dwell + 1e-9])  # the last dwell
+        if np.isfinite(settle[k]):  # over the settling dwell, the same in every task
+            ss[k] = np.median(e[(t > settle[k]) & (t <= settle[k] + dwell + 1e-9)])
+            first_in = np.flatnonzero(e[1:] < thr)[0] + 1
+            overshoot[k] = e[first_in:][t[first_in:] <= settle[k] + dwell + 1e-9].max()
     res, row = pnt["results"]["pd"], pnt["rows"]["pd"]
     assert success.any()
     assert _same(res["success"], success)
     assert _same(res["settle_s"], settle)
     np.testing.assert_allclose(res["steady_state_err_deg"], ss, rtol=1e-12)
+    assert np.all(ss[np.isfinite(ss)] < thr)  # inside the band by construction
+    np.testing.assert_allclose(res["final_err_deg"], final, rtol=1e-12)
     assert _same(res["overshoot_deg"], overshoot)
     np.testing.assert_allclose(res["peak_wheel_momentum_nms"], np.nanmax(h["h"], axis=0),
                                rtol=1e-12)
     assert row["success_rate"] == success.mean()
-    np.testing.assert_allclose(row["steady_state_err_deg_p95"], np.percentile(ss, 95),
-                               rtol=1e-12)
+    np.testing.assert_allclose(row["steady_state_err_deg_p95"],
+                               np.percentile(ss[np.isfinite(ss)], 95), rtol=1e-12)
     # physical sanity: a 3U's wheels (~1e-2 N m s capacity) and effort in [0, 1]
     assert np.all(res["peak_wheel_momentum_nms"] < 0.1)
     assert np.all((res["torque_effort"] >= 0) & (res["torque_effort"] <= 1))
@@ -187,7 +191,8 @@ def test_a_trained_run_path_loads_through_agents_rl_and_gives_other_numbers(
 
 
 def test_bad_agents_raise_clear_errors(capsys):
-    with pytest.raises(ValueError, match=r"unknown agent 'nope'.*valid choices: \['bdot'\]"):
+    with pytest.raises(ValueError,
+                       match=r"unknown agent 'nope'.*valid choices: \['bdot', 'bdot_tuned'\]"):
         B.benchmark(DET, ["nope"], 2, env_kwargs=DET_KW, progress=False)
     with pytest.raises(ValueError, match=r"'pd' does not act on CubeSat/Detumble-v0.*'bdot'"):
         B.benchmark(DET, ["pd"], 2, env_kwargs=DET_KW, progress=False)
@@ -197,7 +202,7 @@ def test_bad_agents_raise_clear_errors(capsys):
         B.benchmark(DET, ["bdot"], 0)
     with pytest.raises(SystemExit) as e:
         B.main(["--env", PNT, "--agents", "bdot", "--episodes", "2", "--no-progress"])
-    assert "valid choices: ['pd']" in str(e.value)
+    assert "valid choices: ['pd', 'pd_tuned']" in str(e.value)
     with pytest.raises(SystemExit) as e:
         B.main(["--env-kwargs", "[1, 2]", "--episodes", "2"])
     assert "JSON object" in str(e.value)

@@ -1,0 +1,102 @@
+"""agents.tune: disjoint seeds, the selection rule, the YAML round trip, the B-dot forms, and a
+tiny sweep whose winner and numbers equal a separate benchmark run."""
+
+import numpy as np
+import pytest
+
+from agents import benchmark as B
+from agents import tune as T
+from agents.baselines import BDotAgent
+from cubesat_env.envs import DetumbleVectorEnv
+
+DET = "CubeSat/Detumble-v0"
+# short detumble episodes from low rates (the test_benchmark settings)
+DET_KW = {"overrides": {"task": {"max_episode_s": 2000.0, "initial_rate_min_deg_s": 1.5,
+                                 "initial_rate_max_deg_s": 4.0}}}
+
+
+def test_overlapping_seeds_are_refused():
+    T.check_disjoint(0, 50, 1000, 100)
+    T.check_disjoint(2000, 32, 1000, 100)
+    T.check_disjoint(900, 100, 1000, 100)  # 900..999 touches nothing
+    for seed, n in ((990, 11), (1099, 5), (1050, 1), (0, 2000)):
+        with pytest.raises(ValueError, match="overlap the evaluation seeds 1000..1099"):
+            T.check_disjoint(seed, n, 1000, 100)
+    with pytest.raises(SystemExit, match="overlap"):
+        T.main(["--seed", "1010", "--episodes", "4", "--no-progress"])
+
+
+def test_best_point_is_fastest_eligible():
+    pts = [{"success_rate": 1.0, "detumble_orbits_median": 0.5, "mtq_energy_j_median": 50.0},
+           {"success_rate": 0.97, "detumble_orbits_median": 0.3, "mtq_energy_j_median": 90.0},
+           {"success_rate": 0.80, "detumble_orbits_median": 0.1, "mtq_energy_j_median": 10.0},
+           {"success_rate": 1.0, "detumble_orbits_median": 0.3, "mtq_energy_j_median": 70.0}]
+    # 0.80 is more than 0.05 below the best: excluded; of the 0.3 ties the less energy wins
+    assert T.best_point(pts, "bdot") is pts[3]
+    assert T.best_point(pts, "bdot", success_tol=0.0) is pts[3]
+    assert T.best_point(pts, "bdot", success_tol=0.5) is pts[2]
+
+
+def test_yaml_round_trip_and_clear_errors(tmp_path):
+    path = tmp_path / "tuned.yaml"
+    with pytest.raises(ValueError, match="run `python -m agents.tune` first"):
+        T.tuned_params("bdot", path)
+    r = {"params": {"gain_scale": 7.0, "saturation": "scale"},
+         "points": [{"gain_scale": 7.0, "saturation": "scale", "success_rate": 1.0}]}
+    T.write_tuned(path, {"bdot": r}, {"seeds": [0, 31]})
+    assert T.tuned_params("bdot", path) == {"gain_scale": 7.0, "saturation": "scale"}
+    with pytest.raises(ValueError, match="no 'pd.params'"):
+        T.tuned_params("pd", path)
+    pd = {"params": {"wn_rad_s": 0.1, "zeta": 0.9, "max_rate_deg_s": 0.8}, "points": []}
+    T.write_tuned(path, {"pd": pd}, {"seeds": [0, 31]})  # merged: bdot kept
+    assert T.tuned_params("bdot", path)["gain_scale"] == 7.0
+    assert T.load_tuned(path)["pd"]["tuning"]["seeds"] == [0, 31]
+
+
+def test_bdot_forms_agree_with_their_definitions():
+    spec = DetumbleVectorEnv(1).task_spec
+    rng = np.random.default_rng(0)
+    obs = rng.uniform(-1, 1, (64, 6))
+    mag, omega = obs[:, :3], obs[:, 3:6]
+    v = np.cross(omega, mag)  # the positive scales of field and rate do not change signs
+    sign = BDotAgent(spec, saturation="sign").predict(obs)[0]
+    np.testing.assert_array_equal(sign, np.sign(v))
+    lin = BDotAgent(spec, gain_scale=1e9).predict(obs)[0]  # far into saturation
+    np.testing.assert_allclose(np.max(np.abs(lin), axis=1), 1.0, rtol=1e-6)
+    clip = BDotAgent(spec, gain_scale=1e9, saturation="clip").predict(obs)[0]
+    np.testing.assert_array_equal(clip, np.sign(v))  # clip at infinite gain = the sign law
+    for a in (sign, lin, clip):
+        assert np.all(np.sum(a * v, axis=1) >= 0)  # omega . tau <= 0 for tau = m x B
+    with pytest.raises(ValueError, match="saturation must be one of"):
+        BDotAgent(spec, saturation="tanh")
+    with pytest.raises(ValueError, match="gain_scale"):
+        BDotAgent(spec, gain_scale=0.0)
+
+
+def test_tiny_sweep_equals_the_benchmark_and_feeds_the_tuned_agent(tmp_path):
+    res = T.tune_bdot(gains=(1.0, 10.0), saturations=("scale",), seed=2000, episodes=3,
+                      env_kwargs=DET_KW, progress=False)
+    assert len(res["points"]) == 2
+    path = tmp_path / "tuned.yaml"
+    T.write_tuned(path, {"bdot": res}, {"seeds": [2000, 2002]})
+    out = B.benchmark(DET, ["bdot_tuned"], 3, seed=2000, env_kwargs=DET_KW, progress=False,
+                      tuned=path, front=True, out_dir=tmp_path / "out", examples=0)
+    row = out["rows"]["bdot_tuned"]
+    best = next(p for p in res["points"] if p["gain_scale"] == res["params"]["gain_scale"])
+    assert row["success_rate"] == best["success_rate"]
+    assert _eq(row["detumble_orbits_median"], best["detumble_orbits_median"])
+    assert _eq(row["mtq_energy_j_median"], best["mtq_energy_j_median"])
+    # the front ran the swept gains on the same seeds: its points equal the sweep's
+    fr = out["front"]
+    assert [p["params"]["gain_scale"] for p in fr["points"]] == [1.0, 10.0]
+    for p, q in zip(fr["points"], res["points"]):
+        assert _eq(p["time"], q["detumble_orbits_median"])
+        assert _eq(p["energy"], q["mtq_energy_j_median"])
+    a = fr["agents"]["bdot_tuned"]
+    assert not a["dominated"]  # it is one of the family's points
+    assert out["paths"]["front"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "Pareto front" in out["paths"]["md"].read_text()
+
+
+def _eq(a, b):
+    return (np.isnan(a) and np.isnan(b)) or a == b
