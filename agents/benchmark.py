@@ -365,9 +365,11 @@ def summarize(res: dict[str, Any]) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------- Pareto fronts
-#: task -> (family in the tuned YAML, time metric, energy metric, time unit)
-FRONTS = {"detumble": ("bdot", "detumble_orbits", "mtq_energy_j", "orbits"),
-          "pointing": ("pd", "settle_s", "wheel_energy_j", "s")}
+#: task -> (family in the tuned YAML, time metric, energy / effort metric, time unit, its unit).
+#: The PD's effort is its torque impulse: the wheels' energy over a 600 s pointing episode is
+#: almost all idle power (about 180 J whatever the gains).
+FRONTS = {"detumble": ("bdot", "detumble_orbits", "mtq_energy_j", "orbits", "J"),
+          "pointing": ("pd", "settle_s", "torque_impulse_nms", "s", "N m s")}
 
 
 def family_members(task: str, tuned: str | Path | None = None) -> list[tuple[str, dict]]:
@@ -404,7 +406,7 @@ def pareto(env_id: str, rows: dict[str, dict[str, Any]], episodes: int, seed: in
     task = task_of(env_id)
     if task not in FRONTS:
         raise ValueError(f"no classical family front for {env_id} (valid: detumble, pointing)")
-    family, tkey, ekey, unit = FRONTS[task]
+    family, tkey, ekey, unit, eunit = FRONTS[task]
     cls = getattr(baselines, BASELINES[family][0])
     vec_cls = ENVS[env_id][1]
     points = []
@@ -427,20 +429,20 @@ def pareto(env_id: str, rows: dict[str, dict[str, Any]], episodes: int, seed: in
                         "front_time_at_energy": metrics.front_value_at(e_a, fe, ft),
                         "front_energy_at_time": metrics.front_value_at(t_a, ft, fe)}
     return {"points": points, "front": front, "agents": placed, "time_key": tkey,
-            "energy_key": ekey, "unit": unit}
+            "energy_key": ekey, "unit": unit, "energy_unit": eunit}
 
 
 def format_front(fr: dict[str, Any]) -> str:
     """Markdown: the family's points (front marked) and the agents' places."""
-    u = fr["unit"]
-    lines = [f"| family point | success | median time [{u}] | p95 time [{u}] | median energy [J]"
+    u, eu, ek = fr["unit"], fr["energy_unit"], fr["energy_key"]
+    lines = [f"| family point | success | median time [{u}] | p95 time [{u}] | median {ek} [{eu}]"
              " | on the front |", "|---|---|---|---|---|---|"]
     on = set(int(i) for i in fr["front"])
     for i, p in enumerate(fr["points"]):
         lines.append(f"| {p['label']} | {p['success_rate']:.0%} | {p['time']:.3g} | "
                      f"{p['time_p95']:.3g} | {p['energy']:.3g} | {'yes' if i in on else ''} |")
-    lines += ["", f"| agent | success | median time [{u}] | median energy [J] | dominated by the "
-              f"front | front's time at its energy [{u}] | front's energy at its time [J] |",
+    lines += ["", f"| agent | success | median time [{u}] | median {ek} [{eu}] | dominated by "
+              f"the front | front's time at its {ek} [{u}] | front's {ek} at its time [{eu}] |",
               "|---|---|---|---|---|---|---|"]
 
     def g(v):

@@ -165,7 +165,7 @@ def plot_front(front: Mapping[str, Any], path: str | Path, title: str | None = N
     if np.all(en[np.isfinite(en)] > 0):
         ax.set_yscale("log")
     ax.set_xlabel(f"median {front['time_key']} [{front['unit']}]")
-    ax.set_ylabel(f"median {front['energy_key']} [J]")
+    ax.set_ylabel(f"median {front['energy_key']} [{front.get('energy_unit', 'J')}]")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     if title:

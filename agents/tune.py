@@ -43,9 +43,10 @@ BDOT_GAINS = ((1.0, 2.0, 4.0, 7.0, 10.0, 15.0, 25.0, 50.0),
               (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0, 10.0, 13.0, 16.0, 20.0, 25.0, 35.0, 50.0,
                100.0))
 BDOT_SATS = (("scale", "sign"), ("scale", "clip", "sign"))
-PD_WN = ((0.04, 0.06, 0.08, 0.11, 0.15), (0.03, 0.04, 0.05, 0.06, 0.08, 0.10, 0.12, 0.15, 0.2))
+PD_WN = ((0.04, 0.06, 0.08, 0.11, 0.15, 0.2, 0.3),
+         (0.03, 0.04, 0.05, 0.06, 0.08, 0.10, 0.12, 0.15, 0.2, 0.25, 0.3, 0.4))
 PD_ZETA = ((0.7, 0.9, 1.2), (0.5, 0.7, 0.8, 0.9, 1.0, 1.2, 1.5))
-PD_RATE = ((0.5, 0.8, 1.0), (0.3, 0.5, 0.65, 0.8, 0.9, 1.0, 1.5))
+PD_RATE = ((0.5, 0.8, 1.0, 1.3), (0.3, 0.5, 0.65, 0.8, 0.9, 1.0, 1.15, 1.3, 1.6))
 
 DETUMBLE, POINTING = "CubeSat/Detumble-v0", "CubeSat/Pointing-v0"
 
@@ -72,7 +73,8 @@ def _summary(res: dict[str, Any], time_key: str, energy_key: str) -> dict[str, f
 
     return {"success_rate": float(np.mean(res["success"])),
             f"{time_key}_median": med(res[time_key]), f"{time_key}_p95": p95(res[time_key]),
-            f"{energy_key}_median": med(res[energy_key])}
+            f"{energy_key}_median": med(res[energy_key]), "energy_j_median": med(
+                res["mtq_energy_j" if "mtq_energy_j" in res else "wheel_energy_j"])}
 
 
 def evaluate_point(family: str, params: dict[str, Any], seed: int, episodes: int,
@@ -87,16 +89,18 @@ def evaluate_point(family: str, params: dict[str, Any], seed: int, episodes: int
                        desc=f"{family} {params}", venv=venv)
     out = {**params, **_summary(res, tkey, ekey)}
     if progress:
-        print(f"{family} {params}: success {out['success_rate']:.0%}, median "
-              f"{out[f'{tkey}_median']:.4g}, energy {out[f'{ekey}_median']:.4g} J",
+        print(f"{family} {params}: success {out['success_rate']:.0%}, median {tkey} "
+              f"{out[f'{tkey}_median']:.4g}, median {ekey} {out[f'{ekey}_median']:.4g}",
               file=sys.stderr, flush=True)
     return out
 
 
-#: family -> (env id, agent class, time metric, energy metric)
+#: family -> (env id, agent class, time metric, energy / effort metric)
 FAMILIES = {
     "bdot": (DETUMBLE, baselines.BDotAgent, "detumble_orbits", "mtq_energy_j"),
-    "pd": (POINTING, baselines.QuaternionPDAgent, "settle_s", "wheel_energy_j"),
+    # the wheels' energy over a 600 s pointing episode is almost all idle power (~180 J for any
+    # gain), so the PD's effort is its commanded torque impulse [N m s]
+    "pd": (POINTING, baselines.QuaternionPDAgent, "settle_s", "torque_impulse_nms"),
 }
 
 
