@@ -6,8 +6,9 @@
 Detumble: success rate, median / 95th-percentile time to |omega| < the success threshold (in
 orbits, the dwell excluded). Pointing: settle time (start of the first period in which the true
 error stayed below the threshold for the dwell), steady-state error (median of the true error
-over the last 20 % of each episode), success rate. The loop and the exact definitions are those
-of agents.benchmark (docs/benchmark.md), which also compares several agents.
+over that settling dwell), final error (median over the episode's last dwell), success rate.
+The loop and the exact definitions are those of agents.benchmark and agents.metrics
+(docs/benchmark.md), which also compares several agents.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ def evaluate(env_id: str, episodes: int, seed: int = 0, agent=None, **env_kwargs
     the task's classical controller). Returns summary figures: episodes, success_rate,
     env_steps_per_s, orbit_period_s [s], and detumble_orbits_median / _p95 (successful
     episodes) or settle_s_median / _p95 [s] (settled episodes) and
-    steady_state_err_deg_median / _p95 [deg]."""
+    steady_state_err_deg_median / _p95 [deg] (settled episodes) and final_err_deg_median /
+    _p95 [deg] (every episode)."""
     task = task_of(env_id)
     venv = ENVS[env_id][1](num_envs=episodes, **env_kwargs)
     if agent is None:
@@ -44,7 +46,9 @@ def evaluate(env_id: str, episodes: int, seed: int = 0, agent=None, **env_kwargs
         out.update(settle_s_median=_stat(res["settle_s"], "median"),
                    settle_s_p95=_stat(res["settle_s"], "p95"),
                    steady_state_err_deg_median=_stat(ss, "median"),
-                   steady_state_err_deg_p95=_stat(ss, "p95"))
+                   steady_state_err_deg_p95=_stat(ss, "p95"),
+                   final_err_deg_median=_stat(res["final_err_deg"], "median"),
+                   final_err_deg_p95=_stat(res["final_err_deg"], "p95"))
     return out
 
 
