@@ -43,7 +43,8 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
     ## Episode End
     Terminated with success when the true |omega| stays below ``success_rate_deg_s``
     (default 1 deg/s) for ``success_dwell_s`` (60 s); terminated with failure above
-    ``failure_rate_deg_s`` (60 deg/s); truncated at ``max_episode_s`` (17,000 s, three orbits).
+    ``failure_rate_deg_s`` (60 deg/s); truncated at ``max_episode_s`` (17,000 s, three orbits:
+    the registered ``max_episode_steps`` = 17,000 control periods, docs/gymnasium.md).
 
     Domain randomisation (task keys, default off): ``randomize_inertia_fraction`` scales the
     principal moments by U(1 - f, 1 + f) per episode (physical bodies only),
@@ -67,8 +68,12 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
 class DetumbleEnv(CubeSatEnv):
     __doc__ = _DOC
     task = "detumble"
+    # one frame per control period of the default task file (1 s); an instance made
+    # with another control_period_s carries its own render_fps
+    metadata = {**CubeSatEnv.metadata, "render_fps": 1}
 
 
 class DetumbleVectorEnv(CubeSatVectorEnv):
     __doc__ = "Native vector version of DetumbleEnv (one compiled call for all lanes).\n\n" + _DOC
     task = "detumble"
+    metadata = {**CubeSatVectorEnv.metadata, "render_fps": 1}
