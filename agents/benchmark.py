@@ -406,7 +406,7 @@ def pareto(env_id: str, rows: dict[str, dict[str, Any]], episodes: int, seed: in
     task = task_of(env_id)
     if task not in FRONTS:
         raise ValueError(f"no classical family front for {env_id} (valid: detumble, pointing)")
-    family, tkey, ekey, unit, eunit = FRONTS[task]
+    family, tkey, ekey = FRONTS[task][:3]
     cls = getattr(baselines, BASELINES[family][0])
     vec_cls = ENVS[env_id][1]
     points = []
@@ -417,9 +417,21 @@ def pareto(env_id: str, rows: dict[str, dict[str, Any]], episodes: int, seed: in
         points.append({"label": label, "params": params, "success_rate": row["success_rate"],
                        "time": row[f"{tkey}_median"], "time_p95": row[f"{tkey}_p95"],
                        "energy": row[f"{ekey}_median"]})
-    tm = np.array([p["time"] for p in points])
-    en = np.array([p["energy"] for p in points])
-    front = metrics.pareto_front(tm, en)
+    return front_of(points, rows, task)
+
+
+def front_of(points: list[dict[str, Any]], rows: dict[str, dict[str, Any]], task: str,
+             success_tol: float = 0.05) -> dict[str, Any]:
+    """The Pareto front of family points ({label, success_rate, time, energy, ...}) and the
+    agents' places (summary rows). Only points whose success rate is within success_tol of
+    the family's best may be on the front (the tuning's eligibility rule: a law that detumbles
+    fast in the few episodes it detumbles at all does not define the front)."""
+    _, tkey, ekey, unit, eunit = FRONTS[task]
+    tm = np.array([p["time"] for p in points], dtype=float)
+    en = np.array([p["energy"] for p in points], dtype=float)
+    sr = np.array([p["success_rate"] for p in points], dtype=float)
+    ok = np.flatnonzero(sr >= sr.max() - success_tol - 1e-12)
+    front = ok[metrics.pareto_front(tm[ok], en[ok])]
     ft, fe = tm[front], en[front]
     placed = {}
     for name, row in rows.items():
@@ -429,7 +441,8 @@ def pareto(env_id: str, rows: dict[str, dict[str, Any]], episodes: int, seed: in
                         "front_time_at_energy": metrics.front_value_at(e_a, fe, ft),
                         "front_energy_at_time": metrics.front_value_at(t_a, ft, fe)}
     return {"points": points, "front": front, "agents": placed, "time_key": tkey,
-            "energy_key": ekey, "unit": unit, "energy_unit": eunit}
+            "energy_key": ekey, "unit": unit, "energy_unit": eunit,
+            "success_tol": success_tol}
 
 
 def format_front(fr: dict[str, Any]) -> str:

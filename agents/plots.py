@@ -141,8 +141,9 @@ def plot_front(front: Mapping[str, Any], path: str | Path, title: str | None = N
 
     front: agents.benchmark.pareto's result ("points": family points with "label", "time",
     "energy"; "front": indices of the non-dominated ones; "agents": name -> "time",
-    "energy"; "time_key", "energy_key", "unit"). Family points grey, the Pareto front a line
-    through its points, agents as labelled stars. Energy on a log axis."""
+    "energy"; "time_key", "energy_key", "unit"). Family points grey (success rate shown
+    below 100 %), the Pareto front a line through its points, agents as labelled stars.
+    Energy on a log axis."""
     plt = _plt()
     path = Path(path)
     fig, ax = plt.subplots(figsize=(7.5, 5.0))
@@ -156,8 +157,9 @@ def plot_front(front: Mapping[str, Any], path: str | Path, title: str | None = N
                 zorder=3)
     for p, t, e in zip(pts, tm, en):
         if np.isfinite(t) and np.isfinite(e):
-            ax.annotate(p["label"], (t, e), fontsize=7, color="0.35", xytext=(3, 3),
-                        textcoords="offset points")
+            sr = p.get("success_rate", 1.0)
+            ax.annotate(p["label"] + (f" ({sr:.0%} success)" if sr < 1 else ""), (t, e),
+                        fontsize=7, color="0.35", xytext=(3, 3), textcoords="offset points")
     for i, (name, a) in enumerate(front["agents"].items()):
         if np.isfinite(a["time"]) and np.isfinite(a["energy"]):
             ax.scatter([a["time"]], [a["energy"]], marker="*", s=160, color=f"C{i + 1}",

@@ -117,3 +117,19 @@ def test_pareto_front_and_placement():
 def test_shape_errors():
     with pytest.raises(ValueError, match="same length"):
         M.settle_index(np.zeros(3), np.zeros(4), 1.0, 1.0)
+
+
+def test_front_of_keeps_unreliable_points_off_the_front():
+    from agents.benchmark import front_of
+
+    pts = [{"label": "fast, 40 %", "success_rate": 0.4, "time": 0.2, "energy": 1e4},
+           {"label": "a", "success_rate": 1.0, "time": 0.3, "energy": 200.0},
+           {"label": "b", "success_rate": 0.97, "time": 0.8, "energy": 80.0},
+           {"label": "c", "success_rate": 1.0, "time": 0.4, "energy": 300.0}]
+    rows = {"rl": {"success_rate": 1.0, "detumble_orbits_median": 0.35,
+                   "mtq_energy_j_median": 600.0}}
+    fr = front_of(pts, rows, "detumble")
+    assert fr["front"].tolist() == [1, 2]
+    rl = fr["agents"]["rl"]
+    assert rl["dominated"]  # (0.3, 200) beats (0.35, 600)
+    assert rl["front_energy_at_time"] == pytest.approx(200.0 + (80.0 - 200.0) * 0.05 / 0.5)
