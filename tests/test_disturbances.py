@@ -24,6 +24,18 @@ P_SUN_N_M2 = 4.56e-6  # solar pressure at 1 AU (1361 W/m^2 / c)
 J_1U = np.diag([1.7e-3, 1.8e-3, 1.5e-3])  # slightly asymmetric 1 kg 1U [kg m^2]
 
 RNG = np.random.default_rng(20240611)
+# Tolerances: multiples of the double-precision unit roundoff times the scale of the quantity
+# (closed-form expressions of a few to a few dozen flops; no iteration, no ill-conditioning
+# beyond the cancellations named where they occur).
+EPS = np.finfo(float).eps
+
+
+def _close(actual, desired, scale=None, k=64):
+    """|actual - desired| <= k EPS scale elementwise; scale defaults to max |desired| (a vector's
+    rounding error scales with its magnitude, not with each component's)."""
+    desired = np.asarray(desired, dtype=float)
+    scale = np.abs(desired).max() if scale is None else scale
+    np.testing.assert_allclose(actual, desired, rtol=0, atol=k * EPS * scale)
 
 
 def _unit(v):
@@ -84,16 +96,16 @@ def test_box_facets_geometry(name):
     com = np.array([0.004, -0.007, 0.01])
     f = d.box_facets(name, com, cd=2.2, rho_s=0.1, rho_d=0.3)
     lx, ly, lz = size
-    assert f.area_m2.sum() == pytest.approx(2 * (lx * ly + ly * lz + lx * lz), rel=1e-15)
-    np.testing.assert_allclose(np.linalg.norm(f.normal_b, axis=1), 1.0, atol=1e-15)
+    assert f.area_m2.sum() == pytest.approx(2 * (lx * ly + ly * lz + lx * lz), rel=16 * EPS)
+    np.testing.assert_allclose(np.linalg.norm(f.normal_b, axis=1), 1.0, atol=4 * EPS)
     # outward: each face centroid (cop + com, relative to the box centre) lies at +h along n,
     # h = half the edge normal to the face, and on the box surface
     centre = f.cop_b + com
     np.testing.assert_allclose(np.sum(centre * f.normal_b, axis=1),
-                               0.5 * np.abs(f.normal_b) @ size, atol=1e-15)
+                               0.5 * np.abs(f.normal_b) @ size, atol=8 * EPS * size.max())
     # closed surface: sum A n = 0 (divergence theorem)
-    np.testing.assert_allclose(f.area_m2 @ f.normal_b, 0.0, atol=1e-17)
-    np.testing.assert_allclose(f.rho_a, 0.6, atol=1e-15)
+    np.testing.assert_allclose(f.area_m2 @ f.normal_b, 0.0, atol=8 * EPS * f.area_m2.sum())
+    np.testing.assert_allclose(f.rho_a, 0.6, atol=4 * EPS)
 
 
 def test_box_with_wings_closed_and_validated():
@@ -102,9 +114,9 @@ def test_box_with_wings_closed_and_validated():
                             rho_s=(0.1, 0.0), rho_d=(0.05, 0.8)) for s in (1.0, -1.0)]
     f = d.concat_facets(box, *wings)
     assert f.area_m2.shape == (10,) and f.normal_b.shape == (10, 3)
-    assert f.area_m2.sum() == pytest.approx(2 * (0.01 + 2 * 0.034) + 4 * 0.03, rel=1e-14)
-    np.testing.assert_allclose(f.area_m2 @ f.normal_b, 0.0, atol=1e-17)
-    np.testing.assert_allclose(f.cop_b[6], [0.0, 0.2, -0.14], atol=1e-15)
+    assert f.area_m2.sum() == pytest.approx(2 * (0.01 + 2 * 0.034) + 4 * 0.03, rel=16 * EPS)
+    np.testing.assert_allclose(f.area_m2 @ f.normal_b, 0.0, atol=8 * EPS * f.area_m2.sum())
+    np.testing.assert_allclose(f.cop_b[6], [0.0, 0.2, -0.14], atol=4 * EPS)
     np.testing.assert_array_equal(f.normal_b[7], [0.0, 0.0, -1.0])
     tiled = d.tile_facets(f, 4)
     assert tiled.normal_b.shape == (4, 10, 3) and tiled.normal_b.flags.c_contiguous
@@ -139,8 +151,9 @@ def test_gravity_gradient_zero_when_principal_axes_on_hill_and_lvlh():
     j = np.diag([0.03, 0.05, 0.01])
     for dcm in (frames.dcm_hill_i(r_i, v_i), frames.dcm_lvlh_i(r_i, v_i)):
         tau = d.gravity_gradient_torque(dcm @ r_i, j)
-        # r_hat is a principal axis: the cross product cancels to rounding (|tau| ~ 1e-7 scale)
-        assert np.max(np.abs(tau)) < 1e-20
+        # r_hat is a principal axis: the cross product cancels to rounding of r_hat (a few EPS
+        # off-axis) times the torque scale 3 mu / r^3 max(J) ~ 1.6e-7 N m
+        assert np.max(np.abs(tau)) < 64 * EPS * 3 * MU / R_600_M**3 * j.max()
 
 
 def test_gravity_gradient_pitch_law():
@@ -157,14 +170,15 @@ def test_gravity_gradient_pitch_law():
         r2 = np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]])
         tau = d.gravity_gradient_torque(r2 @ frames.dcm_lvlh_i(r_i, v_i) @ r_i, j)
         expected = -1.5 * n2 * (ix - iz) * np.sin(2 * theta)
-        np.testing.assert_allclose(tau, [0.0, expected, 0.0], rtol=1e-12, atol=1e-22)
+        # scale 3 mu / r^3 max(J): the torque before the (Ix - Iz) cancellation
+        _close(tau, [0.0, expected, 0.0], 3 * n2 * j.max())
         assert np.sign(tau[1]) == -np.sign(theta)  # minimum axis on nadir: restoring
         # Hill (x radial, z orbit normal): pitch = rotation theta about z, dcm_bh = R3(theta);
         # r_hat_b = (cos t, -sin t, 0) -> tau_z = +(3 mu / 2 r^3) (Ix - Iy) sin 2 theta
         r3 = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
         tau = d.gravity_gradient_torque(r3 @ frames.dcm_hill_i(r_i, v_i) @ r_i, j)
         expected = 1.5 * n2 * (ix - iy) * np.sin(2 * theta)
-        np.testing.assert_allclose(tau, [0.0, 0.0, expected], rtol=1e-12, atol=1e-22)
+        _close(tau, [0.0, 0.0, expected], 3 * n2 * j.max())
 
 
 def test_gravity_gradient_matches_numpy_general_inertia():
@@ -177,7 +191,7 @@ def test_gravity_gradient_matches_numpy_general_inertia():
     expected = 3 * MU / rn**3 * np.cross(rh, np.einsum("nij,nj->ni", j, rh))
     tau = d.gravity_gradient_torque(r_b, j)
     err = np.max(np.abs(tau - expected) / np.max(np.abs(expected), axis=1, keepdims=True))
-    assert err < 1e-13
+    assert err < 64 * EPS
     # broadcasting: one inertia for a (2, 32) grid of positions
     tau2 = d.gravity_gradient_torque(r_b.reshape(2, 32, 3), j[0])
     assert tau2.shape == (2, 32, 3)
@@ -193,12 +207,13 @@ def test_gravity_gradient_1u_magnitude_vs_seed():
     r_b = R_600_M * np.array([0.0, np.cos(theta), np.sin(theta)])
     tau = d.gravity_gradient_torque(r_b, J_1U)
     expected = 1.5 * n2 * (1.8e-3 - 1.5e-3)  # (3 mu / 2 r^3) (Iy - Iz) sin 90 deg
-    np.testing.assert_allclose(np.abs(tau), [expected, 0.0, 0.0], rtol=1e-12, atol=1e-24)
+    _close(np.abs(tau), [expected, 0.0, 0.0], 3 * n2 * J_1U.max())
     assert 5.2e-10 < np.linalg.norm(tau) < 5.4e-10  # 5.28e-10 N m: ~45x below the bound
     # no attitude exceeds (3 mu / 2 r^3)(Imax - Imin); random attitudes come close to it
     r_rand = R_600_M * _unit(RNG.normal(size=(4000, 3)))
     tmax = np.max(np.linalg.norm(d.gravity_gradient_torque(r_rand, J_1U), axis=1))
-    assert 0.9 * expected < tmax <= expected * (1 + 1e-12)
+    # rounding of the torque is EPS times 3 mu / r^3 Imax = 6x the (Imax - Imin) bound
+    assert 0.9 * expected < tmax <= expected + 64 * EPS * 3 * n2 * J_1U.max()
 
 
 # ------------------------------------------------------------------------------------------
@@ -211,13 +226,13 @@ def test_drag_flat_plate_normal_edge_and_wake():
     v_b = v * _unit([0.2, -0.4, 0.9])
     q = 0.5 * rho * v**2
     force, torque = d.aero_force_torque(v_b, rho, _plate(v_b, area, cd=cd))
-    np.testing.assert_allclose(force, -q * cd * area * _unit(v_b), rtol=1e-14, atol=0)
+    _close(force, -q * cd * area * _unit(v_b))
     np.testing.assert_array_equal(torque, 0.0)
     force, torque = d.aero_force_torque(v_b, rho, _plate(-v_b, area, cd=cd))  # in the wake
     np.testing.assert_array_equal(force, 0.0)
     edge = np.cross(v_b, [1.0, 0.0, 0.0])
     force, _ = d.aero_force_torque(v_b, rho, _plate(edge, area, cd=cd))  # edge-on
-    assert np.max(np.abs(force)) < 1e-16 * q * area
+    assert np.max(np.abs(force)) < 16 * EPS * q * cd * area  # cos(incidence) rounds to ~EPS
 
 
 def test_drag_single_plate_oblique_torque_is_c_cross_f():
@@ -229,8 +244,8 @@ def test_drag_single_plate_oblique_torque_is_c_cross_f():
         cos_t = float(normal @ _unit(v_b))
         force, torque = d.aero_force_torque(v_b, rho, _plate(normal, area, cop, cd))
         expected = (-0.5 * rho * (v_b @ v_b) * cd * area * max(cos_t, 0.0) * _unit(v_b))
-        np.testing.assert_allclose(force, expected, rtol=1e-13, atol=1e-30)
-        np.testing.assert_allclose(torque, np.cross(cop, force), rtol=1e-13, atol=1e-30)
+        _close(force, expected)  # exactly zero when the plate is in the wake
+        _close(torque, np.cross(cop, force), np.linalg.norm(cop) * np.abs(force).max())
 
 
 @pytest.mark.parametrize("name", ["1U", "3U", "6U"])
@@ -243,10 +258,12 @@ def test_drag_box_projected_area_and_com_torque(name):
     force, torque = d.aero_force_torque(v_b, rho, f)
     q = 0.5 * rho * np.sum(v_b**2, axis=1)
     a_proj = np.array([_box_projected_area(size, u) for u in _unit(v_b)])
-    np.testing.assert_allclose(force, -(q * cd * a_proj)[:, None] * _unit(v_b), rtol=1e-12)
+    # three lit faces summed against qhull's hull area (a few dozen flops each side)
+    np.testing.assert_allclose(force, -(q * cd * a_proj)[:, None] * _unit(v_b), rtol=256 * EPS)
     # about the box centre the face torques cancel (h_f A_f = volume / 2 on every face), so
     # about the centre of mass tau = (-com) x F
-    np.testing.assert_allclose(torque, np.cross(-com, force), rtol=1e-11, atol=1e-24)
+    # face torques ~ |cop| |F| cancel down to |com| |F|: rounding scales with the former
+    _close(torque, np.cross(-com, force), np.abs(f.cop_b).max() * np.abs(force).max(), k=256)
 
 
 def test_drag_sphere_limit():
@@ -270,7 +287,7 @@ def test_aero_1u_magnitude_vs_seed():
     q = 0.5 * RHO_600_KG_M3 * V_ORBIT_M_S**2
     plate = _plate([0, 1, 0], 0.01, cop=(0.0, 0.0, 0.05), cd=2.2)
     _, torque = d.aero_force_torque([0.0, V_ORBIT_M_S, 0.0], RHO_600_KG_M3, plate)
-    assert np.linalg.norm(torque) == pytest.approx(q * 2.2 * 0.01 * 0.05, rel=1e-14)
+    assert np.linalg.norm(torque) == pytest.approx(q * 2.2 * 0.01 * 0.05, rel=64 * EPS)
     assert 4.5e-9 < np.linalg.norm(torque) < 4.65e-9
     # 1U box, 45 deg in the y-z plane, centre of mass offset along x (normal to the flow):
     # 2 cm (CubeSat Design Specification limit) and 1 mm (a well-balanced unit)
@@ -278,8 +295,9 @@ def test_aero_1u_magnitude_vs_seed():
     v_b = V_ORBIT_M_S * np.array([0.0, np.cos(theta), np.sin(theta)])
     for dx, lo, hi in ((0.02, 2.5e-9, 2.7e-9), (0.001, 1.25e-10, 1.35e-10)):
         force, torque = d.aero_force_torque(v_b, RHO_600_KG_M3, d.box_facets("1U", (dx, 0, 0)))
-        assert np.linalg.norm(force) == pytest.approx(q * 2.2 * 0.01 * np.sqrt(2), rel=1e-13)
-        assert np.linalg.norm(torque) == pytest.approx(dx * np.linalg.norm(force), rel=1e-12)
+        assert np.linalg.norm(force) == pytest.approx(q * 2.2 * 0.01 * np.sqrt(2), rel=64 * EPS)
+        assert np.linalg.norm(torque) == pytest.approx(dx * np.linalg.norm(force),
+                                                       rel=64 * EPS * 0.05 / dx)  # |cop| / dx
         assert lo < np.linalg.norm(torque) < hi
 
 
@@ -298,10 +316,10 @@ def test_srp_absorbing_plate_normal_and_oblique():
     p, area = P_SUN_N_M2, 0.06
     s = _unit([0.5, -0.2, 0.7])
     force, _ = d.srp_force_torque(s, p, _plate(s, area))
-    np.testing.assert_allclose(force, -p * area * s, rtol=1e-14)
+    _close(force, -p * area * s)
     n = _unit([0.0, 0.0, 1.0])
     force, _ = d.srp_force_torque(s, p, _plate(n, area))
-    np.testing.assert_allclose(force, -p * area * (n @ s) * s, rtol=1e-14)  # along -s
+    _close(force, -p * area * (n @ s) * s)  # along -s
     force, torque = d.srp_force_torque(s, p, _plate(-s, area))  # back to the Sun
     np.testing.assert_array_equal(force, 0.0)
     np.testing.assert_array_equal(torque, 0.0)
@@ -314,29 +332,27 @@ def test_srp_specular_plate_pushes_along_minus_normal():
     for theta in np.radians([0.0, 10.0, 35.0, 60.0, 85.0]):
         s = np.array([np.sin(theta), 0.0, np.cos(theta)])
         force, torque = d.srp_force_torque(s, p, _plate(n, area, cop, rho_s=1.0))
-        np.testing.assert_allclose(force, -2 * p * area * np.cos(theta) ** 2 * n, rtol=1e-14,
-                                   atol=1e-30)
-        np.testing.assert_allclose(torque, np.cross(cop, force), rtol=1e-14, atol=1e-30)
+        _close(force, -2 * p * area * np.cos(theta) ** 2 * n, p * area)
+        _close(torque, np.cross(cop, force), np.linalg.norm(cop) * p * area)
 
 
 def test_srp_diffuse_plate_two_thirds_term():
     p, area = P_SUN_N_M2, 0.02
     n = np.array([0.0, 1.0, 0.0])
     force, _ = d.srp_force_torque(n, p, _plate(n, area, rho_d=1.0))
-    np.testing.assert_allclose(force, -(1 + 2 / 3) * p * area * n, rtol=1e-14)  # 5/3 P A
+    _close(force, -(1 + 2 / 3) * p * area * n)  # 5/3 P A
     for theta in np.radians([20.0, 50.0, 75.0]):
         s = np.array([np.sin(theta), np.cos(theta), 0.0])
         force, _ = d.srp_force_torque(s, p, _plate(n, area, rho_d=1.0))
         # incident momentum (along -s) plus the Lambertian recoil 2/3 P A cos along -n
-        np.testing.assert_allclose(force, -p * area * np.cos(theta) * (s + 2 / 3 * n),
-                                   rtol=1e-14, atol=1e-30)
+        _close(force, -p * area * np.cos(theta) * (s + 2 / 3 * n), p * area)
     # mixed surface: linear in the coefficients
     s = _unit([0.3, 0.9, 0.1])
     fa, _ = d.srp_force_torque(s, p, _plate(n, area))
     fs, _ = d.srp_force_torque(s, p, _plate(n, area, rho_s=1.0))
     fd, _ = d.srp_force_torque(s, p, _plate(n, area, rho_d=1.0))
     fm, _ = d.srp_force_torque(s, p, _plate(n, area, rho_s=0.3, rho_d=0.5))
-    np.testing.assert_allclose(fm, 0.2 * fa + 0.3 * fs + 0.5 * fd, rtol=1e-14)
+    _close(fm, 0.2 * fa + 0.3 * fs + 0.5 * fd, p * area)
 
 
 @pytest.mark.parametrize("rho_s, rho_d", [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.3, 0.4)])
@@ -357,8 +373,8 @@ def test_srp_absorbing_box_projected_area_and_eclipse():
     s = _unit(RNG.normal(size=(30, 3)))
     force, torque = d.srp_force_torque(s, P_SUN_N_M2, f)
     a_proj = np.array([_box_projected_area(d.CUBESAT_SIZES_M["6U"], u) for u in s])
-    np.testing.assert_allclose(force, -P_SUN_N_M2 * a_proj[:, None] * s, rtol=1e-12)
-    np.testing.assert_allclose(torque, np.cross(-com, force), rtol=1e-11, atol=1e-24)
+    np.testing.assert_allclose(force, -P_SUN_N_M2 * a_proj[:, None] * s, rtol=256 * EPS)
+    _close(torque, np.cross(-com, force), np.abs(f.cop_b).max() * np.abs(force).max(), k=256)
     # umbra (pressure 0) and a zero Sun vector both give nothing
     force, torque = d.srp_force_torque(np.stack([s[0], np.zeros(3)]), [0.0, P_SUN_N_M2], f)
     np.testing.assert_array_equal(force, 0.0)
@@ -376,10 +392,11 @@ def test_residual_dipole_perpendicular_and_magnitude():
     tau = d.residual_dipole_torque(m, b)
     mn, bn = np.linalg.norm(m, axis=1), np.linalg.norm(b, axis=1)
     sin_a = np.sin(np.arccos(np.clip(np.sum(m * b, axis=1) / (mn * bn), -1, 1)))
-    np.testing.assert_allclose(np.linalg.norm(tau, axis=1), mn * bn * sin_a, rtol=1e-10)
+    np.testing.assert_allclose(np.linalg.norm(tau, axis=1), mn * bn * sin_a,
+                               rtol=1e-10)  # sin(arccos(c)) loses EPS / sin near c = +-1
     # perpendicular to both: tau . B / (|m| |B|^2) and tau . m / (|m|^2 |B|) at rounding level
-    assert np.max(np.abs(np.sum(tau * b, axis=1)) / (mn * bn * bn)) < 1e-15
-    assert np.max(np.abs(np.sum(tau * m, axis=1)) / (mn * mn * bn)) < 1e-15
+    assert np.max(np.abs(np.sum(tau * b, axis=1)) / (mn * bn * bn)) < 16 * EPS
+    assert np.max(np.abs(np.sum(tau * m, axis=1)) / (mn * mn * bn)) < 16 * EPS
     # right-handed: x-dipole in a y-field -> +z torque
     np.testing.assert_array_equal(d.residual_dipole_torque([1e-3, 0, 0], [0, 2e-5, 0]),
                                   [0.0, 0.0, 2e-8])
@@ -418,8 +435,9 @@ def test_combined_equals_sum_of_enabled_terms_and_batch():
         t_exp = on[0] * tg + on[1] * ta + on[2] * ts + on[3] * tm
         f_exp = on[1] * fa + on[2] * fs
         torque, force = d.disturbance_torque_force(mask, f, r_b, j, v_b, rho, sun, p, mag, m_res)
-        np.testing.assert_allclose(torque, t_exp, rtol=1e-14, atol=1e-30)
-        np.testing.assert_allclose(force, f_exp, rtol=1e-14, atol=1e-30)
+        # the same four terms summed (a zero mask gives exact zeros)
+        _close(torque, t_exp, np.abs(np.stack([tg, ta, ts, tm])).max() * any(on))
+        _close(force, f_exp, np.abs(np.stack([fa, fs])).max() * (on[1] or on[2]))
         torque_bt, force_bt = np.empty((n, 3)), np.empty((n, 3))
         d.disturbance_torque_force_batch(mask, r_b, j, MU, v_b, rho, sun, p, mag, m_res,
                                          ft.area_m2, ft.normal_b, ft.cop_b, ft.cd, ft.rho_s,
@@ -428,7 +446,7 @@ def test_combined_equals_sum_of_enabled_terms_and_batch():
         np.testing.assert_array_equal(force_bt, force)
     # per-spacecraft facets broadcast through the public function too
     torque, _ = d.disturbance_torque_force("all", ft, r_b, j, v_b, rho, sun, p, mag, m_res)
-    np.testing.assert_allclose(torque, tg + ta + ts + tm, rtol=1e-14, atol=1e-30)
+    _close(torque, tg + ta + ts + tm, np.abs(np.stack([tg, ta, ts, tm])).max())
 
 
 def test_flag_names_and_input_validation():

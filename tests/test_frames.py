@@ -41,7 +41,8 @@ from cubesat_env.timescale import gmst_rad, gmst_rate_rad_s, julian_date
 WGS84_B_M = WGS84_A_M * (1.0 - WGS84_F)
 MM = 1e-3  # geodetic requirement: 1 mm
 JD_2025 = 2460676.5  # 2025-01-01 00:00 UTC, exactly representable
-ORTHO_TOL = 1e-14  # DCM orthonormality / determinant, float64 rounding
+EPS = np.finfo(float).eps
+ORTHO_TOL = 64 * EPS  # DCM orthonormality / determinant: a few EPS of rounding per entry
 
 
 def _rng(seed: int) -> np.random.Generator:
@@ -79,14 +80,15 @@ def test_dcm_ei_rotation_and_inverse():
     _assert_rotation(c)
     g = gmst_rad(jd)
     # R3(GMST): x_e is the J2000 x axis rotated east by GMST (cos, -sin in ECI components).
-    np.testing.assert_allclose(c[:, 0, 0], np.cos(g), atol=1e-15)
-    np.testing.assert_allclose(c[:, 0, 1], np.sin(g), atol=1e-15)
+    np.testing.assert_allclose(c[:, 0, 0], np.cos(g), atol=4 * EPS)
+    np.testing.assert_allclose(c[:, 0, 1], np.sin(g), atol=4 * EPS)
     np.testing.assert_array_equal(c[:, 2], np.broadcast_to([0.0, 0.0, 1.0], (2000, 3)))
     r_i = rng.normal(size=(2000, 3)) * 7e6
     r_e = eci_to_ecef(r_i, jd)
-    # 1e-8 m on 7e6 m vectors: float64 rounding.
-    np.testing.assert_allclose(r_e, np.einsum("nij,nj->ni", c, r_i), rtol=0, atol=1e-8)
-    np.testing.assert_allclose(ecef_to_eci(r_e, jd), r_i, rtol=0, atol=1e-8)
+    # float64 rounding of a rotation: a few EPS of the largest component (~3e7 m here)
+    tol = 16 * EPS * np.abs(r_i).max()
+    np.testing.assert_allclose(r_e, np.einsum("nij,nj->ni", c, r_i), rtol=0, atol=tol)
+    np.testing.assert_allclose(ecef_to_eci(r_e, jd), r_i, rtol=0, atol=tol)
 
 
 def test_eci_ecef_broadcasting():
@@ -94,7 +96,8 @@ def test_eci_ecef_broadcasting():
     r = np.arange(15.0).reshape(5, 3) * 1e6
     out = eci_to_ecef(r, jd)
     assert out.shape == (4, 5, 3)
-    np.testing.assert_allclose(out[2, 3], dcm_ei(jd[2, 0]) @ r[3], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(out[2, 3], dcm_ei(jd[2, 0]) @ r[3], rtol=0,
+                               atol=16 * EPS * np.abs(r).max())
     assert dcm_ei(JD_2025).shape == (3, 3)
     with pytest.raises(ValueError):
         eci_to_ecef(np.zeros(4), JD_2025)
@@ -139,13 +142,16 @@ def test_state_round_trip_and_earth_fixed_point():
     r_i, v_i = _random_orbits(rng, 1000)
     r_e, v_e = eci_to_ecef_state(r_i, v_i, jd)
     r_b, v_b = ecef_to_eci_state(r_e, v_e, jd)
-    np.testing.assert_allclose(r_b, r_i, rtol=0, atol=1e-7)  # m
-    np.testing.assert_allclose(v_b, v_i, rtol=0, atol=1e-10)  # m/s
+    # two rotations (and w x r for the velocity): a few EPS of the largest magnitude involved
+    np.testing.assert_allclose(r_b, r_i, rtol=0, atol=16 * EPS * np.abs(r_i).max())  # m
+    v_scale = np.abs(v_i).max() + gmst_rate_rad_s(JD_2025) * np.abs(r_i).max()
+    np.testing.assert_allclose(v_b, v_i, rtol=0, atol=16 * EPS * v_scale)  # m/s
     # A point fixed on the equator moves in ECI at w x r: |v| = w a = 465.1 m/s, due east.
     r_e0 = np.array([WGS84_A_M, 0.0, 0.0])
     r_i0, v_i0 = ecef_to_eci_state(r_e0, np.zeros(3), JD_2025)
     w = gmst_rate_rad_s(JD_2025)
-    np.testing.assert_allclose(v_i0, np.cross([0.0, 0.0, w], r_i0), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v_i0, np.cross([0.0, 0.0, w], r_i0), rtol=0,
+                               atol=16 * EPS * w * WGS84_A_M)
     assert np.linalg.norm(v_i0) == pytest.approx(465.1, abs=0.05)
 
 
@@ -165,10 +171,10 @@ def test_geodetic_known_points():
     for (lat, lon, alt), r in cases:
         np.testing.assert_allclose(geodetic_to_ecef(lat, lon, alt), r, rtol=0, atol=1e-6)
         la, lo, al = ecef_to_geodetic(r)
-        assert la == pytest.approx(lat, abs=1e-15)
+        assert la == pytest.approx(lat, abs=8 * EPS)
         assert al == pytest.approx(alt, abs=1e-6)
         if abs(lat) < 1.0:
-            assert lo == pytest.approx(lon, abs=1e-15)
+            assert lo == pytest.approx(lon, abs=8 * EPS)
     assert WGS84_B_M == pytest.approx(6356752.314245, abs=1e-6)
 
 
@@ -240,13 +246,15 @@ def test_spherical_matches_seed_and_round_trips():
     r = rng.normal(size=(5000, 3)) * 7e6
     rho, colat, lon = spherical_from_cartesian(r)
     rho_ref = np.linalg.norm(r, axis=1)
-    np.testing.assert_allclose(rho, rho_ref, rtol=1e-15)
-    np.testing.assert_allclose(colat, np.arccos(r[:, 2] / rho_ref), rtol=0, atol=1e-12)
-    np.testing.assert_allclose(lon, np.arctan2(r[:, 1], r[:, 0]), rtol=0, atol=1e-15)
-    # round trip to 1e-8 m (rounding), incl. the poles where acos loses precision
+    np.testing.assert_allclose(rho, rho_ref, rtol=8 * EPS)
+    # acos(z / rho) amplifies the rounding of z / rho by 1 / sin(colat)
+    colat_ref = np.arccos(r[:, 2] / rho_ref)
+    np.testing.assert_allclose(colat, colat_ref, rtol=0, atol=16 * EPS / np.sin(colat_ref))
+    np.testing.assert_allclose(lon, np.arctan2(r[:, 1], r[:, 0]), rtol=0, atol=4 * EPS)
+    # round trip to rounding (1/sin(colat) amplification, ~1e2 here), incl. the poles
     r[:2] = [[0.0, 0.0, 7e6], [0.0, 0.0, -7e6]]
     back = cartesian_from_spherical(*spherical_from_cartesian(r))
-    np.testing.assert_allclose(back, r, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(back, r, rtol=0, atol=64 * EPS * np.abs(r).max())
     assert spherical_from_cartesian([0.0, 0.0, 7e6])[1] == 0.0
 
 
@@ -256,19 +264,20 @@ def test_spherical_matches_seed_and_round_trips():
 
 
 def test_ned_equatorial_points():
-    # lat 0, lon 0: north = +z_e, east = +y_e, down = -x_e (exact to 1e-16).
+    # lat 0, lon 0: north = +z_e, east = +y_e, down = -x_e (cos(pi/2) = 6e-17: a few EPS).
     np.testing.assert_allclose(
-        dcm_ned_e(0.0, 0.0), [[0, 0, 1], [0, 1, 0], [-1, 0, 0]], rtol=0, atol=1e-16
+        dcm_ned_e(0.0, 0.0), [[0, 0, 1], [0, 1, 0], [-1, 0, 0]], rtol=0, atol=4 * EPS
     )
     # lat 0, lon 90 E: east = -x_e, down = -y_e.
     np.testing.assert_allclose(
-        dcm_ned_e(0.0, math.pi / 2), [[0, 0, 1], [-1, 0, 0], [0, -1, 0]], rtol=0, atol=1e-16
+        dcm_ned_e(0.0, math.pi / 2), [[0, 0, 1], [-1, 0, 0], [0, -1, 0]], rtol=0, atol=4 * EPS
     )
 
 
 def test_ned_axes_follow_geodetic_coordinates():
     # NED rows are the directions of increasing lat (N), lon (E) and decreasing alt (D):
-    # d r_e / d alt = -D exactly (1e-9); d r_e / d lat, d r_e / d lon parallel to N, E (1e-8 rad).
+    # d r_e / d alt = -D exactly (to the rounding of a ~8e6 m position difference);
+    # d r_e / d lat, d r_e / d lon parallel to N, E (1e-8 rad, central-difference truncation).
     rng = _rng(16)
     lat = np.arcsin(rng.uniform(-0.999, 0.999, 500))
     lon = rng.uniform(-math.pi, math.pi, 500)
@@ -276,7 +285,8 @@ def test_ned_axes_follow_geodetic_coordinates():
     c = dcm_ned_e(lat, lon)
     _assert_rotation(c)
     dh = geodetic_to_ecef(lat, lon, alt + 1.0) - geodetic_to_ecef(lat, lon, alt - 1.0)
-    np.testing.assert_allclose(dh / 2.0, -c[:, 2], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(dh / 2.0, -c[:, 2], rtol=0,
+                               atol=16 * EPS * (WGS84_A_M + alt.max()))
     eps = 1e-5
     dlat = geodetic_to_ecef(lat + eps, lon, alt) - geodetic_to_ecef(lat - eps, lon, alt)
     dlon = geodetic_to_ecef(lat, lon + eps, alt) - geodetic_to_ecef(lat, lon - eps, alt)
@@ -286,13 +296,13 @@ def test_ned_axes_follow_geodetic_coordinates():
 
 
 def test_ned_geocentric_down_points_to_centre():
-    # With geocentric latitude pi/2 - colat, down is exactly -r/|r| (1e-15).
+    # With geocentric latitude pi/2 - colat, down is exactly -r/|r| (a few EPS).
     rng = _rng(17)
     r = rng.normal(size=(500, 3)) * 7e6
     _, colat, lon = spherical_from_cartesian(r)
     c = dcm_ned_e(math.pi / 2 - colat, lon)
     np.testing.assert_allclose(
-        c[:, 2], -r / np.linalg.norm(r, axis=1, keepdims=True), rtol=0, atol=1e-15
+        c[:, 2], -r / np.linalg.norm(r, axis=1, keepdims=True), rtol=0, atol=16 * EPS
     )
 
 
@@ -308,7 +318,7 @@ def test_ned_reproduces_montalvo_eq54():
             dcm_ned_e(math.pi / 2 - theta_e, psi_e).T,
             t_ib(theta_e + math.pi, psi_e),
             rtol=0,
-            atol=1e-15,
+            atol=16 * EPS,
         )
 
 
@@ -325,7 +335,7 @@ def test_ned_env_permutation_eq53():
 
 
 def test_hill_frame():
-    # Hill: r -> (|r|, 0, 0), h -> (0, 0, |h|), prograde along-track v_y > 0. 1e-15 relative.
+    # Hill: r -> (|r|, 0, 0), h -> (0, 0, |h|), prograde along-track v_y > 0. A few EPS relative.
     rng = _rng(19)
     r, v = _random_orbits(rng, 2000)
     c = dcm_hill_i(r, v)
@@ -336,14 +346,14 @@ def test_hill_frame():
     r_h = np.einsum("nij,nj->ni", c, r)
     h_h = np.einsum("nij,nj->ni", c, h)
     v_h = np.einsum("nij,nj->ni", c, v)
-    np.testing.assert_allclose(r_h / rn[:, None], np.tile([1.0, 0, 0], (2000, 1)), atol=1e-15)
-    np.testing.assert_allclose(h_h / hn[:, None], np.tile([0, 0, 1.0], (2000, 1)), atol=1e-15)
-    np.testing.assert_allclose(v_h[:, 1], hn / rn, rtol=1e-13)
-    assert np.max(np.abs(v_h[:, 2])) < 1e-12 * np.max(np.abs(v))
+    np.testing.assert_allclose(r_h / rn[:, None], np.tile([1.0, 0, 0], (2000, 1)), atol=16 * EPS)
+    np.testing.assert_allclose(h_h / hn[:, None], np.tile([0, 0, 1.0], (2000, 1)), atol=16 * EPS)
+    np.testing.assert_allclose(v_h[:, 1], hn / rn, rtol=64 * EPS)
+    assert np.max(np.abs(v_h[:, 2])) < 256 * EPS * np.max(np.abs(v))
 
 
 def test_lvlh_frame():
-    # CCSDS LVLH: r -> (0, 0, -|r|), h -> (0, -|h|, 0), x ~ velocity. 1e-15 relative.
+    # CCSDS LVLH: r -> (0, 0, -|r|), h -> (0, -|h|, 0), x ~ velocity. A few EPS relative.
     rng = _rng(20)
     r, v = _random_orbits(rng, 2000)
     c = dcm_lvlh_i(r, v)
@@ -354,15 +364,16 @@ def test_lvlh_frame():
     r_l = np.einsum("nij,nj->ni", c, r)
     h_l = np.einsum("nij,nj->ni", c, h)
     v_l = np.einsum("nij,nj->ni", c, v)
-    np.testing.assert_allclose(r_l / rn[:, None], np.tile([0, 0, -1.0], (2000, 1)), atol=1e-15)
-    np.testing.assert_allclose(h_l / hn[:, None], np.tile([0, -1.0, 0], (2000, 1)), atol=1e-15)
+    np.testing.assert_allclose(r_l / rn[:, None], np.tile([0, 0, -1.0], (2000, 1)), atol=16 * EPS)
+    np.testing.assert_allclose(h_l / hn[:, None], np.tile([0, -1.0, 0], (2000, 1)), atol=16 * EPS)
     assert np.all(v_l[:, 0] > 0.0)
     # x = y cross z, row by row (right-handed by construction, checked explicitly)
-    np.testing.assert_allclose(np.cross(c[:, 1], c[:, 2]), c[:, 0], atol=1e-15)
-    np.testing.assert_allclose(c, dcm_lvlh_hill @ dcm_hill_i(r, v), atol=1e-16)
+    np.testing.assert_allclose(np.cross(c[:, 1], c[:, 2]), c[:, 0], atol=8 * EPS)
+    # a signed permutation of the Hill rows: exact up to a sign-flip's rounding (none, in practice)
+    np.testing.assert_allclose(c, dcm_lvlh_hill @ dcm_hill_i(r, v), atol=2 * EPS)
     # circular equatorial orbit: x_lvlh = +y_i (velocity), z_lvlh = -x_i (nadir)
     np.testing.assert_allclose(
-        dcm_lvlh_i([7e6, 0, 0], [0, 7.5e3, 0]), [[0, 1, 0], [0, 0, -1], [-1, 0, 0]], atol=1e-16
+        dcm_lvlh_i([7e6, 0, 0], [0, 7.5e3, 0]), [[0, 1, 0], [0, 0, -1], [-1, 0, 0]], atol=4 * EPS
     )
 
 
@@ -397,8 +408,9 @@ def test_kernels_callable_from_njit():
     v_i = np.array([10.0, 7.5e3, 1e3])
     c, r_e, v_e, r_g, rho, ned, hill, lvlh = use_all(r_i, v_i, JD_2025 + 0.3)
     np.testing.assert_allclose(c, dcm_ei(JD_2025 + 0.3), atol=0)
-    np.testing.assert_allclose(r_g, r_e, rtol=0, atol=1e-8)
-    assert rho == pytest.approx(np.linalg.norm(r_i), rel=1e-15)
+    # geodetic round trip (the iteration converges to rounding): a few EPS of |r|
+    np.testing.assert_allclose(r_g, r_e, rtol=0, atol=16 * EPS * np.linalg.norm(r_i))
+    assert rho == pytest.approx(np.linalg.norm(r_i), rel=8 * EPS)
     np.testing.assert_allclose(v_e, eci_to_ecef_state(r_i, v_i, JD_2025 + 0.3)[1], atol=0)
     np.testing.assert_allclose(ned, dcm_ned_e(*ecef_to_geodetic(r_e)[:2]), atol=0)
     np.testing.assert_allclose(lvlh, dcm_lvlh_i(r_i, v_i), atol=0)

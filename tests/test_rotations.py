@@ -1,6 +1,7 @@
 """Attitude maths against scipy's Rotation (independent) and against identities.
 
-Tolerances: 1e-12 on unit-magnitude quantities (a few ulps of float64 arithmetic) unless stated.
+Tolerances: TOL = 128 EPS on unit-magnitude quantities (chains of a few dozen float64 operations,
+each rounding by <= EPS / 2; measured <= 8 EPS) unless stated.
 """
 
 import numpy as np
@@ -12,7 +13,8 @@ from scipy.spatial.transform import Rotation
 
 from cubesat_env import rotations as R
 
-TOL = 1e-12
+EPS = np.finfo(float).eps
+TOL = 128 * EPS
 finite = st.floats(-1.0, 1.0, allow_nan=False)
 quat4 = arrays(np.float64, 4, elements=finite).filter(lambda q: np.linalg.norm(q) > 1e-3)
 vec3 = arrays(np.float64, 3, elements=st.floats(-10, 10, allow_nan=False))
@@ -68,7 +70,7 @@ def test_sheppard_exact_at_180_degrees(axis):
     e = unit(np.asarray(axis, float))
     q = np.concatenate([[0.0], e])  # 180 degree rotation
     c = R.quat_to_dcm(q)
-    assert same_rotation(R.dcm_to_quat(c), q, 1e-12)
+    assert same_rotation(R.dcm_to_quat(c), q)
     assert np.abs(R.quat_to_prv(R.dcm_to_quat(c)) - np.pi * e).max() < 1e-9 or np.abs(
         R.quat_to_prv(R.dcm_to_quat(c)) + np.pi * e).max() < 1e-9
 
@@ -113,10 +115,11 @@ def test_prv_against_scipy_rotvec():
     q = random_quats(5000, 8)
     ref = Rotation.from_quat(R.to_xyzw(q)).as_rotvec()  # active rotvec, same axis/angle numbers
     prv = R.quat_to_prv(q)
-    assert np.abs(prv - ref).max() < 1e-10
-    assert np.abs(R.prv_to_dcm(prv) - R.quat_to_dcm(q)).max() < 1e-12
-    assert np.abs(R.dcm_to_prv(R.quat_to_dcm(q)) - prv).max() < 1e-9
-    assert all(same_rotation(a, b, 1e-12) for a, b in zip(R.prv_to_quat(prv), q))
+    # |prv| <= pi: rounding scales with pi (measured <= 4 EPS on all three)
+    assert np.abs(prv - ref).max() < 64 * EPS * np.pi
+    assert np.abs(R.prv_to_dcm(prv) - R.quat_to_dcm(q)).max() < TOL
+    assert np.abs(R.dcm_to_prv(R.quat_to_dcm(q)) - prv).max() < 64 * EPS * np.pi
+    assert all(same_rotation(a, b) for a, b in zip(R.prv_to_quat(prv), q))
     assert np.abs(R.quat_to_prv(np.array([1.0, 0, 0, 0]))).max() == 0.0
 
 
@@ -124,7 +127,7 @@ def test_crp_round_trip_and_tan_half_angle():
     q = random_quats(3000, 9)
     g = R.quat_to_crp(q)
     q2 = R.crp_to_quat(g)
-    assert all(same_rotation(a, b, 1e-10) for a, b in zip(q2, q))
+    assert all(same_rotation(a, b) for a, b in zip(q2, q))  # measured 1.5 EPS
     phi = R.quat_angle(q)
     assert np.allclose(np.linalg.norm(g, axis=-1), np.tan(phi / 2), rtol=1e-9)
 
@@ -142,7 +145,7 @@ def test_xi_psi_omega_gamma_identities():
     assert np.abs(np.einsum("nij,nj->ni", om, q) - R.quat_mul(q, pure)).max() < TOL
     assert np.abs(np.einsum("nij,nj->ni", ga, q) - R.quat_mul(pure, q)).max() < TOL
     assert np.abs(om + om.transpose(0, 2, 1)).max() == 0.0
-    assert np.abs(om @ ga - ga @ om).max() < 1e-12
+    assert np.abs(om @ ga - ga @ om).max() < TOL * np.abs(w).max() ** 2  # entries ~ |w|^2
     # Davenport: for b = A n, Omega(b) q = Gamma(n) q
     n_i = w / np.linalg.norm(w, axis=-1, keepdims=True)
     b = R.quat_rotate(q, n_i)
@@ -159,14 +162,16 @@ def test_omega_bar_is_exact_for_constant_rate():
     for _ in range(200):
         w, dt = rng.normal(size=3), rng.uniform(0.01, 5)
         ob = R.omega_bar_matrix(w, dt)
-        assert np.abs(ob - expm(0.5 * dt * R.omega_matrix(w))).max() < 1e-12
+        # expm's scaling and squaring errs by ~EPS |A|: measured <= 15 EPS (1 + |w| dt)
+        assert np.abs(ob - expm(0.5 * dt * R.omega_matrix(w))).max() < (
+            256 * EPS * (1 + np.linalg.norm(w) * dt))
         q = unit(rng.normal(size=4))
         q1 = R.quat_propagate_exact(q, w, dt)
         assert np.abs(q1 - ob @ q).max() < TOL
         # body rate w for dt rotates the body about w by |w| dt: dcm_b1b0 = R(w dt) passive
         dcm_10 = R.quat_to_dcm(q1) @ R.quat_to_dcm(q).T
         ref = Rotation.from_rotvec(w * dt).as_matrix().T
-        assert np.abs(dcm_10 - ref).max() < 1e-12
+        assert np.abs(dcm_10 - ref).max() < TOL  # measured 8 EPS
     assert np.abs(R.omega_bar_matrix(np.zeros(3), 1.0) - np.eye(4)).max() == 0.0
 
 
@@ -185,7 +190,7 @@ def test_quat_error_body_frame():
 @given(vec3)
 def test_skew_is_cross_product(v):
     w = np.array([0.3, -1.2, 2.0])
-    assert np.abs(R.skew(v) @ w - np.cross(v, w)).max() < 1e-12
+    assert np.abs(R.skew(v) @ w - np.cross(v, w)).max() <= 8 * EPS * np.abs(v).max() * 2.0
 
 
 def test_batched_over_leading_axes_and_xyzw():
