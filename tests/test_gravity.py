@@ -12,6 +12,7 @@ from cubesat_env.constants import DAY_S, J2_EARTH, MU_EARTH_M3_S2, R_EARTH_EQ_M
 
 MU = MU_EARTH_M3_S2
 R = R_EARTH_EQ_M
+EPS = np.finfo(float).eps
 ZONAL_J6 = gravity.GRAVITY_MODELS["zonal_j6"]
 
 
@@ -83,12 +84,13 @@ def test_coefficients_are_egm96_and_j2_is_the_project_constant():
 
 
 def test_recursion_at_degree_2_reproduces_vallado_closed_form():
-    """1e5 random positions 100 km .. 5 R: max |a_rec - a_8-30| / |a| measured 1.97e-15.
+    """1e5 random positions 100 km .. 5 R: max |a_rec - a_8-30| / |a| measured 1.97e-15 (8.9 EPS).
 
     That is float64 round-off of the formula itself: against a long-double evaluation of
     eq 8-30 the recursion errs by <= 2.1e-15 and eq 8-30 in float64 by <= 1.4e-15, so a
     bound of 1e-15 on the maximum is below what either float64 form achieves; the median
-    difference is 2.6e-16 (about one ulp).
+    difference is 2.6e-16 (about one ulp). Bounds: 128 EPS on the maximum, 16 EPS on the
+    median (a bound on the rounding of a few dozen flops, >= 10x what this machine gives).
     """
     rng = np.random.default_rng(0)
     d = rng.normal(size=(100_000, 3))
@@ -96,14 +98,14 @@ def test_recursion_at_degree_2_reproduces_vallado_closed_form():
     r = np.concatenate([r, [[0.0, 0.0, 7e6], [0.0, 0.0, -7e6], [7e6, 0.0, 0.0], [1e-3, 0, 7e6]]])
     ref = _vallado_j2(r)
     rel = np.linalg.norm(gravity.accel_zonal(r, 2, 2) - ref, axis=1) / np.linalg.norm(ref, axis=1)
-    assert rel.max() < 3e-15
-    assert np.median(rel) < 5e-16
+    assert rel.max() < 128 * EPS
+    assert np.median(rel) < 16 * EPS
     # the J2 model is point mass + exactly this term
     a_pm = -MU * r / np.linalg.norm(r, axis=1, keepdims=True) ** 3
-    np.testing.assert_allclose(gravity.accel_gravity(r, "point_mass"), a_pm, rtol=1e-15)
+    np.testing.assert_allclose(gravity.accel_gravity(r, "point_mass"), a_pm, rtol=32 * EPS)
     a_tot = gravity.accel_gravity(r, "j2")
     assert np.max(np.linalg.norm(a_tot - (a_pm + ref), axis=1)
-                  / np.linalg.norm(a_tot, axis=1)) < 1e-15
+                  / np.linalg.norm(a_tot, axis=1)) < 32 * EPS  # measured 2.7 EPS
 
 
 def test_j3_term_matches_curtis_closed_form():
@@ -112,13 +114,14 @@ def test_j3_term_matches_curtis_closed_form():
     r = d / np.linalg.norm(d, axis=1, keepdims=True) * rng.uniform(R + 2e5, 3 * R, (2000, 1))
     ref = _curtis_j3(r, gravity.ZONAL_J[3])
     err = np.linalg.norm(gravity.accel_zonal(r, 3, 3) - ref, axis=1)
-    assert np.max(err / np.linalg.norm(ref, axis=1)) < 1e-13
+    assert np.max(err / np.linalg.norm(ref, axis=1)) < 128 * EPS  # measured 6.4 EPS
 
 
 def test_potential_matches_scipy_legendre_sum():
     for p in _POINTS:
         for model, n_max in (("point_mass", 1), ("j2", 2), ("zonal_j6", 6)):
-            assert abs(gravity.gravity_potential(p, model) / _phi_ref(p, 2, n_max) - 1) < 1e-15
+            # a sum of <= 6 terms dominated by mu / r: measured 1 EPS
+            assert abs(gravity.gravity_potential(p, model) / _phi_ref(p, 2, n_max) - 1) < 16 * EPS
 
 
 def test_acceleration_is_minus_gradient_of_potential():
@@ -138,9 +141,9 @@ def test_acceleration_is_minus_gradient_of_potential():
             ref = _neg_grad(lambda q, n=n: _phi_ref(q, n, n, central=False), p, h)
             assert np.max(np.abs(a_n - ref)) < 1e-11
         # the degree ranges add up
-        np.testing.assert_allclose(gravity.accel_zonal(p, 2, 6),
-                                   sum(gravity.accel_zonal(p, n, n) for n in range(2, 7)),
-                                   rtol=1e-14, atol=1e-20)
+        a26 = gravity.accel_zonal(p, 2, 6)
+        np.testing.assert_allclose(a26, sum(gravity.accel_zonal(p, n, n) for n in range(2, 7)),
+                                   rtol=0, atol=64 * EPS * np.abs(a26).max())
 
 
 def test_zonal_magnitudes_at_500_km():
@@ -163,10 +166,11 @@ def test_zonal_magnitudes_at_500_km():
     for n in range(2, 7):
         c = g * gravity.ZONAL_J[n] * (R / r) ** n
         np.testing.assert_allclose(gravity.accel_zonal([0.0, 0.0, r], n, n),
-                                   [0.0, 0.0, (n + 1) * c], rtol=1e-14, atol=1e-22)
+                                   [0.0, 0.0, (n + 1) * c], rtol=0,
+                                   atol=64 * EPS * (n + 1) * abs(c))
         np.testing.assert_allclose(gravity.accel_zonal([r, 0.0, 0.0], n, n),
-                                   [(n + 1) * p0[n] * c, 0.0, -dp0[n] * c], rtol=1e-14,
-                                   atol=1e-13 * abs(c))
+                                   [(n + 1) * p0[n] * c, 0.0, -dp0[n] * c], rtol=0,
+                                   atol=64 * EPS * (n + 1) * abs(c))
         peak = np.linalg.norm(gravity.accel_zonal(ring, n, n), axis=1).max()
         lo, hi = decades[n]
         assert lo < peak < hi, (n, peak)
