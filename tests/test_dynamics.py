@@ -17,6 +17,9 @@ JS = np.array([1.2e-5, 0.9e-5, 1.5e-5])
 W0 = np.array([0.09, -0.08, 0.087])  # |w| ~ 0.15 rad/s
 WHEEL0 = np.array([300.0, -250.0, 420.0])
 Q0 = R.quat_normalize(np.array([0.9, 0.1, -0.3, 0.2]))
+# Rounding bounds: k EPS per operation on the quantity's scale; over N steps the rounding of an
+# exactly integrated (linear-in-time) quantity accumulates to at most ~N EPS of it.
+EPS = np.finfo(float).eps
 
 
 def batch(n=1, inertia=INERTIA, axes=AXES, js=JS, q=Q0, w=W0, wheel=WHEEL0):
@@ -160,7 +163,8 @@ def test_exact_quaternion_propagator_is_exact_for_pure_spin():
               w=w, wheel=np.zeros(0))
     propagate(s, 1.0, 1000, D.RK4_EXACT_QUAT)  # |w| dt = 0.7 rad per step
     ref = R.prv_to_quat(w * 1000.0 * 1.0)
-    assert attitude_error_rad(s["q_bi"][0], ref) < 1e-11
+    # exact per step, so only rounding: <= a few EPS per step, over 1000 steps
+    assert attitude_error_rad(s["q_bi"][0], ref) < 64 * 1000 * EPS
 
 
 def test_wheel_torque_exchanges_momentum():
@@ -174,9 +178,11 @@ def test_wheel_torque_exchanges_momentum():
     s["wheel_torque"][:] = u
     propagate(s, 0.1, 100)  # 10 s
     wd = -u / (0.04 - js[0])
-    assert abs(s["omega_bi_b"][0, 2] - wd * 10.0) < 1e-12
+    # linear in time, so RK4 is exact: only rounding, <= ~N EPS of each value over N = 100 steps
+    assert abs(s["omega_bi_b"][0, 2] - wd * 10.0) < 16 * 100 * EPS * abs(wd * 10.0)
     assert abs(s["wheel_rate"][0, 0] - (u / js[0] - wd) * 10.0) < 1e-8
-    assert np.linalg.norm(inertial_momentum(s)) < 1e-15
+    # body and wheel momenta (~1e-3 N m s each) cancel: rounding of ~N EPS of either
+    assert np.linalg.norm(inertial_momentum(s)) < 16 * 100 * EPS * js[0] * (u / js[0]) * 10.0
 
 
 def test_external_torque_changes_inertial_momentum():
@@ -186,9 +192,11 @@ def test_external_torque_changes_inertial_momentum():
               w=np.zeros(3), wheel=np.zeros(0))
     s["torque_b"][:] = [0.0, 2e-6, 0.0]
     propagate(s, 0.1, 500)
-    assert abs(s["omega_bi_b"][0, 1] - 2e-6 / 0.06 * 50.0) < 1e-15
+    # omega linear, angle quadratic in time: RK4 is exact for the rate and its truncation for
+    # the angle is O(dt^4 |w|^3 |w_dot|) ~ 1e-20 rad, so both bounds are rounding over N = 500
+    assert abs(s["omega_bi_b"][0, 1] - 2e-6 / 0.06 * 50.0) < 16 * 500 * EPS * 2e-6 / 0.06 * 50.0
     angle = 0.5 * 2e-6 / 0.06 * 50.0**2
-    assert attitude_error_rad(s["q_bi"][0], R.prv_to_quat([0, angle, 0])) < 1e-12
+    assert attitude_error_rad(s["q_bi"][0], R.prv_to_quat([0, angle, 0])) < 16 * 500 * EPS
 
 
 def test_inertia_rate_hook():
@@ -197,7 +205,7 @@ def test_inertia_rate_hook():
     jdot = np.diag([0.0, 0.0, 1e-3])
     x = D.pack_state([1.0, 0, 0, 0], [0, 0, 0.5], [])
     dx = D.attitude_derivative(x, j, np.zeros((0, 3)), np.zeros(0), inertia_rate_b=jdot)
-    assert abs(dx[6] - (-1e-3 * 0.5 / 0.04)) < 1e-15
+    assert abs(dx[6] - (-1e-3 * 0.5 / 0.04)) < 64 * EPS * 1e-3 * 0.5 / 0.04
 
 
 def test_linearisation_matches_analytic_gyroscopic_stiffness():
@@ -252,13 +260,13 @@ def test_mass_properties():
         psi = np.arctan2(axis[1], axis[0])
         theta = -np.arcsin(axis[2])
         t = R.euler321_to_dcm(0.0, theta, psi)  # first row is the axis
-        assert np.abs(t[0] - axis).max() < 1e-12
+        assert np.abs(t[0] - axis).max() < 16 * EPS
         ref = t.T @ np.diag([js, jt, jt]) @ t
-        assert np.abs(D.wheel_inertia_body(axis, js, jt) - ref).max() < 1e-18
+        assert np.abs(D.wheel_inertia_body(axis, js, jt) - ref).max() < 64 * EPS * max(js, jt)
     # parallel-axis shift equals a sum over point masses' m S(r) S(r)^T
     r = np.array([0.02, -0.03, 0.01])
     s_r = R.skew(r)
-    assert np.abs(D.parallel_axis(0.1, r) - 0.1 * s_r @ s_r.T).max() < 1e-18
+    assert np.abs(D.parallel_axis(0.1, r) - 0.1 * s_r @ s_r.T).max() < 16 * EPS * 0.1 * (r @ r)
     total, spin = D.total_inertia(INERTIA, AXES, [0.13] * 3, [0.0215] * 3, [0.018] * 3,
                                   [[0.02, 0, 0], [0, 0.02, 0], [0, 0, 0.02]])
     assert np.allclose(spin, js)
