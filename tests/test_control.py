@@ -33,6 +33,9 @@ J3U = np.diag([0.035, 0.036, 0.008])
 ALT = 500e3
 INC = math.radians(51.6)
 DEG = math.pi / 180.0
+# Rounding bounds: k EPS times the scale of the quantity (np.allclose's default atol of 1e-8 is
+# always overridden: it would swamp quantities of 1e-3 and below).
+EPS = np.finfo(float).eps
 N_ORBIT = math.sqrt(MU_EARTH_M3_S2 / (WGS84_A_M + ALT) ** 3)
 PERIOD = 2 * math.pi / N_ORBIT
 JS = 1.6e-5  # wheel spin inertia [kg m^2] (10 mN m s at 6000 rpm)
@@ -171,7 +174,8 @@ def test_saturation_modes():
     out = np.empty(3)
     s = C.saturate_k(v, lim, C.SAT_SCALE, out)
     assert s == pytest.approx(0.2)  # z axis is 5x over its limit
-    assert np.allclose(out, 0.2 * v, rtol=1e-15) and np.all(np.abs(out) <= lim * (1 + 1e-15))
+    assert np.allclose(out, 0.2 * v, rtol=8 * EPS, atol=0)
+    assert np.all(np.abs(out) <= lim * (1 + 4 * EPS))
     C.saturate_k(v, lim, C.SAT_CLIP, out)
     assert out.tolist() == [0.2, -0.1, 0.01]
     assert C.saturate_k(v, np.full(3, np.inf), C.SAT_SCALE, out) == 1.0 and np.all(out == v)
@@ -183,26 +187,32 @@ def test_bdot_rate_matches_eq_68_and_eq_70():
     b = rng.normal(size=(200, 3)) * 3e-5
     k = 2.0e4
     m = C.bdot_rate(w, b, k, gain_mode="plain")
-    assert np.allclose(m, k * np.cross(w, b), rtol=1e-14, atol=0)  # eq 68
+    wb_scale = k * np.abs(w).max(axis=1) * np.abs(b).max(axis=1)  # per row; components cancel
+    assert np.all(np.abs(m - k * np.cross(w, b)) <= 16 * EPS * wb_scale[:, None])  # eq 68
     # eq 70: tau = -k (|B|^2 I - B B^T) omega
     w_mat = np.einsum("ni,ni->n", b, b)[:, None, None] * np.eye(3) - b[:, :, None] * b[:, None]
     tau = np.cross(m, b)
-    assert np.allclose(tau, -k * np.einsum("nij,nj->ni", w_mat, w), rtol=1e-10, atol=1e-22)
+    scale = k * np.sum(b * b, axis=1) * np.linalg.norm(w, axis=1)  # |B|^2 |w| k, per row
+    assert np.all(np.abs(tau + k * np.einsum("nij,nj->ni", w_mat, w))
+                  <= 64 * EPS * scale[:, None])
     kn = 3e-5
     mn = C.bdot_rate(w, b, kn)
     taun = np.cross(mn, b)
     b_hat = b / np.linalg.norm(b, axis=1)[:, None]
     w_perp = w - np.einsum("ni,ni->n", w, b_hat)[:, None] * b_hat
-    assert np.allclose(taun, -kn * w_perp, rtol=1e-10, atol=1e-22)  # field-independent damping
+    assert np.all(np.abs(taun + kn * w_perp)  # field-independent damping
+                  <= 64 * EPS * kn * np.linalg.norm(w, axis=1)[:, None])
     # saturation: scale keeps the direction, clip keeps signs; both dissipate
     for sat in ("scale", "clip"):
         ms = C.bdot_rate(w, b, kn, 0.05, saturation=sat)
-        assert np.all(np.abs(ms) <= 0.05 * (1 + 1e-14))
-        assert np.all(np.einsum("ni,ni->n", w, np.cross(ms, b)) <= 1e-30)
+        assert np.all(np.abs(ms) <= 0.05 * (1 + 4 * EPS))
+        power_scale = (np.linalg.norm(w, axis=1) * np.linalg.norm(ms, axis=1)
+                       * np.linalg.norm(b, axis=1))  # omega . (m x B) <= 0 up to its rounding
+        assert np.all(np.einsum("ni,ni->n", w, np.cross(ms, b)) <= 16 * EPS * power_scale)
         assert np.all(np.sign(ms) == np.sign(mn))
     ms = C.bdot_rate(w, b, kn, 0.05)
     cosang = np.einsum("ni,ni->n", ms, mn) / np.linalg.norm(ms, axis=1) / np.linalg.norm(mn, axis=1)
-    assert np.all(cosang > 1 - 1e-14)
+    assert np.all(cosang > 1 - 32 * EPS)
     assert np.all(C.bdot_rate(w, np.zeros(3), kn) == 0.0)  # zero field: no command
 
 
@@ -253,7 +263,7 @@ def test_bdot_fd_filter_step_response_is_first_order():
 
 def test_bdot_gain_and_magnetic_inclination():
     k = C.bdot_gain_optimal(N_ORBIT, INC, 0.008)
-    assert k == pytest.approx(2 * N_ORBIT * (1 + math.sin(INC)) * 0.008, rel=1e-15)
+    assert k == pytest.approx(2 * N_ORBIT * (1 + math.sin(INC)) * 0.008, rel=8 * EPS)
     # equatorial orbit: xi = the dipole's tilt from the spin axis (IGRF 2025: ~9.2-9.8 deg)
     r, v = orbit.elements_to_state(WGS84_A_M + ALT, 0.0, 0.0, 0.0, 0.0, 0.0)
     jd = JD0 + np.linspace(0, 1, 25)
@@ -292,7 +302,9 @@ def test_bdot_rate_form_detumbles_a_3u_and_never_adds_energy(sat, max_dip, w0):
     print(f"rate form ({sat}, {max_dip} A m^2): {w0} -> 1 deg/s in {t_det:.0f} s = "
           f"{t_det / PERIOD:.2f} orbits; final {np.degrees(w_norm[-1]):.3f} deg/s; "
           f"saturated {100 * f_sat:.1f} % of steps; max omega.tau = {worst:.2e} W")
-    assert worst <= 1e-15  # W: the control torque never adds kinetic energy
+    # W: the control torque never adds kinetic energy (<= 0 exactly; 1e-15 W is ~1e-9 of the
+    # |omega| |m| |B| ~ 1e-6 W power scale, far above rounding, far below any real injection)
+    assert worst <= 1e-15
     assert t_det < (1.0 if max_dip == 0.2 else 2.0) * PERIOD
     assert np.degrees(w_norm[-600:]).max() < 0.5
     if max_dip < 0.2:
@@ -322,13 +334,15 @@ def test_quaternion_pd_gains_give_the_designed_poles_for_a_full_inertia():
     kp, kd = C.quaternion_pd_gains(j, wn, zeta)
     a = np.block([[np.zeros((3, 3)), np.eye(3)],
                   [-np.linalg.solve(j, kp) / 2, -np.linalg.solve(j, kd)]])
-    ev = np.sort_complex(np.linalg.eigvals(a))
+    lam, vec = np.linalg.eig(a)
+    ev = np.sort_complex(lam)
+    eig_tol = 64 * EPS * np.linalg.norm(a, 2) * np.linalg.cond(vec)  # Bauer-Fike
     want = np.sort_complex(np.concatenate([-zeta * wn + 1j * wn * np.sqrt(1 - zeta**2),
                                            -zeta * wn - 1j * wn * np.sqrt(1 - zeta**2)]))
-    assert np.allclose(ev, want, rtol=0, atol=1e-12)
+    assert np.allclose(ev, want, rtol=0, atol=eig_tol)
     kp_d, kd_d = C.quaternion_pd_gains(J3U, 0.1, 0.7)
-    assert np.allclose(np.diag(kp_d), 2 * np.diag(J3U) * 0.01, rtol=1e-15)
-    assert np.allclose(np.diag(kd_d), 2 * 0.7 * 0.1 * np.diag(J3U), rtol=1e-15)
+    assert np.allclose(np.diag(kp_d), 2 * np.diag(J3U) * 0.01, rtol=8 * EPS, atol=0)
+    assert np.allclose(np.diag(kd_d), 2 * 0.7 * 0.1 * np.diag(J3U), rtol=8 * EPS, atol=0)
     kpe, kde = C.euler_pd_gains(J3U, 0.1, 0.7)
     assert np.allclose(kpe, np.diag(J3U) * 0.01) and np.allclose(kde, 1.4 * 0.1 * np.diag(J3U))
 
@@ -392,7 +406,7 @@ def test_rate_limited_slew_holds_the_rate_and_equals_the_pd_below_it():
         w = rng.normal(size=3) * 1e-4
         a = C.quaternion_pd(q, w, [1.0, 0, 0, 0], kp, kd)
         b = C.quaternion_pd(q, w, [1.0, 0, 0, 0], kp, kd, max_rate_rad_s=1.0 * DEG)
-        assert np.allclose(a, b, rtol=1e-12, atol=0)
+        assert np.allclose(a, b, rtol=0, atol=16 * EPS * np.abs(a).max())
     axis = np.array([2.0, -1.0, 1.0]) / math.sqrt(6.0)
     state, params, models, out = make_sim(prv_to_quat(120 * DEG * axis), np.zeros(3),
                                           np.zeros(3))
@@ -506,12 +520,14 @@ def test_sun_acquisition_equals_quaternion_pd_on_the_eigenaxis_rotation():
         s /= np.linalg.norm(s)
         w = rng.normal(size=3) * 0.01
         tau, theta = C.sun_acquisition_torque(s, w, kp, kd, a)
-        assert theta == pytest.approx(math.acos(np.clip(a @ s, -1, 1)), abs=1e-12)
+        sin_t = np.linalg.norm(np.cross(a, s))  # acos amplifies rounding by 1 / sin(theta)
+        assert theta == pytest.approx(math.acos(np.clip(a @ s, -1, 1)), abs=16 * EPS / sin_t)
         # an error quaternion whose dcm maps a (the Sun in the desired frame) onto s
         e = np.cross(a, s) / np.linalg.norm(np.cross(a, s))
         q_br = prv_to_quat(-theta * e)
-        assert np.allclose(quat_to_dcm(q_br) @ a, s, atol=1e-12)
-        assert np.allclose(tau, -kp @ q_br[1:] - kd @ w, rtol=1e-12, atol=1e-18)
+        assert np.allclose(quat_to_dcm(q_br) @ a, s, rtol=0, atol=64 * EPS / sin_t)
+        assert np.allclose(tau, -kp @ q_br[1:] - kd @ w, rtol=0,
+                           atol=64 * EPS / sin_t * (np.abs(kp).max() + np.abs(kd).max()))
     tau, theta = C.sun_acquisition_torque([0.0, 0.0, -1.0], np.zeros(3), kp, kd)
     assert theta == pytest.approx(math.pi) and np.linalg.norm(tau) > 0  # leaves the antipode
     tau, theta = C.sun_acquisition_torque([0.0, 0.0, 0.0], [0.01, 0, 0], kp, kd, sun_valid=False)
@@ -525,10 +541,13 @@ def test_magnetic_projection_gives_the_normal_part_of_the_torque():
     m = C.magnetic_dipole_for_torque(tau, b)
     bh = b / np.linalg.norm(b, axis=1)[:, None]
     normal = tau - np.einsum("ni,ni->n", tau, bh)[:, None] * bh
-    assert np.allclose(np.cross(m, b), normal, rtol=1e-10, atol=1e-20)
-    assert np.allclose(np.einsum("ni,ni->n", m, b), 0.0, atol=1e-18)  # least-norm: m normal to B
+    tau_n = np.linalg.norm(tau, axis=1)
+    assert np.all(np.abs(np.cross(m, b) - normal) <= 64 * EPS * tau_n[:, None])
+    mb_scale = np.linalg.norm(m, axis=1) * np.linalg.norm(b, axis=1)
+    assert np.all(np.abs(np.einsum("ni,ni->n", m, b)) <= 16 * EPS * mb_scale)  # m normal to B
     md = C.momentum_dump(b, tau * 1e3, 1e-3)  # tau_d = -k h
-    assert np.allclose(md, C.magnetic_dipole_for_torque(-1e-3 * tau * 1e3, b), rtol=1e-12)
+    assert np.allclose(md, C.magnetic_dipole_for_torque(-1e-3 * tau * 1e3, b), rtol=0,
+                       atol=16 * EPS * np.abs(md).max())
 
 
 def test_thruster_allocation_realises_reachable_torques():
@@ -546,10 +565,12 @@ def test_thruster_allocation_realises_reachable_torques():
     tau = rng.uniform(-4e-4, 4e-4, size=(30, 3))  # within the 1e-3 N m per-axis capacity
     sigma = C.thruster_allocate(tau, r, d, thrust)
     assert np.all((sigma >= 0) & (sigma <= 1))
-    assert np.allclose(sigma @ m_mat.T, tau, rtol=0, atol=1e-15)
+    # BVLS ends in a least-squares solve on its free set: EPS cond(M) of the torque
+    assert np.allclose(sigma @ m_mat.T, tau, rtol=0,
+                       atol=256 * EPS * np.linalg.cond(m_mat) * np.abs(tau).max())
     assert np.all(C.thruster_allocate([1e-6, 0, 0], r, d, thrust, deadband_nm=1e-5) == 0)
     big = C.thruster_allocate([5e-3, 0, 0], r, d, thrust)  # beyond capacity: best effort
-    assert (big @ m_mat.T)[0] == pytest.approx(1e-3, rel=1e-12)
+    assert (big @ m_mat.T)[0] == pytest.approx(1e-3, rel=64 * EPS)
     # thruster PD: quaternion PD torque, bounded allocation of pure couples, 30 deg slew
     state, params, models, out = make_sim(prv_to_quat(np.radians([20.0, -15.0, 15.0])),
                                           np.zeros(3))
@@ -578,7 +599,7 @@ def test_nadir_target_is_lvlh_and_its_rate_is_the_derivative():
         h = np.cross(rr[k], vv[k])
         y = -h / np.linalg.norm(h)
         dcm = quat_to_dcm(q[k])
-        assert np.allclose(dcm, np.stack([np.cross(y, z), y, z]), rtol=0, atol=1e-14)
+        assert np.allclose(dcm, np.stack([np.cross(y, z), y, z]), rtol=0, atol=64 * EPS)
         assert dcm[0] @ vv[k] > 0  # body +x along the velocity
     # omega_ri_r from the quaternion's derivative: [0, w] = 2 conj(q) (x) q_dot
     qd = (q[2] - q[0]) / 1.0
@@ -601,19 +622,19 @@ def test_sun_target_puts_the_axis_on_the_sun():
         d = rng.normal(size=(50, 3))
         q = C.sun_target(s, d, axis_b, sec_b)
         s_hat = s / np.linalg.norm(s, axis=1)[:, None]
-        assert np.abs(quat_rotate(q, s_hat) - axis_b).max() < 1e-12
+        assert np.abs(quat_rotate(q, s_hat) - axis_b).max() < 64 * EPS
         # the body secondary axis, in ECI, lies in the (s, d) plane on d's side
         c_i = quat_rotate(quat_conj(q), sec_b)
         n = np.cross(s_hat, d)
         assert np.abs(np.einsum("ni,ni->n", c_i, n / np.linalg.norm(n, axis=1)[:, None])
-                      ).max() < 1e-12
+                      ).max() < 64 * EPS
         d_perp = d - np.einsum("ni,ni->n", d, s_hat)[:, None] * s_hat
         c_perp = c_i - np.einsum("ni,ni->n", c_i, s_hat)[:, None] * s_hat
         assert np.all(np.einsum("ni,ni->n", d_perp, c_perp) > 0)
     # degenerate secondary (parallel to the Sun): still exact on the primary
     q = C.sun_target([1.0, 2.0, 3.0], [2.0, 4.0, 6.0])
     assert np.allclose(quat_rotate(q, np.array([1.0, 2, 3]) / math.sqrt(14)), [0, 0, 1],
-                       atol=1e-12)
+                       rtol=0, atol=64 * EPS)
     # the dispatcher: sun target with the orbit normal as the secondary, inertial copy
     r, v = orbit.elements_to_state(WGS84_A_M + ALT, 0.0, INC, 0.0, 0.0, 0.0)
     qs, ws, _ = C.pointing_target("sun", r_i=r, v_i=v, sun_rel_i=[1e11, 5e10, 2e10])
