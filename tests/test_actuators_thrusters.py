@@ -12,6 +12,9 @@ from cubesat_env.constants import G0_M_S2
 # 3U body (0.1 x 0.1 x 0.34 m), centre of mass at the centre.
 HX, HY, HZ = 0.05, 0.05, 0.17
 T_N = 0.05
+# Rounding bounds: a least-squares residual is accurate to ~EPS cond(M) |tau| (backward error of
+# the final solve on the free set); sums of n terms to ~n EPS of their magnitude.
+EPS = np.finfo(float).eps
 
 
 def rcs_pure_couples():
@@ -79,16 +82,19 @@ def test_bvls_reaches_the_least_squares_optimum(layout):
     assert sigma.shape == (400, 12) and sigma.min() >= 0.0 and sigma.max() <= 1.0
     res = np.linalg.norm(sigma @ m_mat.T - tau, axis=1)
     ref = np.array([_scipy_optimum(m_mat, x) for x in tau])
-    assert np.max(res - ref) < 1e-9  # N m; measured <= 9e-18 (both layouts)
+    ls_tol = 256 * EPS * np.linalg.cond(m_mat) * np.abs(tau).max()
+    assert np.max(res - ref) < ls_tol  # N m; measured <= 9e-18 (both layouts)
     # reachable requests are reproduced exactly
-    assert res[:200].max() < 1e-15  # measured 1.1e-17 N m
+    assert res[:200].max() < ls_tol  # measured 1.1e-17 N m
     # KKT conditions, independently: gradient g = M^T (M s - tau) >= 0 at 0, <= 0 at 1
     g = (sigma @ m_mat.T - tau) @ m_mat
     scale = np.abs(m_mat).max() * np.abs(tau).max()
-    assert np.all(g[sigma <= 0.0] >= -1e-12 * scale)
-    assert np.all(g[sigma >= 1.0] <= 1e-12 * scale)
+    # g's own rounding is ~p EPS scale (p = 12 columns), the free-set solve's EPS cond(M)^2 more
+    kkt = 64 * m_mat.shape[1] * EPS * np.linalg.cond(m_mat) ** 2 * scale
+    assert np.all(g[sigma <= 0.0] >= -kkt)
+    assert np.all(g[sigma >= 1.0] <= kkt)
     inside = (sigma > 0.0) & (sigma < 1.0)
-    assert np.all(np.abs(g[inside]) <= 1e-12 * scale)
+    assert np.all(np.abs(g[inside]) <= kkt)
 
 
 @pytest.mark.parametrize("layout", list(LAYOUTS))
@@ -102,11 +108,12 @@ def test_bvls_never_worse_than_rounded_or_clipped_pinv(layout):
     s_clip = propulsion.allocate_thrusters_pinv(tau, r, d, t)
     res = {k: np.linalg.norm(s @ m_mat.T - tau, axis=1)
            for k, s in (("bvls", s_bvls), ("round", s_round), ("clip", s_clip))}
-    assert np.all(res["bvls"] <= res["round"] + 1e-15)
-    assert np.all(res["bvls"] <= res["clip"] + 1e-15)
+    ls_tol = 256 * EPS * np.linalg.cond(m_mat) * np.linalg.norm(tau, axis=1)
+    assert np.all(res["bvls"] <= res["round"] + ls_tol)
+    assert np.all(res["bvls"] <= res["clip"] + ls_tol)
     assert set(np.unique(s_round)) <= {0.0, 1.0}
     # by a wide margin: reachable requests (first half) are met exactly by BVLS only
-    assert res["bvls"][:500].max() < 1e-15
+    assert np.all(res["bvls"][:500] < ls_tol[:500])
     assert res["round"][:500].mean() > 0.1 * np.abs(tau[:500]).max()
 
 
@@ -150,7 +157,10 @@ def test_bvls_kernel_general_bounds_against_scipy():
             assert TH.bvls_k(a, b, lo, hi, x, 500) >= 0
             assert np.all(x >= lo) and np.all(x <= hi)
             ref = lsq_linear(a, b, bounds=(lo, hi), method="bvls", tol=1e-15).x
-            assert np.linalg.norm(a @ x - b) <= np.linalg.norm(a @ ref - b) + 1e-12
+            # residual backward error EPS (|A| |x| + |b|): well defined even for the
+            # rank-deficient (duplicate-column) cases
+            tol = 256 * EPS * (np.linalg.norm(a, 2) * np.linalg.norm(x) + np.linalg.norm(b))
+            assert np.linalg.norm(a @ x - b) <= np.linalg.norm(a @ ref - b) + tol
 
 
 @pytest.mark.parametrize(
@@ -164,7 +174,7 @@ def test_bvls_kernel_general_bounds_against_scipy():
 def test_pwm_on_time_rules(duty, mode, t_on):
     """Period 1 s, minimum on-time 0.1 s."""
     code = TH.THRUSTER_MIB_MODES[mode]
-    assert TH.pwm_on_time_k(duty, 1.0, 0.1, code) == pytest.approx(t_on, abs=1e-15)
+    assert TH.pwm_on_time_k(duty, 1.0, 0.1, code) == pytest.approx(t_on, abs=4 * EPS)
 
 
 def test_pwm_sigma_and_step_average_integrate_to_the_on_time():
@@ -177,9 +187,10 @@ def test_pwm_sigma_and_step_average_integrate_to_the_on_time():
         assert np.all(np.diff(sig) <= 0.0)  # one pulse, at the start of the period
         avg = np.array([TH.pwm_step_average_k(duty, k * dt, dt, period, t_min, TH.MIB_DROP)
                         for k in range(80)])
-        assert avg.sum() * dt == pytest.approx(t_on, abs=1e-15)
+        # a sum of 80 sub-step averages: <= 80 EPS of the period
+        assert avg.sum() * dt == pytest.approx(t_on, abs=2 * 80 * EPS * period)
         assert TH.pwm_step_average_k(duty, 0.0, period, period, t_min, 0) == pytest.approx(
-            t_on / period, abs=1e-15)
+            t_on / period, abs=4 * EPS)
     # below the minimum on-time: no pulse (drop) or one minimum pulse (extend)
     assert TH.pwm_on_time_k(0.03, period, t_min, TH.MIB_DROP) == 0.0
     assert TH.pwm_on_time_k(0.03, period, t_min, TH.MIB_EXTEND) == t_min
@@ -218,10 +229,13 @@ def test_thruster_step_matches_propulsion_wrench():
     out = TH.thruster_step(params, duty, 0.0, 0.5, 0.5, cfg.mib_code)
     f, tq, md = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
     propulsion.thruster_wrench(out.sigma, r, d, t, np.full(12, 70.0), f, tq, md)
-    np.testing.assert_allclose(out.force_b, f, rtol=1e-14, atol=1e-18)
-    np.testing.assert_allclose(out.torque_b, tq, rtol=1e-14, atol=1e-18)
-    np.testing.assert_allclose(out.mdot_kg_s, md, rtol=1e-14)
-    np.testing.assert_allclose(out.sigma, np.maximum(duty, 0.02), rtol=1e-15)  # 0.01/0.5
+    # sums over 12 thrusters, in either order: ~12 EPS of the summed magnitude
+    f_scale = np.broadcast_to(t, (12,)).sum()
+    np.testing.assert_allclose(out.force_b, f, rtol=0, atol=64 * EPS * f_scale)
+    np.testing.assert_allclose(out.torque_b, tq, rtol=0,
+                               atol=64 * EPS * f_scale * np.abs(r).max())
+    np.testing.assert_allclose(out.mdot_kg_s, md, rtol=64 * EPS)
+    np.testing.assert_allclose(out.sigma, np.maximum(duty, 0.02), rtol=4 * EPS)  # 0.01/0.5
 
 
 def test_kernels_callable_from_njit():
@@ -236,7 +250,8 @@ def test_kernels_callable_from_njit():
     _, m_mat = propulsion.allocation_system(np.zeros(3), r, d, t)
     sigma, status, on = user(np.array([[1e-3, 0.0, -2e-3]]), m_mat)
     assert status[0] >= 0 and on == 1.0
-    np.testing.assert_allclose(m_mat @ sigma[0], [1e-3, 0.0, -2e-3], atol=1e-17)
+    np.testing.assert_allclose(m_mat @ sigma[0], [1e-3, 0.0, -2e-3], rtol=0,
+                               atol=256 * EPS * np.linalg.cond(m_mat) * 2e-3)
 
 
 @pytest.mark.parametrize(
