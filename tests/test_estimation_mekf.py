@@ -29,6 +29,7 @@ from cubesat_env.rotations import (
 )
 
 RNG = np.random.default_rng(20250320)
+EPS = np.finfo(float).eps
 
 
 def f_matrix(w):
@@ -54,12 +55,13 @@ def random_unit_quats(n):
 @pytest.mark.parametrize("dt", [0.1, 1.0])
 def test_phi_closed_form_equals_matrix_exponential(w, dt):
     """Seed 000's closed-form Phi (body-frame error, bias-corrected rate) == expm(F dt).
-    Tolerance 1e-13 absolute: Phi entries are O(1) (Phi_12 ~ dt); both branches of the series
-    switch (|w| dt below and above 1e-2) are covered."""
+    Tolerance 256 EPS (1 + |w| dt) absolute: Phi entries are O(1) (Phi_12 ~ dt) and expm's
+    scaling and squaring errs by ~EPS |F dt|; both branches of the series switch (|w| dt below
+    and above 1e-2) are covered."""
     phi = mekf_phi(np.array(w), dt)
     ref = expm(f_matrix(np.array(w)) * dt)
     err = np.abs(phi - ref).max()
-    assert err < 1e-13, err
+    assert err < 256 * EPS * (1 + np.linalg.norm(w) * dt), err
 
 
 def van_loan_q(w, dt, sv, su):
@@ -79,11 +81,11 @@ def van_loan_q(w, dt, sv, su):
 
 def test_process_noise_closed_form_is_exact_at_zero_rate_and_first_order_otherwise():
     """Q_11 = (sv^2 dt + su^2 dt^3/3) I, Q_12 = -(su^2 dt^2/2) I, Q_22 = su^2 dt I equals the
-    exact Van Loan integral for omega_hat = 0 (rel. 1e-12) and differs by O(|w| dt) else."""
+    exact Van Loan integral for omega_hat = 0 (rel. 256 EPS) and differs by O(|w| dt) else."""
     sv, su, dt = 1e-4, 1e-6, 1.0
     q = mekf_process_noise(dt, sv, su)
     ref = van_loan_q([0.0, 0.0, 0.0], dt, sv, su)
-    assert np.abs(q - ref).max() < 1e-12 * np.abs(ref).max()
+    assert np.abs(q - ref).max() < 256 * EPS * np.abs(ref).max()
     # with a large su (so that the bias terms matter) and a rate, the error is O(|w| dt)
     su = 1e-3
     q = mekf_process_noise(dt, sv, su)
@@ -110,10 +112,11 @@ def test_propagation_matches_phi_p_phi_plus_q_and_omega_bar():
         phi = mekf_phi(w, dt)
         qd = mekf_process_noise(dt, [1e-4, 2e-4, 3e-4], 1e-6)
         ref = phi @ p0[k] @ phi.T + qd
-        assert np.abs(f.P[k] - ref).max() < 1e-15 + 1e-12 * np.abs(ref).max()
+        # 6-term sums of products with Phi ~ I: a few dozen EPS of |P|
+        assert np.abs(f.P[k] - ref).max() < 256 * EPS * np.abs(ref).max()
         dq = prv_to_quat(w * dt)
         qref = quat_mul(q0[k], dq)
-        assert np.abs(f.q_hat[k] - qref).max() < 1e-14
+        assert np.abs(f.q_hat[k] - qref).max() < 64 * EPS  # unit quaternion products
         assert np.all(f.beta_hat[k] == beta[k])
 
 
@@ -158,8 +161,12 @@ def test_vector_update_sensitivity_and_joseph_form():
         assert np.abs(f.P[k] - p_ref).max() < 1e-10 * np.abs(p_ref).max()
         assert abs(nis[k] - nis_ref) < 1e-10 * nis_ref
         qr = quat_mul(q0[k], np.concatenate([[1.0], 0.5 * dx[:3]]))
-        assert np.abs(f.q_hat[k] - qr / np.linalg.norm(qr)).max() < 1e-13
-        assert np.abs(f.beta_hat[k] - (beta0[k] + dx[3:])).max() < 1e-15
+        # the two corrections differ by the solve's rounding, EPS cond(S) |dx|
+        s_mat = hm @ p0[k] @ hm.T + np.diag(sig ** 2)
+        tol_dx = 64 * EPS * np.linalg.cond(s_mat) * np.abs(dx).max()
+        assert np.abs(f.q_hat[k] - qr / np.linalg.norm(qr)).max() < 64 * EPS + tol_dx
+        assert np.abs(f.beta_hat[k] - (beta0[k] + dx[3:])).max() < (
+            16 * EPS * np.abs(beta0[k]).max() + tol_dx)
 
 
 def test_star_tracker_update_sensitivity_is_identity():
@@ -266,7 +273,8 @@ def test_nees_and_chi2_helpers():
     p = np.stack([random_spd(6, 1e-6) for _ in range(n)])
     v, va = nees(q_true, beta_true, q_hat, beta_true - e[:, 3:], p)
     e_back = estimation_error(q_true, beta_true, q_hat, beta_true - e[:, 3:])
-    assert np.abs(e_back - e).max() < 1e-15
+    # the bias part is beta - (beta - e): rounding of EPS |beta| (|beta| ~ 3 here)
+    assert np.abs(e_back - e).max() < 16 * EPS * max(1.0, np.abs(beta_true).max())
     for k in range(n):
         assert abs(v[k] - e[k] @ np.linalg.solve(p[k], e[k])) < 1e-9 * v[k]
         assert abs(va[k] - e[k, :3] @ np.linalg.solve(p[k, :3, :3], e[k, :3])) < 1e-9 * va[k]
