@@ -14,6 +14,7 @@ from cubesat_env.constants import AU_M, R_EARTH_EQ_M
 _DCM_SB = Rotation.from_euler("xyz", [70.0, -20.0, 40.0], degrees=True).as_matrix()
 _Q_BI = rotations.quat_normalize(np.array([0.3, -0.5, 0.6, 0.2]))
 _R_M = 7000e3
+EPS = np.finfo(float).eps
 
 
 def _rotate_about(v, axis, angle):
@@ -100,8 +101,9 @@ def test_rate_limit():
     cfg = _config(max_rate_rad_s=0.02)
     b = _boresight_i()
     u = np.array([1.0, 2.0, -2.0]) / 3.0
-    assert _sample(cfg, _R_M * b, -b, -b, omega=u * 0.02 * (1 - 1e-12))[1]
-    assert not _sample(cfg, _R_M * b, -b, -b, omega=u * 0.02 * (1 + 1e-12))[1]
+    # |u| = 1 to a few EPS: step 64 EPS either side of the limit
+    assert _sample(cfg, _R_M * b, -b, -b, omega=u * 0.02 * (1 - 64 * EPS))[1]
+    assert not _sample(cfg, _R_M * b, -b, -b, omega=u * 0.02 * (1 + 64 * EPS))[1]
 
 
 def test_error_convention_and_misalignment_exact():
@@ -111,14 +113,16 @@ def test_error_convention_and_misalignment_exact():
     b = _boresight_i()
     q, valid = _sample(cfg, _R_M * b, -b, -b)
     assert valid
-    assert q[0] >= 0 and abs(np.linalg.norm(q) - 1) < 1e-15
+    assert q[0] >= 0 and abs(np.linalg.norm(q) - 1) < 8 * EPS
     # independent: scipy, R_meas = R_true * R_err with R_err the body-axes rotation
     r_true = Rotation.from_quat(rotations.to_xyzw(_Q_BI))
     r_meas = Rotation.from_quat(rotations.to_xyzw(q))
     rotvec_b = (r_true.inv() * r_meas).as_rotvec()
-    np.testing.assert_allclose(rotvec_b, _DCM_SB.T @ th_s, atol=1e-15)
+    # a few unit-quaternion products: the rotation vector errs by a few EPS (absolute, rad)
+    np.testing.assert_allclose(rotvec_b, _DCM_SB.T @ th_s, rtol=0, atol=16 * EPS)
     err = rotations.quat_error(q, _Q_BI)
-    np.testing.assert_allclose(rotations.quat_to_prv(err), _DCM_SB.T @ th_s, atol=1e-15)
+    np.testing.assert_allclose(rotations.quat_to_prv(err), _DCM_SB.T @ th_s, rtol=0,
+                               atol=16 * EPS)
 
 
 def test_noise_statistics_cross_vs_roll():
