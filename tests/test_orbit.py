@@ -14,6 +14,13 @@ POINT_MASS = gravity.GRAVITY_MODELS["point_mass"]
 J2 = gravity.GRAVITY_MODELS["j2"]
 ZONAL_J6 = gravity.GRAVITY_MODELS["zonal_j6"]
 TWO_PI = 2.0 * np.pi
+EPS = np.finfo(float).eps
+
+
+def _kepler_tol(m_anom):
+    """Newton stops at |dE| < KEPLER_TOL_RAD; the residual adds rounding of EPS max(|M|, 2 pi)
+    (M is reduced to one revolution first)."""
+    return 2 * orbit.KEPLER_TOL_RAD + 8 * EPS * max(np.abs(m_anom).max(), TWO_PI)
 
 
 def _angle_diff(a, b):
@@ -49,15 +56,15 @@ def test_kepler_residual_below_1e12_over_e_0_to_099():
     e_grid, m_grid = np.meshgrid(ecc, m_anom, indexing="ij")
     e_anom = orbit.solve_kepler(m_grid, e_grid)
     residual = e_anom - e_grid * np.sin(e_anom) - m_grid
-    assert np.max(np.abs(residual)) < 1e-12
+    assert np.max(np.abs(residual)) < _kepler_tol(m_grid)
     # the root is on M's revolution: |E - M| <= e
-    assert np.all(np.abs(e_anom - m_grid) <= e_grid + 1e-15)
+    assert np.all(np.abs(e_anom - m_grid) <= e_grid + 4 * EPS * TWO_PI)
 
 
 def test_kepler_any_revolution_and_negative_mean_anomaly():
     m_anom = np.array([-50.0, -np.pi, -1e-3, 7.0, 123.4])
     e_anom = orbit.solve_kepler(m_anom, 0.7)
-    assert np.max(np.abs(e_anom - 0.7 * np.sin(e_anom) - m_anom)) < 1e-12
+    assert np.max(np.abs(e_anom - 0.7 * np.sin(e_anom) - m_anom)) < _kepler_tol(m_anom)
 
 
 def test_kepler_rejects_non_elliptic():
@@ -78,12 +85,13 @@ def test_anomaly_conversions_round_trip_and_known_values():
     m_anom = orbit.true_to_mean_anomaly(nu, ecc)
     assert np.max(np.abs(orbit.mean_to_true_anomaly(m_anom, ecc) - nu)) < 1e-9
     # apsides are fixed points; circular orbits have nu = E = M
-    assert np.allclose(orbit.mean_to_true_anomaly([0.0, np.pi], 0.6), [0.0, np.pi], atol=1e-14)
-    assert np.allclose(orbit.true_to_mean_anomaly(1.234, 0.0), 1.234, atol=1e-15)
+    assert np.allclose(orbit.mean_to_true_anomaly([0.0, np.pi], 0.6), [0.0, np.pi], rtol=0,
+                       atol=4 * EPS * np.pi)
+    assert np.allclose(orbit.true_to_mean_anomaly(1.234, 0.0), 1.234, rtol=0, atol=4 * EPS)
     # independent half-angle formula tan(nu/2) = sqrt((1+e)/(1-e)) tan(E/2)
     e_anom = orbit.solve_kepler(1.0, 0.3)
     nu_ref = 2.0 * np.arctan(np.sqrt(1.3 / 0.7) * np.tan(e_anom / 2.0))
-    assert abs(orbit.mean_to_true_anomaly(1.0, 0.3) - nu_ref) < 1e-13
+    assert abs(orbit.mean_to_true_anomaly(1.0, 0.3) - nu_ref) < 128 * EPS  # same E, two forms
 
 
 # ------------------------------------------------------------------------------------------
@@ -98,8 +106,9 @@ def test_vallado_example_2_6_elements_to_state():
                                        *np.radians([87.87, 227.89, 53.38, 92.335]))
     r_ref = np.array([6525.36812098609, 6861.531834896053, 6449.11861416016]) * 1e3
     v_ref = np.array([4.902278646418963, 5.533139568361491, -1.975710099535108]) * 1e3
-    np.testing.assert_allclose(r_i, r_ref, rtol=1e-12)
-    np.testing.assert_allclose(v_i, v_ref, rtol=1e-12)
+    # a float64 reference to 15 digits: two implementations' rounding, amplified ~1 / (1 - e^2)
+    np.testing.assert_allclose(r_i, r_ref, rtol=1024 * EPS / (1 - ecc**2))
+    np.testing.assert_allclose(v_i, v_ref, rtol=1024 * EPS / (1 - ecc**2))
 
 
 def test_vallado_example_2_5_state_to_elements():
@@ -138,14 +147,15 @@ def test_circular_equatorial_known_case():
     a, theta = 7.0e6, 0.7
     r_i, v_i = orbit.elements_to_state(a, 0.0, 0.0, 0.0, 0.0, theta)
     vc = np.sqrt(MU / a)
-    np.testing.assert_allclose(r_i, a * np.array([np.cos(theta), np.sin(theta), 0.0]), atol=1e-8)
+    np.testing.assert_allclose(r_i, a * np.array([np.cos(theta), np.sin(theta), 0.0]), rtol=0,
+                               atol=16 * EPS * a)
     np.testing.assert_allclose(v_i, vc * np.array([-np.sin(theta), np.cos(theta), 0.0]),
-                               atol=1e-11)
+                               rtol=0, atol=16 * EPS * vc)
     el = orbit.state_to_elements(r_i, v_i)
-    assert abs(el.a_m / a - 1) < 1e-14 and el.ecc < 1e-15 and el.inc_rad == 0.0
+    assert abs(el.a_m / a - 1) < 64 * EPS and el.ecc < 16 * EPS and el.inc_rad == 0.0
     # undefined angles: raan = argp = 0, true_anom = true longitude
     assert el.raan_rad == 0.0 and el.argp_rad == 0.0
-    assert abs(el.true_anom_rad - theta) < 1e-14
+    assert abs(el.true_anom_rad - theta) < 64 * EPS
 
 
 @pytest.mark.parametrize(
@@ -165,7 +175,7 @@ def test_undefined_angle_conventions(ecc, inc, raan, argp, nu, expect_raan, expe
                                      expect_nu):
     r_i, v_i = orbit.elements_to_state(7.2e6, ecc, inc, raan, argp, nu)
     el = orbit.state_to_elements(r_i, v_i)
-    assert abs(_angle_diff(el.raan_rad, expect_raan)) < 1e-12
+    assert abs(_angle_diff(el.raan_rad, expect_raan)) < 256 * EPS  # atan2 of the node vector
     assert abs(_angle_diff(el.argp_rad, expect_argp)) < 1e-9
     assert abs(_angle_diff(el.true_anom_rad, expect_nu)) < 1e-9
     # whatever the convention, the state round-trips
@@ -197,10 +207,12 @@ def test_hyperbolic_state_to_elements():
 def test_energy_and_angular_momentum_helpers():
     a, ecc = 7.5e6, 0.2
     r_i, v_i = orbit.elements_to_state(a, ecc, 0.5, 0.1, 0.2, np.linspace(0, 6, 7))
-    np.testing.assert_allclose(orbit.specific_energy(r_i, v_i), -MU / (2 * a), rtol=1e-13)
+    # v^2 / 2 - mu / r cancels down from mu / r_p = 2 / (1 - e) times |E|
+    np.testing.assert_allclose(orbit.specific_energy(r_i, v_i), -MU / (2 * a),
+                               rtol=64 * EPS * 2 / (1 - ecc))
     h = orbit.specific_angular_momentum(r_i, v_i)
     np.testing.assert_allclose(np.linalg.norm(h, axis=-1), np.sqrt(MU * a * (1 - ecc**2)),
-                               rtol=1e-13)
+                               rtol=64 * EPS)
     assert abs(orbit.orbital_period(a) - TWO_PI * np.sqrt(a**3 / MU)) < 1e-9
 
 
@@ -232,7 +244,7 @@ def test_accel_total_sums_its_parts():
     for code in gravity.GRAVITY_MODELS.values():
         a_tot = np.empty((2, 3))
         orbit.accel_total(r_i, mass, a_extra, force, code, MU, a_tot)
-        np.testing.assert_allclose(a_tot, gravity.accel_gravity(r_i, code) + tail, rtol=1e-15)
+        np.testing.assert_allclose(a_tot, gravity.accel_gravity(r_i, code) + tail, rtol=8 * EPS)
     # the models differ: J2 is ~1e-3 of the point mass, J3..J6 ~1e-3 of J2
     a_pm, a_j2, a_j6 = (gravity.accel_gravity(r_i, m) for m in ("point_mass", "j2", "zonal_j6"))
     assert np.all(np.linalg.norm(a_j2 - a_pm, axis=1) > 1e-4 * np.linalg.norm(a_pm, axis=1))
@@ -293,8 +305,11 @@ def test_extra_acceleration_hook_in_free_space():
     z = np.zeros((n, 3))
     orbit.orbit_rk4_propagate(r, v, m, np.zeros(n), a_extra, z, np.zeros(n), 2.0, 50,
                               POINT_MASS, 0.0, r, v, m)
-    np.testing.assert_allclose(v, a_extra * 100.0, rtol=1e-13)
-    np.testing.assert_allclose(r - [1e7, 0, 0], 0.5 * a_extra * 100.0**2, rtol=1e-12)
+    # exact in exact arithmetic: rounding only, <= ~N EPS over N = 50 steps; the position is
+    # stored at |r| = 1e7 m, so its rounding scales with 1e7 m, not with the 5 m displacement
+    np.testing.assert_allclose(v, a_extra * 100.0, rtol=4 * 50 * EPS)
+    np.testing.assert_allclose(r - [1e7, 0, 0], 0.5 * a_extra * 100.0**2, rtol=0,
+                               atol=4 * 50 * EPS * 1e7)
 
 
 def test_j2_secular_rates_sun_synchronous():
@@ -356,4 +371,4 @@ def test_kernels_callable_from_njit():
     r0, v0 = _leo_batch()
     a_m, e_anom = user_step(r0.copy(), v0.copy(), np.ones(r0.shape[0]), 1.0)
     assert abs(a_m / 7e6 - 1) < 1e-2
-    assert abs(e_anom - 0.5 * np.sin(e_anom) - 1.0) < 1e-12
+    assert abs(e_anom - 0.5 * np.sin(e_anom) - 1.0) < _kepler_tol(1.0)
