@@ -17,6 +17,7 @@ J_B = np.array([[0.052, 0.0021, -0.0013],
                 [0.0021, 0.061, 0.0032],
                 [-0.0013, 0.0032, 0.043]])
 JS, TMAX, WMAX = 2.2e-5, 2e-3, 680.0
+EPS = np.finfo(float).eps
 
 
 def _closed_loop(cfg, params, cmd_fn, n_steps, dt, omega0, torque_b, n=1):
@@ -107,18 +108,19 @@ def test_available_torque_follows_envelope():
         for u in (10 * TMAX, -10 * TMAX, 0.3 * TMAX, -0.3 * TMAX):
             out = WH.reaction_wheel_step(params, [[u]], [[w]], 1e-6)
             exp = _expected_motor_torque(u, w, TMAX, WMAX, knee)
-            assert out.u_motor_nm[0, 0] == pytest.approx(exp, rel=1e-15, abs=1e-18)
+            assert out.u_motor_nm[0, 0] == pytest.approx(exp, rel=8 * EPS, abs=8 * EPS * TMAX)
             assert out.u_net_nm[0, 0] == out.u_motor_nm[0, 0]  # no friction configured
             assert out.torque_saturated[0, 0] == (abs(u) > abs(exp))
     # spot values: half-way between knee and limit, accelerating -> half torque
     out = WH.reaction_wheel_step(params, [[1.0]], [[490.0]], 1e-6)
-    assert out.u_motor_nm[0, 0] == pytest.approx(0.5 * TMAX, rel=1e-14)
+    assert out.u_motor_nm[0, 0] == pytest.approx(0.5 * TMAX, rel=64 * EPS)
     out = WH.reaction_wheel_step(params, [[-1.0]], [[490.0]], 1e-6)
     assert out.u_motor_nm[0, 0] == -TMAX
     # above the limit (pushed there by the body): the guard brakes back to the limit in one
     # step, with at most the full torque
     out = WH.reaction_wheel_step(params, [[1.0]], [[WMAX + 5.0]], 0.1)
-    assert out.u_motor_nm[0, 0] == pytest.approx(-5.0 * JS / 0.1, rel=1e-12)
+    # (WMAX - w) cancels: rounding of EPS |w| on a 5 rad/s difference
+    assert out.u_motor_nm[0, 0] == pytest.approx(-5.0 * JS / 0.1, rel=8 * EPS * WMAX / 5.0)
     assert out.speed_saturated[0, 0] and out.torque_saturated[0, 0]
     out = WH.reaction_wheel_step(params, [[1.0]], [[WMAX + 50.0]], 0.1)
     assert out.u_motor_nm[0, 0] == -TMAX and out.speed_saturated[0, 0]
@@ -147,10 +149,11 @@ def test_viscous_friction_exponential_decay():
     cfg = WH.ReactionWheelConfig(inertia_kgm2=JS, max_torque_nm=TMAX, max_speed_rad_s=WMAX,
                                  viscous_nms=b, axes_b=[[0, 0, 1]])
     hist, g = _single_wheel_free_decay(cfg, 500.0, dt, n)
-    assert g == pytest.approx(1.0 / JS + 1.0 / (0.04 - JS), rel=1e-13)
+    # from the body + wheel inertia: conditioning up to J_body / J_s
+    assert g == pytest.approx(1.0 / JS + 1.0 / (0.04 - JS), rel=16 * EPS * 0.04 / JS)
     k = np.arange(1, n + 1)
     # the step holds the start-of-step friction (zero-order hold): exact discrete solution
-    np.testing.assert_allclose(hist, 500.0 * (1.0 - g * b * dt) ** k, rtol=1e-11)
+    np.testing.assert_allclose(hist, 500.0 * (1.0 - g * b * dt) ** k, rtol=8 * n * EPS)  # N EPS
     # continuous solution within the hold's error n (g b dt)^2 / 2 = 5.0e-4 at the end
     rel = np.abs(hist / (500.0 * np.exp(-g * b * dt * k)) - 1.0)
     assert np.all(rel <= k * (g * b * dt) ** 2 / 2 * 1.01)
@@ -184,7 +187,7 @@ def test_power_formula_and_non_negative():
     out = WH.reaction_wheel_step(params, u, w, 0.1)
     um = out.u_motor_nm
     expected = (np.abs(um * w) / eta + 20.0 * um**2 + 0.05).sum(axis=1)
-    np.testing.assert_allclose(out.power_w, expected, rtol=1e-14)
+    np.testing.assert_allclose(out.power_w, expected, rtol=32 * EPS)  # 12 positive terms
     assert np.all(out.power_w >= 4 * 0.05)
     assert np.all(np.abs(um) <= TMAX)
 
@@ -210,16 +213,16 @@ def test_guard_gain_matches_dynamics_derivative():
 def test_pyramid_geometry():
     for beta in (WH.PYRAMID_BETA_ISOTROPIC_RAD, WH.PYRAMID_BETA_EQUAL_AXIS_RAD, 0.3):
         axes = WH.pyramid_axes(beta)
-        np.testing.assert_allclose(np.linalg.norm(axes, axis=1), 1.0, rtol=1e-15)
+        np.testing.assert_allclose(np.linalg.norm(axes, axis=1), 1.0, rtol=4 * EPS)
         a_mat = axes.T
         assert np.linalg.matrix_rank(a_mat) == 3
         _, null = WH.wheel_distribution(axes)
         assert 4 - np.linalg.matrix_rank(a_mat) == 1
-        np.testing.assert_allclose(null, np.array([1, -1, 1, -1]) / 2.0, atol=1e-15)
-        np.testing.assert_allclose(a_mat @ null, 0.0, atol=1e-15)
+        np.testing.assert_allclose(null, np.array([1, -1, 1, -1]) / 2.0, atol=8 * EPS)
+        np.testing.assert_allclose(a_mat @ null, 0.0, atol=8 * EPS)
         np.testing.assert_allclose(np.degrees(np.arccos(axes[:, 2])), np.degrees(beta))
     a_iso = WH.pyramid_axes(WH.PYRAMID_BETA_ISOTROPIC_RAD).T
-    np.testing.assert_allclose(a_iso @ a_iso.T, 4.0 / 3.0 * np.eye(3), atol=1e-15)
+    np.testing.assert_allclose(a_iso @ a_iso.T, 4.0 / 3.0 * np.eye(3), atol=8 * EPS * 4.0 / 3.0)
     assert np.degrees(WH.PYRAMID_BETA_ISOTROPIC_RAD) == pytest.approx(54.7356, abs=1e-4)
     assert 90 - np.degrees(WH.PYRAMID_BETA_EQUAL_AXIS_RAD) == pytest.approx(26.5651, abs=1e-4)
     # equal-axis pyramid: the maximum torque about x, y and z is the same (LP, independent)
@@ -228,7 +231,7 @@ def test_pyramid_geometry():
     np.testing.assert_allclose(caps, 2 * np.sin(WH.PYRAMID_BETA_EQUAL_AXIS_RAD) * TMAX,
                                rtol=1e-9)
     axes4 = WH.nasa_standard_axes()
-    np.testing.assert_allclose(np.linalg.norm(axes4, axis=1), 1.0, rtol=1e-15)
+    np.testing.assert_allclose(np.linalg.norm(axes4, axis=1), 1.0, rtol=4 * EPS)
     np.testing.assert_allclose(np.degrees(np.arccos(axes4[3] @ np.eye(3))), 54.7356, atol=1e-4)
 
 
@@ -267,22 +270,27 @@ def test_any_torque_within_envelope_is_producible():
     tau = -u_in @ a_mat.T
     u_mm = WH.wheel_torque_from_body_torque(tau, axes, "min_max", TMAX)
     u_mn = WH.wheel_torque_from_body_torque(tau, axes, "min_norm")
-    np.testing.assert_allclose(-u_mm @ a_mat.T, tau, atol=1e-17)
-    np.testing.assert_allclose(-u_mn @ a_mat.T, tau, atol=1e-17)
-    assert np.abs(u_mm).max() <= TMAX * (1 + 1e-12)
+    # distributions are solves with A: rounding EPS cond(A) of the torque scale
+    cond = np.linalg.cond(a_mat)
+    tau_tol = 64 * EPS * cond * np.abs(tau).max()
+    u_margin = 1 + 64 * EPS * cond
+    np.testing.assert_allclose(-u_mm @ a_mat.T, tau, rtol=0, atol=tau_tol)
+    np.testing.assert_allclose(-u_mn @ a_mat.T, tau, rtol=0, atol=tau_tol)
+    assert np.abs(u_mm).max() <= TMAX * u_margin
     # optimal: equal to the LP's least max |u| (checked on a subset); min_norm: least 2-norm
     for i in range(0, 500, 10):
         assert np.abs(u_mm[i]).max() == pytest.approx(_min_max_lp(a_mat, tau[i]), rel=1e-9)
-    np.testing.assert_allclose(u_mn, tau @ np.linalg.pinv(-a_mat).T, rtol=1e-12, atol=1e-18)
-    assert np.all(np.linalg.norm(u_mn, axis=1) <= np.linalg.norm(u_mm, axis=1) * (1 + 1e-12))
+    np.testing.assert_allclose(u_mn, tau @ np.linalg.pinv(-a_mat).T, rtol=0,
+                               atol=64 * EPS * cond * np.abs(u_mn).max())
+    assert np.all(np.linalg.norm(u_mn, axis=1) <= np.linalg.norm(u_mm, axis=1) * u_margin)
     # the min-norm answer alone leaves the envelope near its vertices: min_max is needed
     assert np.abs(u_mn).max() > TMAX
     # through the wheel kernel at rest: body torque -A u_net equals the request
-    cfg = WH.ReactionWheelConfig(inertia_kgm2=JS, max_torque_nm=TMAX * (1 + 1e-12),
+    cfg = WH.ReactionWheelConfig(inertia_kgm2=JS, max_torque_nm=TMAX * u_margin,
                                  max_speed_rad_s=WMAX, axes_b=axes)
     out = WH.reaction_wheel_step(cfg.params(500, inertia_b=J_B), u_mm, np.zeros((500, 4)), 0.1)
     assert not out.torque_saturated.any()
-    np.testing.assert_allclose(-out.u_net_nm @ a_mat.T, tau, atol=1e-17)
+    np.testing.assert_allclose(-out.u_net_nm @ a_mat.T, tau, rtol=0, atol=tau_tol)
 
 
 def test_three_wheels_distribution_is_the_inverse():
@@ -291,7 +299,8 @@ def test_three_wheels_distribution_is_the_inverse():
     tau = np.array([1e-4, -2e-4, 3e-4])
     for method in ("min_norm", "min_max"):
         u = WH.wheel_torque_from_body_torque(tau, axes, method)
-        np.testing.assert_allclose(u, np.linalg.solve(-axes.T, tau), rtol=1e-12)
+        np.testing.assert_allclose(u, np.linalg.solve(-axes.T, tau), rtol=0,
+                                   atol=64 * EPS * np.linalg.cond(axes) * np.abs(u).max())
 
 
 def test_kernels_callable_from_njit():
