@@ -24,19 +24,23 @@ def _wrench(sigma, r=R_THR_B, d=DIR_THR_B, t=THRUST_N, isp=ISP_S):
     return force_b, torque_b, mdot
 
 
+EPS = np.finfo(float).eps
+
+
 def test_force_torque_mdot_by_hand():
     sigma = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 0.5], [0.0, 0.0]])
     force_b, torque_b, mdot = _wrench(sigma)
     # #0: F = (0, 0.1, 0), tau = (0.05, 0, 0) x (0, 0.1, 0) = (0, 0, 0.005)
     # #1: F = (0, 0, -0.2), tau = (0, 0.05, 0) x (0, 0, -0.2) = (-0.01, 0, 0)
+    # a few products and sums of 0.1..0.2 N forces: a few EPS of 0.2 N (0.01 N m)
     np.testing.assert_allclose(force_b, [[0, 0.1, 0], [0, 0, -0.2], [0, 0.1, -0.1], [0, 0, 0]],
-                               atol=1e-16)
+                               rtol=0, atol=4 * EPS * 0.2)
     np.testing.assert_allclose(torque_b, [[0, 0, 0.005], [-0.01, 0, 0], [-0.005, 0, 0.005],
-                                          [0, 0, 0]], atol=1e-16)
+                                          [0, 0, 0]], rtol=0, atol=4 * EPS * 0.01)
     mdot0 = 0.1 / (G0_M_S2 * 200.0)
     mdot1 = 0.2 / (G0_M_S2 * 100.0)
-    np.testing.assert_allclose(mdot, [mdot0, mdot1, mdot0 + 0.5 * mdot1, 0.0], rtol=1e-15)
-    assert propulsion.exhaust_velocity(220.0) == pytest.approx(220.0 * 9.80665, rel=1e-15)
+    np.testing.assert_allclose(mdot, [mdot0, mdot1, mdot0 + 0.5 * mdot1, 0.0], rtol=8 * EPS)
+    assert propulsion.exhaust_velocity(220.0) == pytest.approx(220.0 * 9.80665, rel=4 * EPS)
 
 
 def test_random_configuration_matches_numpy_sums():
@@ -49,10 +53,13 @@ def test_random_configuration_matches_numpy_sums():
     isp = rng.uniform(50.0, 300.0, p)
     sigma = rng.uniform(0.0, 1.0, (n, p))
     force_b, torque_b, mdot = _wrench(sigma, r, d, t, isp)
-    np.testing.assert_allclose(force_b, sigma @ (t[:, None] * d), rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(torque_b, sigma @ np.cross(r, t[:, None] * d), rtol=1e-12,
-                               atol=1e-15)
-    np.testing.assert_allclose(mdot, sigma @ (t / (G0_M_S2 * isp)), rtol=1e-13)
+    # sums of p = 8 terms with cancellation: p EPS of the sum of magnitudes, not of the result
+    f_scale = sigma @ t
+    np.testing.assert_allclose(force_b, sigma @ (t[:, None] * d), rtol=0,
+                               atol=4 * p * EPS * f_scale[:, None])
+    np.testing.assert_allclose(torque_b, sigma @ np.cross(r, t[:, None] * d), rtol=0,
+                               atol=8 * p * EPS * np.abs(r).max() * f_scale[:, None])
+    np.testing.assert_allclose(mdot, sigma @ (t / (G0_M_S2 * isp)), rtol=4 * p * EPS)  # > 0
     # the precomputed-columns path gives the same numbers
     cols = propulsion.thruster_columns(r, d, t, isp)
     f2, t2, m2 = np.empty((n, 3)), np.empty((n, 3)), np.empty(n)
@@ -135,7 +142,7 @@ def _steps(r, v, m, dry, force_i, mdot, dt_s, n_steps):
 
 def test_mdot_is_thrust_over_g0_isp():
     *_, mdot = _burn_inputs(1)
-    assert mdot[0] == pytest.approx(T_N / (G0_M_S2 * ISP), rel=1e-15)
+    assert mdot[0] == pytest.approx(T_N / (G0_M_S2 * ISP), rel=4 * EPS)
 
 
 def test_partial_burn_matches_rocket_equation_and_position():
@@ -143,7 +150,7 @@ def test_partial_burn_matches_rocket_equation_and_position():
     r, v, m, dry, force_i, mdot = _burn_inputs(1)
     _steps(r, v, m, dry, force_i, mdot, 1.0, 1000)
     m1 = M0 - mdot[0] * 1000.0
-    assert m[0] == pytest.approx(m1, rel=1e-14)
+    assert m[0] == pytest.approx(m1, rel=4 * 1000 * EPS)  # linear in t: N EPS over 1000 steps
     dv_ref = VE * np.log(M0 / m1)
     assert abs(v[0, 0] / dv_ref - 1.0) < 1e-6  # measured 4e-13 (round-off)
     x_ref = VE * (1000.0 + m1 / mdot[0] * np.log(m1 / M0))
@@ -184,7 +191,9 @@ def test_duty_cycle_gives_same_dv_per_propellant():
     r, v, m, dry, force_i, mdot = _burn_inputs(2, 0.25)
     _steps(r, v, m, dry, force_i, mdot, 2.0, 5000)  # 10000 s: burn-out at 8629.9 s
     assert np.all(m == M_DRY)
-    np.testing.assert_allclose(v[:, 0], VE * np.log(M0 / M_DRY), rtol=1e-12)
+    # RK4 on ln(m0 / m) (exact to its truncation, O((mdot dt / m)^4) ~ 1e-18 per step) plus
+    # rounding over 5000 steps
+    np.testing.assert_allclose(v[:, 0], VE * np.log(M0 / M_DRY), rtol=4 * 5000 * EPS)
 
 
 # ------------------------------------------------------------------------------------------
@@ -202,9 +211,9 @@ _T6 = np.full(6, 0.1)
 def test_allocation_exact_when_inside_bounds():
     torque_desired = np.array([0.002, 0.005, 0.009])
     sigma = propulsion.allocate_thrusters_pinv(torque_desired, _R6[:3], _D6[:3], _T6[:3])
-    np.testing.assert_allclose(sigma, [0.2, 0.5, 0.9], atol=1e-14)
+    np.testing.assert_allclose(sigma, [0.2, 0.5, 0.9], rtol=0, atol=16 * EPS)  # pinv, cond 1
     _, torque_b, _ = _wrench(sigma[None, :], _R6[:3], _D6[:3], _T6[:3], np.full(3, 100.0))
-    np.testing.assert_allclose(torque_b[0], torque_desired, atol=1e-16)
+    np.testing.assert_allclose(torque_b[0], torque_desired, rtol=0, atol=16 * EPS * 0.01)
 
 
 def test_allocation_clips_to_unit_interval_as_the_seed_does():
@@ -213,7 +222,7 @@ def test_allocation_clips_to_unit_interval_as_the_seed_does():
     assert sigma.shape == (1, 6)
     assert np.all((sigma >= 0.0) & (sigma <= 1.0))
     # minimum norm splits each axis over an opposed pair (+/- halves); the clip keeps the +
-    np.testing.assert_allclose(sigma[0], [0.2, 0.0, 1.0, 0.0, 0.1, 0.0], atol=1e-14)
+    np.testing.assert_allclose(sigma[0], [0.2, 0.0, 1.0, 0.0, 0.1, 0.0], rtol=0, atol=16 * EPS)
 
 
 def test_kernels_callable_from_njit():
