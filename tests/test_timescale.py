@@ -30,6 +30,7 @@ from cubesat_env.timescale import (
 JD_ULP_DAY = 2.0**-31  # float64 spacing of JDs in [2**21, 2**22) days
 JD_TOL_DAY = 5e-10  # 43 us: one ulp of a present-day JD
 CLOCK_TOL_S = 5e-5  # seconds read back from a float64 JD
+EPS = np.finfo(float).eps
 # Python's proleptic Gregorian ordinal (0001-01-01 = 1) to JD at 00:00.
 ORDINAL_TO_JD = 1721424.5
 
@@ -110,7 +111,7 @@ def test_jd_from_datetime_timezones():
 
 def test_decimal_year():
     assert decimal_year(julian_date(2019, 1, 1)) == 2019.0
-    assert decimal_year(julian_date(2000, 7, 2)) == pytest.approx(2000.5, abs=1e-12)
+    assert decimal_year(julian_date(2000, 7, 2)) == pytest.approx(2000.5, abs=4 * EPS * 2000.5)
     assert decimal_year(julian_date(2019, 12, 31, 12)) == pytest.approx(2019 + 364.5 / 365)
     dy = decimal_year(np.array([julian_date(2020, 1, 1), julian_date(2021, 1, 1) - 1e-6]))
     assert dy.shape == (2,)
@@ -140,8 +141,10 @@ def test_gmst_range_and_rate():
     dg = np.mod(gmst_rad(jd0 + h_d) - gmst_rad(jd0 - h_d) + np.pi, 2 * np.pi) - np.pi
     rate_fd = dg / (2 * h_d * 86400.0)
     rate = gmst_rate_rad_s(jd0)
-    # 1e-14 rad/s (1.4e-10 relative): rounding of the 8.6e6 s T-term over a 168 s baseline.
-    assert np.max(np.abs(rate_fd - rate)) < 1e-14
+    # rounding of the <= 8.6e6 s T-term (EPS of it, in rad) over the 168.75 s baseline:
+    # 64 EPS gives 5e-14 rad/s (7e-10 relative)
+    t_term_rad = 8.6e6 * 2 * np.pi / 86400.0
+    assert np.max(np.abs(rate_fd - rate)) < 64 * EPS * t_term_rad / (2 * h_d * 86400.0)
     assert gmst_rate_rad_s(2451545.0) == pytest.approx(7.2921158553e-5, rel=1e-10)
 
 
