@@ -63,14 +63,15 @@ def test_seed_example_magnitude():
     mag = np.array([[0.0, 0.0, 40_000e-9]])
     out = _step(cfg, [[1.0, 0.0, 0.0]], mag, 1.0, mode="normalized")
     m = 84 * 0.02 * 0.04  # 0.0672 A m^2 (eq 65)
-    np.testing.assert_allclose(out.dipole_b[0], [m, 0.0, 0.0], rtol=1e-15)
-    np.testing.assert_allclose(out.current_a[0], [0.04, 0.0, 0.0], rtol=1e-15)
+    np.testing.assert_allclose(out.dipole_b[0], [m, 0.0, 0.0], rtol=8 * EPS)
+    np.testing.assert_allclose(out.current_a[0], [0.04, 0.0, 0.0], rtol=8 * EPS)
     tau = np.linalg.norm(out.torque_b[0])
-    assert tau == pytest.approx(m * 40_000e-9, rel=1e-15)  # 2.688e-6 N m
+    assert tau == pytest.approx(m * 40_000e-9, rel=8 * EPS)  # 2.688e-6 N m
     # the seed quotes "about 3.0e-6 N m": 2.69e-6 rounds to it (within 11 %)
     assert abs(tau / 3.0e-6 - 1.0) < 0.11
-    np.testing.assert_allclose(out.torque_b[0], [0.0, -m * 40_000e-9, 0.0], rtol=1e-15)
-    assert out.power_w[0] == pytest.approx(0.04**2 * 25.0, rel=1e-15)
+    np.testing.assert_allclose(out.torque_b[0], [0.0, -m * 40_000e-9, 0.0], rtol=8 * EPS,
+                               atol=8 * EPS * m * 40_000e-9)
+    assert out.power_w[0] == pytest.approx(0.04**2 * 25.0, rel=8 * EPS)
 
 
 def test_eq67_matrix_form_for_body_aligned_coils():
@@ -83,8 +84,10 @@ def test_eq67_matrix_form_for_body_aligned_coils():
         bx, by, bz = rng.normal(0.0, 3e-5, 3)
         out = _step(cfg, gain * i_cmd, [bx, by, bz], 0.5)
         s = np.array([[0.0, bz, -by], [-bz, 0.0, bx], [by, -bx, 0.0]])
-        np.testing.assert_allclose(out.torque_b[0], gain * s @ i_cmd, rtol=1e-12, atol=1e-22)
-        np.testing.assert_allclose(out.current_a[0], i_cmd, rtol=1e-14)
+        # a cross product: components cancel, so rounding scales with gain |B| |i|
+        np.testing.assert_allclose(out.torque_b[0], gain * s @ i_cmd, rtol=0,
+                                   atol=64 * EPS * gain * np.abs(s).max() * np.abs(i_cmd).max())
+        np.testing.assert_allclose(out.current_a[0], i_cmd, rtol=8 * EPS)
 
 
 @pytest.mark.parametrize("tau_s", [0.0, 0.3])
@@ -94,24 +97,24 @@ def test_limits_respected(tau_s):
     cfg = MT.MagnetorquerConfig(axes_b=[[1, 0, 0], [0, 1, 0]], dipole_per_amp_am2_a=[0.5, 2.0],
                                 max_current_a=0.1, max_dipole_am2=[0.08, 0.1],
                                 resistance_ohm=[10.0, 40.0], tau_s=tau_s)
-    np.testing.assert_allclose(cfg.dipole_limit_am2, [0.05, 0.1], rtol=1e-15)
+    np.testing.assert_allclose(cfg.dipole_limit_am2, [0.05, 0.1], rtol=8 * EPS)
     n = 500
     state = np.zeros((n, 2))
     for _ in range(40):
         cmd = rng.normal(0.0, 1.0, (n, 2))  # mostly far beyond the limits
         out = _step(cfg, cmd, rng.normal(0, 3e-5, (n, 3)), 0.1, state)
         state = out.m_coil_am2
-        assert np.all(np.abs(out.current_a) <= 0.1 * (1 + 1e-15))
-        assert np.all(np.abs(state) <= cfg.dipole_limit_am2 * (1 + 1e-15))
-        assert np.all(np.abs(out.dipole_b[:, :2]) <= cfg.dipole_limit_am2 * (1 + 1e-15))
+        assert np.all(np.abs(out.current_a) <= 0.1 * (1 + 4 * EPS))
+        assert np.all(np.abs(state) <= cfg.dipole_limit_am2 * (1 + 4 * EPS))
+        assert np.all(np.abs(out.dipole_b[:, :2]) <= cfg.dipole_limit_am2 * (1 + 4 * EPS))
         # power: never above the full-current loss of both coils
-        assert np.all(out.power_w <= (0.1**2 * 10.0 + 0.05**2 * 40.0) * (1 + 1e-12))
+        assert np.all(out.power_w <= (0.1**2 * 10.0 + 0.05**2 * 40.0) * (1 + 16 * EPS))
     # the limits are reached: a large command gives exactly the limit (tau = 0)
     if tau_s == 0.0:
         out = _step(cfg, [[5.0, -5.0]], [0.0, 0.0, 1e-5], 0.1)
-        np.testing.assert_allclose(out.current_a[0], [0.1, -0.05], rtol=1e-15)
+        np.testing.assert_allclose(out.current_a[0], [0.1, -0.05], rtol=8 * EPS)
         out_n = _step(cfg, [[1.0, -0.5]], [0.0, 0.0, 1e-5], 0.1, mode="normalized")
-        np.testing.assert_allclose(out_n.dipole_b[0, :2], [0.05, -0.05], rtol=1e-15)
+        np.testing.assert_allclose(out_n.dipole_b[0, :2], [0.05, -0.05], rtol=8 * EPS)
 
 
 def test_first_order_lag_matches_the_analytic_exponential():
@@ -128,11 +131,13 @@ def test_first_order_lag_matches_the_analytic_exponential():
         energy_j.append(out.power_w[0] * dt)
     t = dt * np.arange(1, 41)
     m_exact = m_cmd * (1.0 - np.exp(-t / tau))
-    assert abs(state[0, 0] / m_exact[-1] - 1.0) < 1e-14
+    assert abs(state[0, 0] / m_exact[-1] - 1.0) < 4 * 40 * EPS  # exact per step: N EPS
     # step means: integral of m(t) over each step / dt (analytic), and i^2 R by quadrature
     integral = m_cmd * (t - tau * (1.0 - np.exp(-t / tau)))
     step_int = np.diff(np.concatenate([[0.0], integral]))
-    np.testing.assert_allclose(np.array(mean_dipole) * dt, step_int, rtol=1e-12)
+    # the reference differences a cumulative integral: its rounding is EPS of the integral
+    np.testing.assert_allclose(np.array(mean_dipole) * dt, step_int, rtol=0,
+                               atol=64 * EPS * np.abs(integral).max())
 
     def p_of_t(s):
         i = m_cmd * (1.0 - np.exp(-s / tau)) / 0.5
@@ -141,7 +146,8 @@ def test_first_order_lag_matches_the_analytic_exponential():
     e_ref = [quad(p_of_t, a, a + dt, epsabs=0, epsrel=1e-13)[0] for a in t - dt]
     np.testing.assert_allclose(energy_j, e_ref, rtol=1e-11)
     # the torque is the step-mean dipole x B
-    np.testing.assert_allclose(out.torque_b[0], np.cross(out.dipole_b[0], mag[0]), rtol=1e-15)
+    np.testing.assert_allclose(out.torque_b[0], np.cross(out.dipole_b[0], mag[0]), rtol=8 * EPS,
+                               atol=8 * EPS * np.abs(out.dipole_b[0]).max() * 2e-5)
 
 
 def test_lag_release_and_reversal_is_exponential():
@@ -154,7 +160,9 @@ def test_lag_release_and_reversal_is_exponential():
     for dt in [0.01, 0.3, 0.07, 1.1]:
         state = _step(cfg, [[-1.0]], [1e-5, 0, 0], dt, state, "normalized").m_coil_am2
         t += dt
-        assert state[0, 0] == pytest.approx(-0.2 + 0.4 * np.exp(-t / tau), rel=1e-14)
+        # the value crosses zero: rounding scales with the 0.2 A m^2 amplitude
+        assert state[0, 0] == pytest.approx(-0.2 + 0.4 * np.exp(-t / tau), rel=0,
+                                            abs=16 * EPS * 0.2)
 
 
 def test_batch_matches_element_kernel_and_stack_params():
@@ -188,7 +196,7 @@ def test_kernel_callable_from_njit():
 
     p = MT.MagnetorquerConfig(**SEED).params(1)
     pw = user(np.ones(3), *(f[0] for f in p), np.array([0, 0, 4e-5]), np.zeros(3))
-    assert pw == pytest.approx(3 * 0.04**2 * 25.0, rel=1e-14)
+    assert pw == pytest.approx(3 * 0.04**2 * 25.0, rel=16 * EPS)
 
 
 @pytest.mark.parametrize(
