@@ -24,7 +24,8 @@ def test_pressure_at_1_au():
     assert abs(p / (flux / ac.c.to_value(u.m / u.s)) - 1.0) < 1e-3
     # a LEO spacecraft sits within 7000 km of the 1 AU point: (1 +- 4.7e-5)^-2
     r_leo = -7e6 * SUN_I / AU_M
-    assert abs(radiation.solar_pressure(r_leo, SUN_I) / p - (AU_M / (AU_M + 7e6)) ** 2) < 1e-15
+    ratio = (AU_M / (AU_M + 7e6)) ** 2
+    assert abs(radiation.solar_pressure(r_leo, SUN_I) / p - ratio) < 8 * np.finfo(float).eps
 
 
 def test_inverse_square_scaling():
@@ -32,7 +33,7 @@ def test_inverse_square_scaling():
     sun = np.stack([d, np.zeros_like(d), np.zeros_like(d)], axis=-1)
     p = radiation.solar_pressure(np.zeros(3), sun)
     np.testing.assert_allclose(p, radiation.SOLAR_PRESSURE_1AU_N_M2 * (AU_M / d) ** 2,
-                               rtol=1e-15)
+                               rtol=8 * np.finfo(float).eps)
     # perihelion/aphelion: +-3.4 % about the 1 AU value
     assert 1.03 < p[2] / p[3] < 1.04 and 0.96 < p[4] / p[3] < 0.97
 
@@ -46,10 +47,11 @@ def test_cannonball_direction_magnitude_and_shadow():
     e_sun = to_sun / np.linalg.norm(to_sun, axis=1, keepdims=True)
     mag = np.linalg.norm(a, axis=1)
     # away from the Sun, along the Sun-spacecraft line
-    np.testing.assert_allclose(a / mag[:, None], -e_sun, rtol=0, atol=1e-15)
+    eps = np.finfo(float).eps
+    np.testing.assert_allclose(a / mag[:, None], -e_sun, rtol=0, atol=8 * eps)  # unit vectors
     # |a| = P C_R A / m: 4.5398e-6 * 1.5 * 0.03 / 4 = 5.11e-8 m/s^2 for a 3U CubeSat
     p = radiation.solar_pressure(r_i, SUN_I)
-    np.testing.assert_allclose(mag, p * cr * area / mass, rtol=1e-15)
+    np.testing.assert_allclose(mag, p * cr * area / mass, rtol=8 * eps)
     assert 5.0e-8 < mag.mean() < 5.2e-8
     # zero in umbra, linear in the illuminated fraction in penumbra
     np.testing.assert_array_equal(radiation.accel_srp_cannonball(r_i, SUN_I, 0.0, cr, area,
@@ -57,7 +59,7 @@ def test_cannonball_direction_magnitude_and_shadow():
     assert np.all(radiation.solar_pressure(r_i, SUN_I, 0.0) == 0.0)
     nu = rng.uniform(0.0, 1.0, 200)
     np.testing.assert_allclose(radiation.accel_srp_cannonball(r_i, SUN_I, nu, cr, area, mass),
-                               nu[:, None] * a, rtol=1e-15, atol=1e-30)
+                               nu[:, None] * a, rtol=0, atol=4 * eps * np.abs(a).max())
 
 
 def test_validation():
@@ -86,4 +88,4 @@ def test_kernels_callable_from_njit():
     p_half, a = user(np.zeros(3), SUN_I)
     assert p_half == 0.5 * radiation.SOLAR_PRESSURE_1AU_N_M2
     np.testing.assert_allclose(a, -radiation.SOLAR_PRESSURE_1AU_N_M2 * 0.012 * SUN_I / AU_M,
-                               rtol=1e-15)
+                               rtol=8 * np.finfo(float).eps)

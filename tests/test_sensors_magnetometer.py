@@ -8,6 +8,9 @@ from cubesat_env import rng
 from cubesat_env import sensors as S
 
 B_B = np.array([2.1e-5, -1.3e-5, 3.7e-5])  # a LEO field [T]
+# rounding of a few 3x3 products on a ~4e-5 T field: 16 EPS |B| = 1.3e-19 T (the former 1e-20 T
+# bound was ~1 EPS |B|, i.e. one rounding)
+B_TOL_T = 16 * np.finfo(float).eps * np.abs(B_B).max()
 
 
 def _skew(v):
@@ -29,7 +32,7 @@ def test_bias_scale_misalignment_exact_with_noise_off():
     out, valid = _one(cfg)
     expected = np.diag(1 + s) @ (np.eye(3) + _skew(th)) @ B_B + b
     assert valid
-    np.testing.assert_allclose(out, expected, rtol=0, atol=1e-20)  # ~1e-21 T rounding
+    np.testing.assert_allclose(out, expected, rtol=0, atol=B_TOL_T)
 
 
 def test_mtq_coupling_appears_only_when_dipole_on():
@@ -42,9 +45,9 @@ def test_mtq_coupling_appears_only_when_dipole_on():
     dip = np.array([0.2, -0.1, 0.15])
     on, _ = _one(cfg, dip=dip)
     clean = np.diag(1 + s) @ B_B
-    np.testing.assert_allclose(off, clean, rtol=0, atol=1e-20)
+    np.testing.assert_allclose(off, clean, rtol=0, atol=B_TOL_T)
     np.testing.assert_array_equal(off, none)
-    np.testing.assert_allclose(on - off, np.diag(1 + s) @ c @ dip, rtol=0, atol=1e-20)
+    np.testing.assert_allclose(on - off, np.diag(1 + s) @ c @ dip, rtol=0, atol=B_TOL_T)
     assert np.linalg.norm(on - off) > 1e-8
 
 
