@@ -45,8 +45,12 @@ def test_grp_round_trip_and_meaning(angle_deg):
     th = np.radians(angle_deg)
     dq = np.concatenate([[np.cos(th / 2)], np.sin(th / 2) * ax])  # not canonicalised
     dp = grp(dq)
-    assert np.allclose(dp, 4.0 * np.tan(th / 4.0) * ax, rtol=1e-12, atol=1e-300)
-    assert np.abs(grp_q(dp) - dq).max() < 1e-13
+    # 4 q_v / (1 + q_0) loses EPS / (1 + q_0) relative towards 360 deg; the inverse is a unit
+    # quaternion from rational functions of dp, good to a few EPS absolute
+    eps = np.finfo(float).eps
+    assert np.allclose(dp, 4.0 * np.tan(th / 4.0) * ax, rtol=16 * eps / (1 + np.cos(th / 2)),
+                       atol=0)
+    assert np.abs(grp_q(dp) - dq).max() < 64 * eps
     if angle_deg <= 1.0:
         assert np.abs(dp - th * ax).max() < 1e-4 * th
 
