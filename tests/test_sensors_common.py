@@ -248,7 +248,7 @@ def test_heterogeneous_batch():
     out, valid = S.magnetometer_sample(p, S.magnetometer_state(2), rng.seed_states(0, 2), 0.0,
                                        [1e-5, 0.0, 0.0])
     np.testing.assert_array_equal(valid, [True, False])
-    np.testing.assert_allclose(out[0], [1.1e-5, 1e-6, 1e-6], rtol=1e-14)
+    np.testing.assert_allclose(out[0], [1.1e-5, 1e-6, 1e-6], rtol=8 * np.finfo(float).eps)
     np.testing.assert_array_equal(out[1], 0.0)
 
 

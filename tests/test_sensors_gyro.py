@@ -115,7 +115,8 @@ def test_deterministic_errors_exact_with_noise_off():
     tx = np.array([[0, -th[2], th[1]], [th[2], 0, -th[0]], [-th[1], th[0], 0]])
     expected = np.diag(1 + s) @ (np.eye(3) + tx) @ w + b
     assert valid[0]
-    np.testing.assert_allclose(out[0], expected, rtol=0, atol=1e-16)  # a few ulp of 0.3
+    # two 3x3 products on |w| <= 0.3 rad/s: a few EPS of 0.3 (the former 1e-16 was ~2 ulp)
+    np.testing.assert_allclose(out[0], expected, rtol=0, atol=16 * np.finfo(float).eps * 0.3)
 
 
 def test_saturation_and_quantisation():

@@ -69,7 +69,7 @@ def test_horizon_fov_edge():
                                       0.0, q_bi, -7000e3 * nadir)
         assert valid[0] == ok
         if ok:
-            np.testing.assert_allclose(out[0], nadir, atol=1e-15)
+            np.testing.assert_allclose(out[0], nadir, atol=8 * np.finfo(float).eps)  # unit
         else:
             np.testing.assert_array_equal(out[0], 0.0)
 

@@ -39,12 +39,12 @@ def test_coarse_reconstruction_exact_with_three_faces_lit():
     cur, valid = _coarse(cfg, s * 1.5e11, 1.0)  # unnormalised Sun vector: direction only
     assert valid.all()
     # independent model: I_k = max(0, n_k . s)
-    np.testing.assert_allclose(cur, np.maximum(0.0, s @ S.FACE_NORMALS_B.T), atol=1e-15)
+    np.testing.assert_allclose(cur, np.maximum(0.0, s @ S.FACE_NORMALS_B.T), atol=8 * EPS)
     est, ok = S.coarse_sun_vector(cur)
     assert ok.all()
     # normal equations of the three lit unit face normals (orthonormal: condition 1) and a
     # normalisation: a few EPS (measured ~1 EPS); 1e-12 = 4500 EPS leaves the tilted case room
-    assert np.max(np.linalg.norm(est - s, axis=1)) < 1e-12
+    assert np.max(np.linalg.norm(est - s, axis=1)) < 64 * EPS  # cube normals: cond 1
 
 
 def test_coarse_reconstruction_tilted_normals_and_scale():
@@ -56,7 +56,7 @@ def test_coarse_reconstruction_tilted_normals_and_scale():
     gen = np.random.default_rng(2)
     s = _unit(gen.normal(size=(500, 3)))
     cur, valid = _coarse(cfg, s, 0.4)
-    np.testing.assert_allclose(cur, 0.4 * np.maximum(0.0, s @ normals.T), atol=1e-15)
+    np.testing.assert_allclose(cur, 0.4 * np.maximum(0.0, s @ normals.T), atol=8 * EPS)
     est, ok = S.coarse_sun_vector(cur, normals)
     err = np.linalg.norm(est - s, axis=1)
     assert ok.sum() > 400
@@ -94,7 +94,7 @@ def test_coarse_fov_cutoff():
         cur, _ = _coarse(cfg, [math.sin(a), 0.0, math.cos(a)], 1.0)
         assert (cur[0, 0] > 0) == lit
         if lit:
-            assert cur[0, 0] == pytest.approx(math.cos(a), rel=1e-14)
+            assert cur[0, 0] == pytest.approx(math.cos(a), rel=16 * EPS)
 
 
 def test_coarse_noise_covariance():
@@ -143,9 +143,10 @@ def test_fine_angles_and_vector_noise_off():
     s_b = s_s @ _DCM_SB  # dcm_sb^T s_s, row-wise
     out, valid = _fine(cfg, s_b * 7.0, 1.0)
     assert valid.all()
-    np.testing.assert_allclose(out[:, 0], np.arctan2(s_s[:, 0], s_s[:, 2]), atol=1e-14)
-    np.testing.assert_allclose(out[:, 1], np.arctan2(s_s[:, 1], s_s[:, 2]), atol=1e-14)
-    np.testing.assert_allclose(out[:, 2:], s_b, atol=1e-14)
+    # two rotations of unit vectors, then atan2 over s_z >= cos(1.19) = 0.37: a few EPS / 0.37
+    np.testing.assert_allclose(out[:, 0], np.arctan2(s_s[:, 0], s_s[:, 2]), atol=64 * EPS)
+    np.testing.assert_allclose(out[:, 1], np.arctan2(s_s[:, 1], s_s[:, 2]), atol=64 * EPS)
+    np.testing.assert_allclose(out[:, 2:], s_b, atol=64 * EPS)
 
 
 def test_fine_fov_edge_and_umbra():
