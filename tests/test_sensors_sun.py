@@ -10,6 +10,8 @@ from scipy.spatial.transform import Rotation
 from cubesat_env import rng
 from cubesat_env import sensors as S
 
+EPS = np.finfo(float).eps
+
 
 def _unit(v):
     v = np.asarray(v, float)
