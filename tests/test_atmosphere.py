@@ -137,7 +137,9 @@ def test_air_velocity_relative_to_corotating_atmosphere():
     r_m = 6.878e6
     v = np.sqrt(3.986004418e14 / r_m)
     v_rel = atmosphere.air_velocity_rel_i([r_m, 0.0, 0.0], [0.0, v, 0.0])
-    np.testing.assert_allclose(v_rel, [0.0, v - OMEGA_EARTH_RAD_S * r_m, 0.0], rtol=1e-15)
+    # v - w r: one product and one difference on |v| ~ 7.6 km/s
+    np.testing.assert_allclose(v_rel, [0.0, v - OMEGA_EARTH_RAD_S * r_m, 0.0], rtol=0,
+                               atol=4 * np.finfo(float).eps * v)
     assert 501.0 < v - v_rel[1] < 502.0  # 501.5 m/s at 500 km
     # against frames: dcm_ei.T @ v_e is v_i - w_gmst x r_i. w_gmst exceeds the WGS-84 rate
     # by 8.9e-12 rad/s (6e-5 m/s at 7000 km); with that difference put back the two agree
