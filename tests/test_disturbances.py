@@ -244,8 +244,10 @@ def test_drag_single_plate_oblique_torque_is_c_cross_f():
         cos_t = float(normal @ _unit(v_b))
         force, torque = d.aero_force_torque(v_b, rho, _plate(normal, area, cop, cd))
         expected = (-0.5 * rho * (v_b @ v_b) * cd * area * max(cos_t, 0.0) * _unit(v_b))
-        _close(force, expected)  # exactly zero when the plate is in the wake
-        _close(torque, np.cross(cop, force), np.linalg.norm(cop) * np.abs(force).max())
+        # rounding of cos(incidence) is absolute: scale by the normal-incidence force
+        f_scale = 0.5 * rho * (v_b @ v_b) * cd * area
+        _close(force, expected, f_scale)
+        _close(torque, np.cross(cop, force), np.linalg.norm(cop) * f_scale)
 
 
 @pytest.mark.parametrize("name", ["1U", "3U", "6U"])
