@@ -249,7 +249,7 @@ def test_spherical_matches_seed_and_round_trips():
     np.testing.assert_allclose(rho, rho_ref, rtol=8 * EPS)
     # acos(z / rho) amplifies the rounding of z / rho by 1 / sin(colat)
     colat_ref = np.arccos(r[:, 2] / rho_ref)
-    np.testing.assert_allclose(colat, colat_ref, rtol=0, atol=16 * EPS / np.sin(colat_ref))
+    assert np.all(np.abs(colat - colat_ref) <= 16 * EPS / np.sin(colat_ref))
     np.testing.assert_allclose(lon, np.arctan2(r[:, 1], r[:, 0]), rtol=0, atol=4 * EPS)
     # round trip to rounding (1/sin(colat) amplification, ~1e2 here), incl. the poles
     r[:2] = [[0.0, 0.0, 7e6], [0.0, 0.0, -7e6]]

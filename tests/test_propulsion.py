@@ -55,10 +55,9 @@ def test_random_configuration_matches_numpy_sums():
     force_b, torque_b, mdot = _wrench(sigma, r, d, t, isp)
     # sums of p = 8 terms with cancellation: p EPS of the sum of magnitudes, not of the result
     f_scale = sigma @ t
-    np.testing.assert_allclose(force_b, sigma @ (t[:, None] * d), rtol=0,
-                               atol=4 * p * EPS * f_scale[:, None])
-    np.testing.assert_allclose(torque_b, sigma @ np.cross(r, t[:, None] * d), rtol=0,
-                               atol=8 * p * EPS * np.abs(r).max() * f_scale[:, None])
+    assert np.all(np.abs(force_b - sigma @ (t[:, None] * d)) <= 4 * p * EPS * f_scale[:, None])
+    assert np.all(np.abs(torque_b - sigma @ np.cross(r, t[:, None] * d))
+                  <= 8 * p * EPS * np.abs(r).max() * f_scale[:, None])
     np.testing.assert_allclose(mdot, sigma @ (t / (G0_M_S2 * isp)), rtol=4 * p * EPS)  # > 0
     # the precomputed-columns path gives the same numbers
     cols = propulsion.thruster_columns(r, d, t, isp)
