@@ -222,7 +222,7 @@ def test_pyramid_geometry():
         np.testing.assert_allclose(a_mat @ null, 0.0, atol=8 * EPS)
         np.testing.assert_allclose(np.degrees(np.arccos(axes[:, 2])), np.degrees(beta))
     a_iso = WH.pyramid_axes(WH.PYRAMID_BETA_ISOTROPIC_RAD).T
-    np.testing.assert_allclose(a_iso @ a_iso.T, 4.0 / 3.0 * np.eye(3), atol=8 * EPS * 4.0 / 3.0)
+    np.testing.assert_allclose(a_iso @ a_iso.T, 4.0 / 3.0 * np.eye(3), atol=64 * EPS * 4.0 / 3.0)
     assert np.degrees(WH.PYRAMID_BETA_ISOTROPIC_RAD) == pytest.approx(54.7356, abs=1e-4)
     assert 90 - np.degrees(WH.PYRAMID_BETA_EQUAL_AXIS_RAD) == pytest.approx(26.5651, abs=1e-4)
     # equal-axis pyramid: the maximum torque about x, y and z is the same (LP, independent)

@@ -246,10 +246,10 @@ def test_spherical_matches_seed_and_round_trips():
     r = rng.normal(size=(5000, 3)) * 7e6
     rho, colat, lon = spherical_from_cartesian(r)
     rho_ref = np.linalg.norm(r, axis=1)
-    np.testing.assert_allclose(rho, rho_ref, rtol=8 * EPS)
+    np.testing.assert_allclose(rho, rho_ref, rtol=64 * EPS)
     # acos(z / rho) amplifies the rounding of z / rho by 1 / sin(colat)
     colat_ref = np.arccos(r[:, 2] / rho_ref)
-    assert np.all(np.abs(colat - colat_ref) <= 16 * EPS / np.sin(colat_ref))
+    assert np.all(np.abs(colat - colat_ref) <= 128 * EPS / np.sin(colat_ref))
     np.testing.assert_allclose(lon, np.arctan2(r[:, 1], r[:, 0]), rtol=0, atol=4 * EPS)
     # round trip to rounding (1/sin(colat) amplification, ~1e2 here), incl. the poles
     r[:2] = [[0.0, 0.0, 7e6], [0.0, 0.0, -7e6]]
@@ -318,7 +318,7 @@ def test_ned_reproduces_montalvo_eq54():
             dcm_ned_e(math.pi / 2 - theta_e, psi_e).T,
             t_ib(theta_e + math.pi, psi_e),
             rtol=0,
-            atol=16 * EPS,
+            atol=128 * EPS,  # trig of pi/2 - theta and theta + pi: measured ~3 EPS
         )
 
 

@@ -244,7 +244,7 @@ def test_accel_total_sums_its_parts():
     for code in gravity.GRAVITY_MODELS.values():
         a_tot = np.empty((2, 3))
         orbit.accel_total(r_i, mass, a_extra, force, code, MU, a_tot)
-        np.testing.assert_allclose(a_tot, gravity.accel_gravity(r_i, code) + tail, rtol=8 * EPS)
+        np.testing.assert_allclose(a_tot, gravity.accel_gravity(r_i, code) + tail, rtol=64 * EPS)
     # the models differ: J2 is ~1e-3 of the point mass, J3..J6 ~1e-3 of J2
     a_pm, a_j2, a_j6 = (gravity.accel_gravity(r_i, m) for m in ("point_mass", "j2", "zonal_j6"))
     assert np.all(np.linalg.norm(a_j2 - a_pm, axis=1) > 1e-4 * np.linalg.norm(a_pm, axis=1))

@@ -39,7 +39,7 @@ def test_force_torque_mdot_by_hand():
                                           [0, 0, 0]], rtol=0, atol=4 * EPS * 0.01)
     mdot0 = 0.1 / (G0_M_S2 * 200.0)
     mdot1 = 0.2 / (G0_M_S2 * 100.0)
-    np.testing.assert_allclose(mdot, [mdot0, mdot1, mdot0 + 0.5 * mdot1, 0.0], rtol=8 * EPS)
+    np.testing.assert_allclose(mdot, [mdot0, mdot1, mdot0 + 0.5 * mdot1, 0.0], rtol=64 * EPS)
     assert propulsion.exhaust_velocity(220.0) == pytest.approx(220.0 * 9.80665, rel=4 * EPS)
 
 

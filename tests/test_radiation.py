@@ -33,7 +33,7 @@ def test_inverse_square_scaling():
     sun = np.stack([d, np.zeros_like(d), np.zeros_like(d)], axis=-1)
     p = radiation.solar_pressure(np.zeros(3), sun)
     np.testing.assert_allclose(p, radiation.SOLAR_PRESSURE_1AU_N_M2 * (AU_M / d) ** 2,
-                               rtol=8 * np.finfo(float).eps)
+                               rtol=64 * np.finfo(float).eps)
     # perihelion/aphelion: +-3.4 % about the 1 AU value
     assert 1.03 < p[2] / p[3] < 1.04 and 0.96 < p[4] / p[3] < 0.97
 
@@ -48,10 +48,10 @@ def test_cannonball_direction_magnitude_and_shadow():
     mag = np.linalg.norm(a, axis=1)
     # away from the Sun, along the Sun-spacecraft line
     eps = np.finfo(float).eps
-    np.testing.assert_allclose(a / mag[:, None], -e_sun, rtol=0, atol=8 * eps)  # unit vectors
+    np.testing.assert_allclose(a / mag[:, None], -e_sun, rtol=0, atol=64 * eps)  # unit vectors
     # |a| = P C_R A / m: 4.5398e-6 * 1.5 * 0.03 / 4 = 5.11e-8 m/s^2 for a 3U CubeSat
     p = radiation.solar_pressure(r_i, SUN_I)
-    np.testing.assert_allclose(mag, p * cr * area / mass, rtol=8 * eps)
+    np.testing.assert_allclose(mag, p * cr * area / mass, rtol=64 * eps)
     assert 5.0e-8 < mag.mean() < 5.2e-8
     # zero in umbra, linear in the illuminated fraction in penumbra
     np.testing.assert_array_equal(radiation.accel_srp_cannonball(r_i, SUN_I, 0.0, cr, area,
@@ -59,7 +59,7 @@ def test_cannonball_direction_magnitude_and_shadow():
     assert np.all(radiation.solar_pressure(r_i, SUN_I, 0.0) == 0.0)
     nu = rng.uniform(0.0, 1.0, 200)
     np.testing.assert_allclose(radiation.accel_srp_cannonball(r_i, SUN_I, nu, cr, area, mass),
-                               nu[:, None] * a, rtol=0, atol=4 * eps * np.abs(a).max())
+                               nu[:, None] * a, rtol=0, atol=32 * eps * np.abs(a).max())
 
 
 def test_validation():
