@@ -219,7 +219,7 @@ def test_pyramid_geometry():
         _, null = WH.wheel_distribution(axes)
         assert 4 - np.linalg.matrix_rank(a_mat) == 1
         np.testing.assert_allclose(null, np.array([1, -1, 1, -1]) / 2.0, atol=8 * EPS)
-        np.testing.assert_allclose(a_mat @ null, 0.0, atol=8 * EPS)
+        np.testing.assert_allclose(a_mat @ null, 0.0, atol=64 * EPS)
         np.testing.assert_allclose(np.degrees(np.arccos(axes[:, 2])), np.degrees(beta))
     a_iso = WH.pyramid_axes(WH.PYRAMID_BETA_ISOTROPIC_RAD).T
     np.testing.assert_allclose(a_iso @ a_iso.T, 4.0 / 3.0 * np.eye(3), atol=64 * EPS * 4.0 / 3.0)

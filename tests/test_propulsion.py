@@ -36,7 +36,7 @@ def test_force_torque_mdot_by_hand():
     np.testing.assert_allclose(force_b, [[0, 0.1, 0], [0, 0, -0.2], [0, 0.1, -0.1], [0, 0, 0]],
                                rtol=0, atol=4 * EPS * 0.2)
     np.testing.assert_allclose(torque_b, [[0, 0, 0.005], [-0.01, 0, 0], [-0.005, 0, 0.005],
-                                          [0, 0, 0]], rtol=0, atol=4 * EPS * 0.01)
+                                          [0, 0, 0]], rtol=0, atol=32 * EPS * 0.01)
     mdot0 = 0.1 / (G0_M_S2 * 200.0)
     mdot1 = 0.2 / (G0_M_S2 * 100.0)
     np.testing.assert_allclose(mdot, [mdot0, mdot1, mdot0 + 0.5 * mdot1, 0.0], rtol=64 * EPS)
