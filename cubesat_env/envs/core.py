@@ -72,7 +72,7 @@ OBS_BOUND = 1.0e4
 _NOT_LANE_STATE = frozenset({
     "spec", "n", "parallel", "is_mission", "is_pointing", "n_wheels", "n_heads", "act_dim",
     "obs_dim", "models", "tp", "np_random", "n_failed", "_noise0", "_info", "_entry", "_args",
-    "_packed_args", "episode_return", "episode_steps"})
+    "_packed_args", "episode_return", "episode_steps", "_reset_kernels_loaded"})
 #: Per-lane state with one row per star-tracker head (row k H + h: head h of lane k).
 _HEAD_MAJOR = frozenset({"st_p", "st_s", "st_out", "st_valid", "st_cov"})
 #: Derived, never copied or pickled: the compiled entry point (a closure), the packed table
