@@ -106,9 +106,9 @@ def camera_basis(azimuth_deg: float = VIEW_AZIMUTH_DEG,
 def _pil():
     try:
         from PIL import Image, ImageDraw, ImageFont
-    except ImportError as e:  # pragma: no cover - exercised only without the extra
-        raise ImportError("render_mode='rgb_array' needs Pillow: pip install 'cubesat-env[viz]'"
-                          ) from e
+    except ImportError as e:  # pragma: no cover - Pillow is a core dependency
+        raise ImportError("render_mode='rgb_array' needs Pillow (a dependency of "
+                          "cubesat-env): pip install pillow") from e
     return Image, ImageDraw, ImageFont
 
 
