@@ -107,7 +107,7 @@ class QuaternionPDAgent:
     def predict(self, obs, state=None, episode_start=None, deterministic=True
                 ) -> tuple[np.ndarray, Any]:
         obs = np.asarray(obs, dtype=np.float64)
-        wheel = obs[..., 10:] * self.w_max
+        wheel = obs[..., 10:10 + self.axes.shape[0]] * self.w_max  # then any error features
         friction = self.coulomb * np.tanh(wheel / np.maximum(self.eps, 1e-12)) + (
             self.viscous * wheel)
         q_err = obs[..., :4]

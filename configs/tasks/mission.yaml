@@ -16,6 +16,13 @@ failure_rate_deg_s: 60.0
 failure_wheel_saturated_s: 10.0
 effort_weight: 0.01
 rate_scale_deg_s: 1.0
+# Pointing's error shaping (configs/tasks/pointing.yaml), off here: the mission keeps its
+# observation and reward unless these are set
+reward_log_error_weight: 0.0
+reward_log_error_floor_deg: 0.005
+obs_error_features: false
+obs_attitude_error_gain: 200.0
+obs_rate_error_gain_s_deg: 10.0
 randomize_inertia_fraction: 0.0
 randomize_sensor_noise_fraction: 0.0
 environment:

@@ -16,6 +16,15 @@ failure_rate_deg_s: 10.0
 failure_wheel_saturated_s: 10.0  # failure: a wheel at its speed limit this long without a break
 effort_weight: 0.01
 rate_scale_deg_s: 1.0
+# error shaping (docs/environment.md, "Pointing: error terms"): a reward term sharp near zero
+# error, -weight x log10(err_deg + floor_deg) x period / 10 per step (0: no term), and six
+# observation fields after the wheel speeds, clip(gain x q_v, -1, 1) and
+# clip(gain x rate error [deg/s], -1, 1)
+reward_log_error_weight: 0.02
+reward_log_error_floor_deg: 0.005
+obs_error_features: true
+obs_attitude_error_gain: 200.0     # on the error quaternion's vector part (saturates at ~0.57 deg)
+obs_rate_error_gain_s_deg: 10.0    # on the rate error in deg/s (saturates at 0.1 deg/s)
 randomize_inertia_fraction: 0.0       # principal moments x U(1-f, 1+f) per episode
 randomize_sensor_noise_fraction: 0.0  # sensor noise stds x U(1-f, 1+f) per episode
 environment:

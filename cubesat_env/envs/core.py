@@ -45,6 +45,7 @@ from ..sensors import (
     star_tracker_state,
 )
 from ..sensors import reset_lanes as reset_sensor_lanes
+from . import error_terms
 from . import kernels as K
 from .options import check_orbit, check_reset_options
 from .spec import TARGET_KINDS, EnvSpec
@@ -71,8 +72,9 @@ OBS_BOUND = 1.0e4
 #: compiled entry point and its packed table, and views rebuilt from other arrays.
 _NOT_LANE_STATE = frozenset({
     "spec", "n", "parallel", "is_mission", "is_pointing", "n_wheels", "n_heads", "act_dim",
-    "obs_dim", "models", "tp", "np_random", "n_failed", "_noise0", "_info", "_entry", "_args",
-    "_packed_args", "episode_return", "episode_steps", "_reset_kernels_loaded"})
+    "obs_dim", "obs_kernel_dim", "n_features", "models", "tp", "np_random", "n_failed",
+    "_noise0", "_info", "_entry", "_args", "_packed_args", "episode_return", "episode_steps",
+    "_reset_kernels_loaded"})
 #: Per-lane state with one row per star-tracker head (row k H + h: head h of lane k).
 _HEAD_MAJOR = frozenset({"st_p", "st_s", "st_out", "st_valid", "st_cov"})
 #: Derived, never copied or pickled: the compiled entry point (a closure), the packed table
@@ -144,7 +146,10 @@ class BatchCore:
             self.m_coil, self.current_a = z((n, k)), z((n, k))
             self.dipole_b, self.torque_b = z((n, 3)), z((n, 3))
             self.act_dim = n_w + k
-            self.obs_dim = 10 + n_w + (10 if self.is_mission else 0)
+            # the kernel's columns, then the error features (envs/error_terms.py) if enabled
+            self.obs_kernel_dim = 10 + n_w + (10 if self.is_mission else 0)
+            self.n_features = error_terms.N_FEATURES if spec.params["obs_error_features"] else 0
+            self.obs_dim = self.obs_kernel_dim + self.n_features
             self.vec = K.VectorSensors(
                 *magnetometer_params(sc.sensors.get("magnetometer",
                                                     MagnetometerConfig(enabled=False)), n),
@@ -164,14 +169,20 @@ class BatchCore:
             self.mtm_s = magnetometer_state(n)
             self.mtm_out, self.mtm_valid = z((n, 3)), np.zeros(n, dtype=np.bool_)
             self.act_dim, self.obs_dim = k, 9
+            self.obs_kernel_dim, self.n_features = 9, 0
         self.rng = np.zeros((n, N_STREAMS + n_heads - 1, 4), dtype=np.uint64)
         # the attitude handed to the flight software at reset (true attitude x a 1-deg error)
         self.q_start = np.tile([1.0, 0, 0, 0], (n, 1))
         self.power_w = z(n)
         self.task = z((n, K.TASK_SIZE))
         self.tp = self._task_params()
-        self.obs = z((n, self.obs_dim), dtype=np.float32)
+        # obs_raw: what the kernels write; obs: the observation (the same array without
+        # error features)
+        self.obs_raw = z((n, self.obs_kernel_dim), dtype=np.float32)
+        self.obs = (z((n, self.obs_dim), dtype=np.float32) if self.n_features
+                    else self.obs_raw)
         self.reward = z(n)
+        self.log_error = z(n)  # the log-error reward term of the last step (pointing tasks)
         self.terminated = np.zeros(n, dtype=np.bool_)
         self.truncated = np.zeros(n, dtype=np.bool_)
         self.terms = z((n, 3))
@@ -474,15 +485,16 @@ class BatchCore:
                                      self.gyro_valid, self.st_out, self.st_valid, self.vec,
                                      self.q_hat, self.beta_hat, self.p_hat, self.q_start,
                                      self.rw, self.tsat, self.ssat, self.dipole_b, self.terms,
-                                     self.power_w, self.task, self.tp, self.obs, self.err_rad,
-                                     self.inf)
+                                     self.power_w, self.task, self.tp, self.obs_raw,
+                                     self.err_rad, self.inf)
         else:
             K.detumble_first_samples(lanes, self.state, self.out, self.gyro_p, self.gyro_s,
                                      self.mtm_p, self.mtm_s, self.rng, self.gyro_out,
                                      self.gyro_valid, self.mtm_out, self.mtm_valid, self.q_hat,
                                      self.beta_hat, self.p_hat, self.q_start, self.dipole_b,
                                      self.terms,
-                                     self.power_w, self.task, self.tp, self.obs, self.inf)
+                                     self.power_w, self.task, self.tp, self.obs_raw, self.inf)
+        self._error_terms(idx)
 
     # ---------------------------------------------------------------------------- step
     def _step_args(self) -> tuple:
@@ -493,14 +505,14 @@ class BatchCore:
                     self.dipole_b, self.torque_b, self.current_a, self.gyro_p,
                     self.gyro_s, self.st_p, self.st_s, self.rng, self.gyro_out, self.gyro_valid,
                     self.st_out, self.st_valid, self.q_hat, self.beta_hat, self.p_hat,
-                    self.est_work, self.st_cov, self.vec, self.task, self.tp, self.obs,
+                    self.est_work, self.st_cov, self.vec, self.task, self.tp, self.obs_raw,
                     self.reward, self.terminated, self.truncated, self.terms, self.err_rad,
                     self.ok, self.stats, self.inf)
         return (self.state, self.params, self.models, self.out, self.mtq, self.m_coil,
                 self.dipole_b, self.torque_b, self.current_a, self.power_w, self.gyro_p,
                 self.gyro_s, self.mtm_p, self.mtm_s, self.rng, self.gyro_out, self.gyro_valid,
                 self.mtm_out, self.mtm_valid, self.q_hat, self.beta_hat, self.p_hat,
-                self.est_work, self.task, self.tp, self.obs, self.reward, self.terminated,
+                self.est_work, self.task, self.tp, self.obs_raw, self.reward, self.terminated,
                 self.truncated, self.terms, self.ok, self.stats, self.inf)
 
     def _compiled_step(self):
@@ -542,6 +554,36 @@ class BatchCore:
         self.n_failed = bad
         if bad:
             self._numerical_failure()
+        if self.is_pointing:
+            self._error_terms(None)
+
+    def _error_terms(self, lanes: np.ndarray | None) -> None:
+        """The error-shaping terms (:mod:`.error_terms`) of the given lanes (None: all, after
+        a step: the log-error term joins the reward and the episode return; at a reset it is
+        0) and the observation's error features."""
+        if not self.is_pointing:
+            return
+        p = self.spec.params
+        if lanes is None:
+            if p["reward_log_error_weight"] != 0.0:  # weight 0: log_error stays 0
+                error_terms.log_error_term(self.err_rad, p["reward_log_error_weight"],
+                                           p["reward_log_error_floor_deg"],
+                                           self.spec.control_period_s, self.log_error)
+                if self.n_failed:  # non-finite physics: the term is undefined (as the kernel's)
+                    self.log_error[~self.ok] = 0.0
+                self.reward += self.log_error
+                self.stats[:, 0] += self.log_error
+        else:
+            self.log_error[lanes] = 0.0
+        if self.n_features:
+            kd, sl = self.obs_kernel_dim, slice(None) if lanes is None else lanes
+            raw = self.obs_raw[sl]
+            feats = np.empty((raw.shape[0], self.n_features), dtype=np.float32)
+            error_terms.error_features(raw, p["obs_attitude_error_gain"],
+                                       p["obs_rate_error_gain_s_deg"], p["rate_scale_deg_s"],
+                                       feats)
+            self.obs[sl, :kd] = raw
+            self.obs[sl, kd:] = feats
 
     def _numerical_failure(self) -> None:
         """Lanes whose physics went non-finite this step (``ok`` False): the kernel kept their
@@ -550,7 +592,8 @@ class BatchCore:
         +-OBS_BOUND) so that nothing non-finite reaches a learner. The other lanes are not
         touched. :meth:`info` flags them (``numerical_failure``)."""
         for k in np.flatnonzero(~self.ok):
-            np.clip(np.nan_to_num(self.obs[k], nan=0.0), -OBS_BOUND, OBS_BOUND, out=self.obs[k])
+            np.clip(np.nan_to_num(self.obs_raw[k], nan=0.0), -OBS_BOUND, OBS_BOUND,
+                    out=self.obs_raw[k])
 
     def failure_message(self, k: int) -> str:
         """Why lane k's episode ended on a numerical failure (the ``info`` message)."""
@@ -604,6 +647,7 @@ class BatchCore:
         for name, s in vectors:
             d[name] = row[s]
         if self.is_pointing:
+            d["reward_terms"]["log_error"] = float(self.log_error[k])
             d["att_err_deg"] = v[i_a]  # I_ATT_ERR, I_ST_VALID, I_EST_ERR
             d["target"] = TARGET_KINDS[int(self.task[k, K.T_KIND])]
             d["wheel_torque_saturated"] = self.tsat[k].copy()  # = the row's flags, as bool
@@ -647,6 +691,7 @@ class BatchCore:
         for name, s in vectors:
             d[name] = rows[:, s]
         if self.is_pointing:
+            d["reward_terms"]["log_error"] = self.log_error.copy()
             d["att_err_deg"] = rows[:, i_a]
             d["target"] = np.array(TARGET_KINDS, dtype=object)[
                 self.task[:, K.T_KIND].astype(np.int64)]

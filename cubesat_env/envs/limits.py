@@ -56,6 +56,19 @@ RANGES: dict[str, tuple[float, float, str]] = {
 }
 
 
+#: Task keys of the pointing tasks' error-shaping terms (:mod:`.error_terms`): key ->
+#: (lo, hi), both ends inclusive. The weight is bounded so the term (at most ``weight x
+#: |log10(floor_deg)| x period / 10`` per step) stays of the order of the other terms; the
+#: floor keeps it finite at zero error; the gains amplify errors of ~1e-5 (q_v of a star
+#: tracker's arcseconds) to ~1e-3 (a fraction of a degree) into the clip range.
+ERROR_TERM_RANGES: dict[str, tuple[float, float]] = {
+    "reward_log_error_weight": (0.0, 10.0),
+    "reward_log_error_floor_deg": (1e-6, 10.0),
+    "obs_attitude_error_gain": (1.0, 1e5),
+    "obs_rate_error_gain_s_deg": (1e-3, 1e4),
+}
+
+
 def _in_range(source: str, key: str, values: np.ndarray, what: str = "") -> None:
     lo, hi, unit = RANGES[key]
     v = np.atleast_1d(np.asarray(values, dtype=np.float64))

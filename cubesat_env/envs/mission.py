@@ -28,11 +28,13 @@ _DOC = """Take a tumbling CubeSat from separation to the mission pointing.
     vector in the body axes of the observed attitude (3) and the illuminated fraction of the
     Sun (1, 0 in umbra: the panels' current). ``observation_source`` as PointingEnv
     ("estimate", the default: the MEKF with gyro, star-tracker heads, magnetometer and fine sun
-    sensor).
+    sensor). PointingEnv's error features (``obs_error_features``) are off by default here;
+    set, they follow these 20 + W columns (26 + W).
 
     ## Rewards
-    PointingEnv's per-step terms (true pointing error, effort over wheels and coils), +1 on
-    success, -1 on failure; terms in ``info["reward_terms"]``.
+    PointingEnv's per-step terms (true pointing error, effort over wheels and coils; its
+    log-error term only if ``reward_log_error_weight`` > 0, default 0 here), +1 on success,
+    -1 on failure; terms in ``info["reward_terms"]``.
 
     ## Starting State
     Random attitude, body rate of magnitude U(initial_rate_min_deg_s, initial_rate_max_deg_s)

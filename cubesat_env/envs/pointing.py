@@ -18,23 +18,31 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
     ``physics_dt_s`` (0.1 s).
 
     ## Observation Space
-    ``Box(-1e4, 1e4, (10 + W,), float32)``: attitude error quaternion q_br = conj(q_ri) (x)
-    q_bi with q0 >= 0 (4), body rate minus the target rate / rate scale (1 deg/s) (3), the
-    target rate / rate scale (3) (both in body axes of the observed attitude), wheel speeds /
-    their limit (W). ``observation_source="estimate"`` (default): the MEKF's attitude and
-    bias-corrected rate (gyro propagation, updates from every star-tracker head with a fix,
-    the magnetometer and the fine sun sensor at the control rate, the simulator's field and
-    Sun models as onboard references; it starts from the first fix, or, when every head is
-    blinded at t = 0, from a ground-supplied attitude drawn 1 deg (1 sigma per axis) off the
-    truth, with P0 = (1 deg)^2 and the gyro's turn-on bias spread); ``"sensors"``: the
-    attitude of the first head with a fix, dead-reckoned with the gyro while all are
-    blinded, and the gyro rate; ``"truth"``: the true attitude and rate. Wheel
-    speeds come from tachometers (exact). ``info`` adds the estimator's error, 3-sigma and
-    bias with ``"estimate"``, and the number of heads with a fix.
+    ``Box(-1e4, 1e4, (16 + W,), float32)``: attitude error quaternion q_br = conj(q_ri) (x) q_bi
+    with q0 >= 0 (4), body rate minus the target rate / rate scale (1 deg/s) (3), the target
+    rate / rate scale (3) (both in body axes of the observed attitude), wheel speeds / their
+    limit (W), then the error features (6; ``obs_error_features``, default true; without them
+    the observation is the first 10 + W): ``clip(obs_attitude_error_gain x q_v, -1, 1)`` (3;
+    gain 200: saturates at ~0.57 deg) and ``clip(obs_rate_error_gain_s_deg x rate error [deg/s],
+    -1, 1)`` (3; gain 10 s/deg: saturates at 0.1 deg/s), both of the observed error
+    (:mod:`cubesat_env.envs.error_terms`). ``observation_source="estimate"`` (default): the
+    MEKF's attitude and bias-corrected rate (gyro propagation, updates from every star-tracker
+    head with a fix, the magnetometer and the fine sun sensor at the control rate, the
+    simulator's field and Sun models as onboard references; it starts from the first fix, or,
+    when every head is blinded at t = 0, from a ground-supplied attitude drawn 1 deg (1 sigma
+    per axis) off the truth, with P0 = (1 deg)^2 and the gyro's turn-on bias spread);
+    ``"sensors"``: the attitude of the first head with a fix, dead-reckoned with the gyro while
+    all are blinded, and the gyro rate; ``"truth"``: the true attitude and rate. Wheel speeds
+    come from tachometers (exact). ``info`` adds the estimator's error, 3-sigma and bias with
+    ``"estimate"``, and the number of heads with a fix.
 
     ## Rewards
-    Per step: ``-err / pi x period / 10`` (true pointing error term) ``- effort_weight x
-    mean(a^2) x period / 10`` (effort term), -1 on failure; terms in ``info["reward_terms"]``.
+    Per step: ``-err / pi x period / 10`` (true pointing error term, ``"state"``) ``-
+    effort_weight x mean(a^2) x period / 10`` (effort term, ``"effort"``) ``-
+    reward_log_error_weight x log10(err_deg + reward_log_error_floor_deg) x period / 10``
+    (log-error term, ``"log_error"``: sharp near zero error, weight 0.02 and floor 0.005 deg
+    by default, i.e. -0.001 log10(err_deg + 0.005) per 0.5-s step; weight 0 removes it
+    exactly), -1 on failure (``"terminal"``); terms in ``info["reward_terms"]``.
 
     ## Starting State
     Target drawn per episode from ``targets`` (inertial: a random fixed attitude; nadir: body +z

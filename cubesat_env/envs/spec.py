@@ -74,7 +74,7 @@ class EnvSpec:
     physics_dt_s: float
     max_episode_s: float
     observation_source: str
-    params: dict[str, float] = field(default_factory=dict)  # task-specific numbers
+    params: dict[str, Any] = field(default_factory=dict)  # task-specific numbers and flags
     targets: tuple[str, ...] = ("inertial",)
     sources: dict[str, str] = field(default_factory=dict)
 
@@ -204,7 +204,19 @@ TASK_NUMBERS: dict[str, dict[str, tuple[float, float, float]]] = {
         "rate_scale_deg_s": (1.0, 1e-3, 360.0),
         "randomize_inertia_fraction": (0.0, 0.0, 0.3),
         "randomize_sensor_noise_fraction": (0.0, 0.0, 0.9),
+        # error-shaping terms (envs/error_terms.py); ranges in envs/limits.py
+        "reward_log_error_weight": (0.02, *limits.ERROR_TERM_RANGES["reward_log_error_weight"]),
+        "reward_log_error_floor_deg": (0.005,
+                                       *limits.ERROR_TERM_RANGES["reward_log_error_floor_deg"]),
+        "obs_attitude_error_gain": (200.0, *limits.ERROR_TERM_RANGES["obs_attitude_error_gain"]),
+        "obs_rate_error_gain_s_deg": (10.0,
+                                      *limits.ERROR_TERM_RANGES["obs_rate_error_gain_s_deg"]),
     },
+}
+#: Task flags: name -> default per task (the error features of envs/error_terms.py).
+TASK_FLAGS: dict[str, dict[str, bool]] = {
+    "detumble": {}, "pointing": {"obs_error_features": True},
+    "mission": {"obs_error_features": False},
 }
 # the mission: pointing's numbers from detumble's tumbling start, failing above 60 deg/s
 TASK_NUMBERS["mission"] = {
@@ -214,6 +226,8 @@ TASK_NUMBERS["mission"] = {
     "initial_rate_max_deg_s": TASK_NUMBERS["detumble"]["initial_rate_max_deg_s"],
     "initial_wheel_fraction": (0.0, 0.0, 0.9),
     "failure_rate_deg_s": (60.0, 0.1, 720.0),
+    # the mission keeps its observation and reward unless asked (the terms cost nothing)
+    "reward_log_error_weight": (0.0, *limits.ERROR_TERM_RANGES["reward_log_error_weight"]),
 }
 
 
@@ -280,6 +294,7 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
                           f"{list(OBSERVATION_SOURCES)}")
     t.used.add("observation_source")
     numbers = {k: t.number(k, d, lo=lo, hi=hi) for k, (d, lo, hi) in TASK_NUMBERS[task].items()}
+    numbers.update({k: t.flag(k, d) for k, d in TASK_FLAGS[task].items()})
     targets: tuple[str, ...] = ("inertial",)
     if task in ("pointing", "mission"):
         raw = t.raw("targets", ["inertial"])
