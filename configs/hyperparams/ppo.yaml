@@ -37,10 +37,14 @@ CubeSat/Detumble-v0:
   gamma: 0.995            # 200-s horizon (near-time-optimal detumbling is almost greedy)
   gae_lambda: 0.98
 
+# With the task's error terms (configs/tasks/pointing.yaml): measured figures in
+# docs/training.md ("Pointing, PPO")
 CubeSat/Pointing-v0:
   <<: *default
   n_envs: 128
-  n_timesteps: 6000000    # 10,000 episodes of 600 s
+  n_timesteps: 4000000    # ~3,300 episodes of 600 s
+  # initial action noise 0.37 of full torque (log_std_init 0 keeps rollouts above 0.1 deg)
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.0)"
   n_steps: 128
 
 CubeSat/Mission-v0:
@@ -59,5 +63,5 @@ train.py:
   CubeSat/Detumble-v0:
     eval_freq_steps: 1000000
   CubeSat/Pointing-v0:
-    eval_freq_steps: 2000000
+    eval_freq_steps: 0            # at the end only
     eval_episodes: 100
