@@ -112,29 +112,27 @@ def _environment(table, layout, reps):
 
 @njit(cache=True, _nrt=False)
 def _detumble_sensors(table, layout, period, reps):
-    state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out, mtm_out, tick = unpack(
-        table, literally(layout))
+    a, tick = unpack(table, literally(layout))
     z3 = stack_zeros(3)
     for _ in range(reps):
         tick[0] += 1.0  # a sample is due at every control period, as in the step
-        for n in range(state.q_bi.shape[0]):
-            t = state.t_s[n] + tick[0] * period
-            K._gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-            K._magnetometer_lane(n, out.mag_b[n], z3, mtm_p, mtm_s, rng, t, mtm_out)
+        for n in range(a.state.q_bi.shape[0]):
+            t = a.state.t_s[n] + tick[0] * period
+            K._gyro_lane(n, a, t)
+            K._magnetometer_lane(n, a, z3, t)
 
 
 @njit(cache=True, _nrt=False)
 def _pointing_sensors(table, layout, period, reps):
-    state, out, gyro_p, gyro_s, st_p, st_s, rng, gyro_out, st_out, st_valid, vec, tick = unpack(
-        table, literally(layout))
+    a, tick = unpack(table, literally(layout))
     z3 = stack_zeros(3)
     for _ in range(reps):
         tick[0] += 1.0  # a sample is due at every control period, as in the step
-        for n in range(state.q_bi.shape[0]):
-            t = state.t_s[n] + tick[0] * period
-            K._gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-            K._star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
-            K._vector_sensors_lane(n, state, out, vec, rng, t, z3)
+        for n in range(a.state.q_bi.shape[0]):
+            t = a.state.t_s[n] + tick[0] * period
+            K._gyro_lane(n, a, t)
+            K._star_trackers_lane(n, a, t)
+            K._vector_sensors_lane(n, a, t, z3)
 
 
 @njit(cache=True, _nrt=False)
@@ -204,15 +202,13 @@ def parts(task: str, n: int, reps: int) -> list[tuple[str, float]]:
         _environment, (c.state, c.params, c.models, c.out, np.ones(n, dtype=np.bool_)), (), n,
         reps)))
     if c.is_pointing:
-        rows.append(("sensors", _per_lane_us(_pointing_sensors, (
-            c.state, c.out, c.gyro_p, c.gyro_s, c.st_p, c.st_s, c.rng, c.gyro_out, c.st_out,
-            c.st_valid, c.vec, np.zeros(1)), (period,), n, reps)))
-        mtm_out, mtm_std, n_heads = c.vec.mtm_out, c.vec.mtm_noise_std_t, c.n_heads
+        rows.append(("sensors", _per_lane_us(_pointing_sensors, (c._record, np.zeros(1)),
+                                             (period,), n, reps)))
+        mtm_out, mtm_std, n_heads = c.mtm_out, c.mtm_p.noise_std_t, c.n_heads
         st_out, st_cov = c.st_out, c.st_cov
     else:
-        rows.append(("sensors", _per_lane_us(_detumble_sensors, (
-            c.state, c.out, c.gyro_p, c.gyro_s, c.mtm_p, c.mtm_s, c.rng, c.gyro_out,
-            c.mtm_out, np.zeros(1)), (period,), n, reps)))
+        rows.append(("sensors", _per_lane_us(_detumble_sensors, (c._record, np.zeros(1)),
+                                             (period,), n, reps)))
         mtm_out, mtm_std, n_heads = c.mtm_out, c.mtm_p.noise_std_t, 0
         st_out, st_cov = np.zeros((n, 4)), np.zeros((n, 3, 3))
     if spec.observation_source == "estimate":

@@ -119,18 +119,10 @@ def _closed_loop_mc(state, params, models, env, dt, n_steps, gp, gs, g_rng, stp,
                    dt, 0, env, ok)
         for n in range(n_sc):
             t = state.t_s[n]
-            gyro_sample_k(state.omega_bi_b[n], gp.enabled[n], gp.period_s[n],
-                          gp.sigma_v_rad_per_sqrt_s[n], gp.sigma_u_rad_per_s_sqrt_s[n],
-                          gp.scale_factor[n], gp.misalignment_rad[n], gp.lsb_rad_s[n],
-                          gp.max_rate_rad_s[n], gs.clock[n], gs.held[n], gs.bias_rad_s[n],
-                          g_rng[n], t, wm)
-            stv = star_tracker_sample_k(
-                state.q_bi[n], state.omega_bi_b[n], state.r_i[n], state.sun_i[n],
-                state.moon_i[n], stp.enabled[n], stp.period_s[n], stp.dcm_sb[n],
-                stp.sigma_cross_rad[n], stp.sigma_roll_rad[n], stp.misalignment_rad[n],
-                stp.max_rate_rad_s[n], stp.cos_sun_cone[n], stp.cos_moon_cone[n],
-                stp.cos_earth_cone[n], stp.sin_earth_cone[n], sts.clock[n], sts.held[n],
-                st_rng[n], t, qm)
+            gyro_sample_k(gp, gs, n, state.omega_bi_b[n], g_rng[n], t, wm)
+            stv = star_tracker_sample_k(stp, sts, n, state.q_bi[n], state.omega_bi_b[n],
+                                        state.r_i[n], state.sun_i[n], state.moon_i[n],
+                                        st_rng[n], t, qm)
             steady_state_propagate_k(q_hat[n], beta_hat[n], wm, dt)
             if stv:
                 steady_state_update_k(q_hat[n], beta_hat[n], qm, gain)

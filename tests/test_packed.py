@@ -90,5 +90,5 @@ def test_one_compilation_serves_every_lane_count(task):
     any vector env share one compiled kernel (a read-only view at N = 1 once made the single
     env compile every task kernel again)."""
     spec = resolve(task)
-    keys = {pack(BatchCore(spec, n)._step_args())[1] for n in (1, 2, 70)}
+    keys = {pack(BatchCore(spec, n)._record)[1] for n in (1, 2, 70)}
     assert len(keys) == 1

@@ -13,7 +13,7 @@ from cubesat_env.analysis import allan_variance, fit_arw_rrw, log_spaced_m
 
 
 @njit(cache=True)
-def _run_static(omega, p, clock, held, bias, states, dt, n_steps, hist, bias_hist):
+def _run_static(omega, p, st, states, dt, n_steps, hist, bias_hist):
     """Call the batched gyro kernel n_steps times at t = k dt (compiled loop, as an env would)."""
     n = omega.shape[0]
     out = np.empty((n, 3))
@@ -21,10 +21,9 @@ def _run_static(omega, p, clock, held, bias, states, dt, n_steps, hist, bias_his
     t = np.empty(n)
     for k in range(n_steps):
         t[:] = k * dt
-        S.gyro_sample_b(omega, p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9],
-                        clock, held, bias, states, t, out, valid)
+        S.gyro_sample_b(p, st, states, t, omega, out, valid)
         hist[:, :, k] = out
-        bias_hist[:, :, k] = bias
+        bias_hist[:, :, k] = st.bias_rad_s
 
 
 def _simulate(cfg, n_lanes, n_steps, seed, omega=(0.0, 0.0, 0.0), dt=None):
@@ -34,7 +33,7 @@ def _simulate(cfg, n_lanes, n_steps, seed, omega=(0.0, 0.0, 0.0), dt=None):
     hist = np.empty((n_lanes, 3, n_steps))
     bias_hist = np.empty((n_lanes, 3, n_steps))
     om = np.ascontiguousarray(np.broadcast_to(np.asarray(omega, float), (n_lanes, 3)))
-    _run_static(om, tuple(p), st.clock, st.held, st.bias_rad_s, states,
+    _run_static(om, p, st, states,
                 cfg.period_s if dt is None else dt, n_steps, hist, bias_hist)
     return hist, bias_hist
 

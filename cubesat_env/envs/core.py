@@ -21,6 +21,7 @@ from .. import orbit
 from .. import simulator as S
 from .._jit_notice import compile_notice
 from .._packed import pack
+from .._records import make_record
 from ..actuators.magnetorquers import MagnetorquerParams
 from ..constants import WGS84_A_M
 from ..ephemeris import sun_position_i
@@ -32,7 +33,6 @@ from ..sensors import (
     FineSunConfig,
     GyroConfig,
     MagnetometerConfig,
-    SensorState,
     StarTrackerConfig,
     fine_sun_params,
     fine_sun_state,
@@ -47,11 +47,8 @@ from ..sensors import (
 from ..sensors import reset_lanes as reset_sensor_lanes
 from . import kernels as K
 from .options import check_orbit, check_reset_options
+from .records import STREAM_GYRO, DetumbleArrays, MissionArrays, PointingArrays, n_streams
 from .spec import TARGET_KINDS, EnvSpec
-
-#: per-lane noise streams: gyro, magnetometer, star tracker head 0, fine sun sensor, then one
-#: per further star-tracker head
-N_STREAMS = 4
 
 
 def _random_unit(gen: np.random.Generator, shape=()) -> np.ndarray:
@@ -72,14 +69,15 @@ OBS_BOUND = 1.0e4
 _NOT_LANE_STATE = frozenset({
     "spec", "n", "parallel", "is_mission", "is_pointing", "n_wheels", "n_heads", "act_dim",
     "obs_dim", "models", "tp", "np_random", "n_failed", "_noise0", "_info", "_entry", "_args",
-    "_packed_args", "episode_return", "episode_steps", "_reset_kernels_loaded"})
+    "_packed_args", "_record", "episode_return", "episode_steps", "_reset_kernels_loaded"})
 #: Per-lane state with one row per star-tracker head (row k H + h: head h of lane k).
 _HEAD_MAJOR = frozenset({"st_p", "st_s", "st_out", "st_valid", "st_cov"})
 #: Derived, never copied or pickled: the compiled entry point (a closure), the packed table
 #: of raw addresses into this core's arrays (:mod:`cubesat_env._packed`), views of other
 #: arrays, and the models (rebuilt from the spec: read-only shared constants, whose numba
 #: type a copy must keep, or the kernel would compile again for the copy).
-_TRANSIENT = ("_entry", "_args", "_packed_args", "episode_return", "episode_steps", "models")
+_TRANSIENT = ("_entry", "_args", "_packed_args", "_record", "episode_return", "episode_steps",
+              "models")
 #: The format tag of a lane snapshot (:meth:`BatchCore.get_lane_state`).
 SNAPSHOT_FORMAT = "cubesat_env.lane_state/1"
 
@@ -145,12 +143,10 @@ class BatchCore:
             self.dipole_b, self.torque_b = z((n, 3)), z((n, 3))
             self.act_dim = n_w + k
             self.obs_dim = 10 + n_w + (10 if self.is_mission else 0)
-            self.vec = K.VectorSensors(
-                *magnetometer_params(sc.sensors.get("magnetometer",
-                                                    MagnetometerConfig(enabled=False)), n),
-                *magnetometer_state(n), z((n, 3)), np.zeros(n, dtype=np.bool_),
-                *fine_sun_params(sc.sensors.get("fine_sun", FineSunConfig(enabled=False)), n),
-                *fine_sun_state(n), z((n, 5)), np.zeros(n, dtype=np.bool_))
+            self.fs_p = fine_sun_params(sc.sensors.get("fine_sun", FineSunConfig(enabled=False)),
+                                        n)
+            self.fs_s = fine_sun_state(n)
+            self.fs_out, self.fs_valid = z((n, 5)), np.zeros(n, dtype=np.bool_)
             self.st_cov = np.array([star_tracker_covariance_b(h.dcm_sb, h.sigma_cross_rad,
                                                               h.sigma_roll_rad)
                                     for _ in range(n) for h in heads])
@@ -159,12 +155,12 @@ class BatchCore:
             k = sc.magnetorquers.n_coils
             self.m_coil, self.current_a = z((n, k)), z((n, k))
             self.dipole_b, self.torque_b = z((n, 3)), z((n, 3))
-            self.mtm_p = magnetometer_params(
-                sc.sensors.get("magnetometer", MagnetometerConfig(enabled=False)), n)
-            self.mtm_s = magnetometer_state(n)
-            self.mtm_out, self.mtm_valid = z((n, 3)), np.zeros(n, dtype=np.bool_)
             self.act_dim, self.obs_dim = k, 9
-        self.rng = np.zeros((n, N_STREAMS + n_heads - 1, 4), dtype=np.uint64)
+        self.mtm_p = magnetometer_params(
+            sc.sensors.get("magnetometer", MagnetometerConfig(enabled=False)), n)
+        self.mtm_s = magnetometer_state(n)
+        self.mtm_out, self.mtm_valid = z((n, 3)), np.zeros(n, dtype=np.bool_)
+        self.rng = np.zeros((n, n_streams(n_heads), 4), dtype=np.uint64)
         # the attitude handed to the flight software at reset (true attitude x a 1-deg error)
         self.q_start = np.tile([1.0, 0, 0, 0], (n, 1))
         self.power_w = z(n)
@@ -191,8 +187,10 @@ class BatchCore:
                             m["disturbances"])
 
     def _derived(self) -> None:
-        """The views and the lazily built entry point (after __init__ and after a copy)."""
+        """The views, the arrays record and the lazily built entry point (after __init__ and
+        after a copy)."""
         self.episode_return, self.episode_steps = self.stats[:, 0], self.stats[:, 1]
+        self._record = self._make_record()
         self._entry = None
 
     # ---------------------------------------------------------------------------- copies
@@ -450,7 +448,7 @@ class BatchCore:
             if self.is_pointing:
                 h = self.n_heads
                 arrays += [(self.st_p.sigma_cross_rad, h), (self.st_p.sigma_roll_rad, h),
-                           (self.vec.mtm_noise_std_t, 1), (self.vec.fs_noise_std_rad, 1)]
+                           (self.mtm_p.noise_std_t, 1), (self.fs_p.noise_std_rad, 1)]
             else:
                 arrays += [(self.mtm_p.noise_std_t, 1)]
             self._noise0 = [(a, a.copy(), rows) for a, rows in arrays]
@@ -459,49 +457,24 @@ class BatchCore:
     def _first_samples(self, lanes: np.ndarray) -> None:
         """Sensor states, first readings at t = 0 and the first observation of the lanes."""
         idx = np.asarray(lanes, dtype=np.int64)
-        gyro_reset_lanes(self.gyro_p, self.gyro_s, self.rng[:, 0], idx)  # turn-on biases
+        # turn-on biases, from the gyro's stream
+        gyro_reset_lanes(self.gyro_p, self.gyro_s, self.rng[:, STREAM_GYRO], idx)
+        reset_sensor_lanes(self.mtm_s, idx)
         if self.is_pointing:
             h = self.n_heads
             reset_sensor_lanes(self.st_s, (idx[:, None] * h + np.arange(h)).ravel())
-            v = self.vec
-            for clock, held in ((v.mtm_clock, v.mtm_held), (v.fs_clock, v.fs_held)):
-                reset_sensor_lanes(SensorState(clock, held), idx)
+            reset_sensor_lanes(self.fs_s, idx)
+            K.pointing_first_samples(lanes, self._record)
         else:
-            reset_sensor_lanes(self.mtm_s, idx)
-        if self.is_pointing:
-            K.pointing_first_samples(lanes, self.state, self.out, self.gyro_p, self.gyro_s,
-                                     self.st_p, self.st_s, self.rng, self.gyro_out,
-                                     self.gyro_valid, self.st_out, self.st_valid, self.vec,
-                                     self.q_hat, self.beta_hat, self.p_hat, self.q_start,
-                                     self.rw, self.tsat, self.ssat, self.dipole_b, self.terms,
-                                     self.power_w, self.task, self.tp, self.obs, self.err_rad,
-                                     self.inf)
-        else:
-            K.detumble_first_samples(lanes, self.state, self.out, self.gyro_p, self.gyro_s,
-                                     self.mtm_p, self.mtm_s, self.rng, self.gyro_out,
-                                     self.gyro_valid, self.mtm_out, self.mtm_valid, self.q_hat,
-                                     self.beta_hat, self.p_hat, self.q_start, self.dipole_b,
-                                     self.terms,
-                                     self.power_w, self.task, self.tp, self.obs, self.inf)
+            K.detumble_first_samples(lanes, self._record)
 
     # ---------------------------------------------------------------------------- step
-    def _step_args(self) -> tuple:
-        """The step kernel's arguments after the action (fixed arrays, updated in place)."""
-        if self.is_pointing:
-            return (self.state, self.params, self.models, self.out, self.rw, self.wheel_u_net,
-                    self.wheel_u_motor, self.tsat, self.ssat, self.power_w, self.mtq, self.m_coil,
-                    self.dipole_b, self.torque_b, self.current_a, self.gyro_p,
-                    self.gyro_s, self.st_p, self.st_s, self.rng, self.gyro_out, self.gyro_valid,
-                    self.st_out, self.st_valid, self.q_hat, self.beta_hat, self.p_hat,
-                    self.est_work, self.st_cov, self.vec, self.task, self.tp, self.obs,
-                    self.reward, self.terminated, self.truncated, self.terms, self.err_rad,
-                    self.ok, self.stats, self.inf)
-        return (self.state, self.params, self.models, self.out, self.mtq, self.m_coil,
-                self.dipole_b, self.torque_b, self.current_a, self.power_w, self.gyro_p,
-                self.gyro_s, self.mtm_p, self.mtm_s, self.rng, self.gyro_out, self.gyro_valid,
-                self.mtm_out, self.mtm_valid, self.q_hat, self.beta_hat, self.p_hat,
-                self.est_work, self.task, self.tp, self.obs, self.reward, self.terminated,
-                self.truncated, self.terms, self.ok, self.stats, self.inf)
+    def _make_record(self) -> DetumbleArrays | PointingArrays:
+        """The arrays record of this task (:mod:`.records`) over this core's arrays (fixed,
+        updated in place), every field checked (RecordError naming a misfit field)."""
+        cls = (MissionArrays if self.is_mission else PointingArrays if self.is_pointing
+               else DetumbleArrays)
+        return make_record(cls, {"N": self.n}, **{f: getattr(self, f) for f in cls._fields})
 
     def _compiled_step(self):
         """The step kernel's compiled entry point and its packed arguments.
@@ -516,7 +489,7 @@ class BatchCore:
             kernel = K.pointing_step_parallel if self.parallel else K.pointing_step
         else:
             kernel = K.detumble_step_parallel if self.parallel else K.detumble_step
-        self._packed_args = self._step_args()
+        self._packed_args = self._record
         table, layout = pack(self._packed_args)
         sig = (kernel.typeof_pyval(np.zeros((self.n, self.act_dim))), kernel.typeof_pyval(table),
                types.literal(layout))

@@ -33,8 +33,6 @@ goes").
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 from numba import literally, njit, prange
 
@@ -76,6 +74,7 @@ from ..simulator import (
     environment_after_field,
     orbit_lane,
 )
+from .records import STREAM_FINE_SUN, STREAM_GYRO, STREAM_MAGNETOMETER, star_tracker_stream
 
 # task-state columns
 T_TIMER = 0  # time spent inside the success region [s]
@@ -178,48 +177,35 @@ def _common_info_lane(n, state, out, terms, task, power_w, inf):
 
 
 @njit(cache=True, inline="always")
-def _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out):
-    """Sample lane n's gyro (noise stream 0) at time t; returns valid."""
-    return gyro_sample_k(state.omega_bi_b[n], gyro_p.enabled[n], gyro_p.period_s[n],
-                         gyro_p.sigma_v_rad_per_sqrt_s[n], gyro_p.sigma_u_rad_per_s_sqrt_s[n],
-                         gyro_p.scale_factor[n], gyro_p.misalignment_rad[n], gyro_p.lsb_rad_s[n],
-                         gyro_p.max_rate_rad_s[n], gyro_s.clock[n], gyro_s.held[n],
-                         gyro_s.bias_rad_s[n], rng[n, 0], t, gyro_out[n])
+def _gyro_lane(n, a, t):
+    """Sample lane n's gyro (its "gyro" noise stream) at time t into a.gyro_out[n]; returns
+    valid (a: the task's arrays record)."""
+    return gyro_sample_k(a.gyro_p, a.gyro_s, n, a.state.omega_bi_b[n], a.rng[n, STREAM_GYRO], t,
+                         a.gyro_out[n])
 
 
 @njit(cache=True, inline="always")
-def _magnetometer_lane(n, mag_b, dipole_b, mtm_p, mtm_s, rng, t, mtm_out):
-    """Sample lane n's magnetometer (noise stream 1) at time t; returns valid."""
-    return magnetometer_sample_k(mag_b, dipole_b, mtm_p.enabled[n], mtm_p.period_s[n],
-                                 mtm_p.noise_std_t[n], mtm_p.bias_t[n], mtm_p.scale_factor[n],
-                                 mtm_p.misalignment_rad[n], mtm_p.coupling_t_per_am2[n],
-                                 mtm_s.clock[n], mtm_s.held[n], rng[n, 1], t, mtm_out[n])
+def _magnetometer_lane(n, a, dipole_b, t):
+    """Sample lane n's magnetometer ("magnetometer" stream; dipole_b (3,) the coils' dipole it
+    couples to) at time t into a.mtm_out[n] and a.mtm_valid[n]."""
+    a.mtm_valid[n] = magnetometer_sample_k(a.mtm_p, a.mtm_s, n, a.out.mag_b[n], dipole_b,
+                                           a.rng[n, STREAM_MAGNETOMETER], t, a.mtm_out[n])
 
 
 @njit(cache=True, inline="always")
-def _star_tracker_lane(n, h, state, st_p, st_s, rng, t, st_out):
-    """Sample head h of lane n's star trackers (row n H + h of the head arrays; noise stream 2
-    for head 0, 3 + h for the others) at time t; returns valid."""
-    n_heads = st_out.shape[0] // state.q_bi.shape[0]
-    r = n * n_heads + h
-    stream = 2 if h == 0 else 3 + h
-    return star_tracker_sample_k(
-        state.q_bi[n], state.omega_bi_b[n], state.r_i[n], state.sun_i[n], state.moon_i[n],
-        st_p.enabled[r], st_p.period_s[r], st_p.dcm_sb[r], st_p.sigma_cross_rad[r],
-        st_p.sigma_roll_rad[r], st_p.misalignment_rad[r], st_p.max_rate_rad_s[r],
-        st_p.cos_sun_cone[r], st_p.cos_moon_cone[r], st_p.cos_earth_cone[r],
-        st_p.sin_earth_cone[r], st_s.clock[r], st_s.held[r], rng[n, stream], t, st_out[r])
-
-
-@njit(cache=True, inline="always")
-def _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid):
-    """Sample every head of lane n; returns the first head with a fix (-1: none)."""
-    n_heads = st_out.shape[0] // state.q_bi.shape[0]
+def _star_trackers_lane(n, a, t):
+    """Sample every star-tracker head of lane n (row n H + h of the head arrays, stream
+    :func:`~.records.star_tracker_stream` (h)) at time t; returns the first head with a fix
+    (-1: none)."""
+    state = a.state
+    n_heads = a.st_out.shape[0] // state.q_bi.shape[0]
     first = -1
     for h in range(n_heads):
         r = n * n_heads + h
-        st_valid[r] = _star_tracker_lane(n, h, state, st_p, st_s, rng, t, st_out)
-        if st_valid[r] and first < 0:
+        a.st_valid[r] = star_tracker_sample_k(
+            a.st_p, a.st_s, r, state.q_bi[n], state.omega_bi_b[n], state.r_i[n],
+            state.sun_i[n], state.moon_i[n], a.rng[n, star_tracker_stream(h)], t, a.st_out[r])
+        if a.st_valid[r] and first < 0:
             first = h
     return first
 
@@ -276,19 +262,22 @@ def _start_mekf_lane(n, q0, gyro_p, q_hat, beta_hat, p_hat):
 
 
 @njit(cache=True)
-def detumble_first_samples(lanes, state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                           gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, q_start,
-                           dipole_b, terms, power_w, task, tp, obs, inf):
+def detumble_first_samples(lanes, a):
     """First sensor readings, estimator start and observation of freshly reset lanes (no
-    previous field yet: the field finite difference starts at zero). The MEKF starts at
-    q_start (N, 4): the attitude handed over at separation (the deployer's, 1 deg off)."""
+    previous field yet: the field finite difference starts at zero); a: DetumbleArrays. The
+    MEKF starts at a.q_start (N, 4): the attitude handed over at separation (the deployer's,
+    1 deg off)."""
+    (state, out, gyro_p, gyro_out, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, dipole_b, terms,
+     power_w, task, tp, obs, inf) = (a.state, a.out, a.gyro_p, a.gyro_out, a.mtm_out,
+                                     a.mtm_valid, a.q_hat, a.beta_hat, a.p_hat, a.dipole_b,
+                                     a.terms, a.power_w, a.task, a.tp, a.obs, a.inf)
     zero = stack_zeros(3)
     for k in range(lanes.shape[0]):
         n = lanes[k]
         t = state.t_s[n]
-        gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-        mtm_valid[n] = _magnetometer_lane(n, out.mag_b[n], zero, mtm_p, mtm_s, rng, t, mtm_out)
-        _start_mekf_lane(n, q_start[n], gyro_p, q_hat, beta_hat, p_hat)
+        a.gyro_valid[n] = _gyro_lane(n, a, t)
+        _magnetometer_lane(n, a, zero, t)
+        _start_mekf_lane(n, a.q_start[n], gyro_p, q_hat, beta_hat, p_hat)
         for j in range(3):
             b = out.mag_b[n, j] if tp[TP_SOURCE] == SRC_TRUTH else mtm_out[n, j]
             task[n, T_PREV_MAG + j] = b
@@ -397,10 +386,14 @@ def _detumble_lanes(lo, hi, action, table, layout):
     """Lanes lo..hi-1 (at most CHUNK_LANES) of one control period, stage by stage (each
     stage's code stays hot in the instruction cache across the lanes); the arrays come packed
     in table (:func:`detumble_step`). Returns the number of non-finite lanes."""
+    a = unpack(table, literally(layout))  # DetumbleArrays
     (state, params, models, out, mtq, m_coil, dipole_b, torque_b, current_a, power_w, gyro_p,
-     gyro_s, mtm_p, mtm_s, rng, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat,
-     est_work, task, tp, obs, reward, terminated, truncated, terms, ok, stats,
-     inf) = unpack(table, literally(layout))
+     mtm_p, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task,
+     tp, obs, reward, terminated, truncated, terms, ok, stats,
+     inf) = (a.state, a.params, a.models, a.out, a.mtq, a.m_coil, a.dipole_b, a.torque_b,
+             a.current_a, a.power_w, a.gyro_p, a.mtm_p, a.gyro_out, a.gyro_valid, a.mtm_out,
+             a.mtm_valid, a.q_hat, a.beta_hat, a.p_hat, a.est_work, a.task, a.tp, a.obs,
+             a.reward, a.terminated, a.truncated, a.terms, a.ok, a.stats, a.inf)
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
@@ -444,9 +437,8 @@ def _detumble_lanes(lo, hi, action, table, layout):
     # 4. sensors
     for n in range(lo, hi):
         t = state.t_s[n]
-        gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-        mtm_valid[n] = _magnetometer_lane(n, out.mag_b[n], dipole_b[n], mtm_p, mtm_s, rng, t,
-                                          mtm_out)
+        gyro_valid[n] = _gyro_lane(n, a, t)
+        _magnetometer_lane(n, a, dipole_b[n], t)
     # 5. MEKF at the control rate: propagate with the gyro, update with the magnetometer
     # against the onboard field model (the simulator's); the coils' own field is in the
     # reading as measurement error, as in flight without duty cycling
@@ -656,7 +648,7 @@ def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat
 
 
 @njit(cache=True, inline="always")
-def _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, first):
+def _mission_obs_lane(n, state, out, mtm_out, task, tp, q_hat, obs, first):
     """Mission observation columns after the pointing ones (10 + W ...): measured field
     / 5e-5 T (3), its finite difference / (5e-5 T x rate scale) (3), unit Sun vector in the
     body axes of the observed attitude (3), illuminated fraction of the Sun (1)."""
@@ -665,7 +657,7 @@ def _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, first):
     scale = tp[TP_RATE_SCALE]
     src = tp[TP_SOURCE]
     for j in range(3):
-        b = out.mag_b[n, j] if src == SRC_TRUTH else vec.mtm_out[n, j]
+        b = out.mag_b[n, j] if src == SRC_TRUTH else mtm_out[n, j]
         if first:
             task[n, T_PREV_MAG + j] = b
         obs[n, base + j] = b / MAG_SCALE_T
@@ -689,25 +681,28 @@ def _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, first):
 
 
 @njit(cache=True)
-def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
-                           gyro_valid, st_out, st_valid, vec, q_hat, beta_hat, p_hat, q_start,
-                           rw, tsat, ssat, dipole_b, terms, power_w, task, tp, obs, err_rad,
-                           inf):
-    """First sensor readings, estimator start and observation of freshly reset lanes.
+def pointing_first_samples(lanes, a):
+    """First sensor readings, estimator start and observation of freshly reset lanes
+    (a: PointingArrays or MissionArrays).
 
     The first attitude is the first tracker fix; with every head blinded at t = 0, the flight
-    software is handed q_start (N, 4), a ground-supplied attitude 1 deg off the truth. The
+    software is handed a.q_start (N, 4), a ground-supplied attitude 1 deg off the truth. The
     MEKF starts there (:func:`_start_mekf_lane`)."""
+    (state, out, gyro_p, gyro_out, st_out, st_valid, q_hat, beta_hat, p_hat, rw, tsat, ssat,
+     dipole_b, terms, power_w, task, tp, obs, err_rad,
+     inf) = (a.state, a.out, a.gyro_p, a.gyro_out, a.st_out, a.st_valid, a.q_hat, a.beta_hat,
+             a.p_hat, a.rw, a.tsat, a.ssat, a.dipole_b, a.terms, a.power_w, a.task, a.tp, a.obs,
+             a.err_rad, a.inf)
     n_heads = st_out.shape[0] // state.q_bi.shape[0]
     for k in range(lanes.shape[0]):
         n = lanes[k]
         t = state.t_s[n]
-        gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-        h = _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
+        a.gyro_valid[n] = _gyro_lane(n, a, t)
+        h = _star_trackers_lane(n, a, t)
         for j in range(3):
             dipole_b[n, j] = 0.0
-        _vector_sensors_lane(n, state, out, vec, rng, t, dipole_b[n])
-        q0 = st_out[n * n_heads + h] if h >= 0 else q_start[n]
+        _vector_sensors_lane(n, a, t, dipole_b[n])
+        q0 = st_out[n * n_heads + h] if h >= 0 else a.q_start[n]
         task[n, T_Q_OBS:T_Q_OBS + 4] = q0
         _start_mekf_lane(n, q0, gyro_p, q_hat, beta_hat, p_hat)
         for j in range(3):
@@ -719,66 +714,34 @@ def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, g
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
         if obs.shape[1] > 10 + tsat.shape[1]:
-            _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, True)
+            _mission_obs_lane(n, state, out, a.mtm_out, task, tp, q_hat, obs, True)
         _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
                             beta_hat, p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf)
 
 
-class VectorSensors(NamedTuple):
-    """Magnetometer and fine sun sensor of the pointing task's MEKF: a flat tuple of arrays
-    (batch axis first; numba's parallel loops take no nested tuples)."""
-
-    mtm_enabled: np.ndarray
-    mtm_period_s: np.ndarray
-    mtm_noise_std_t: np.ndarray
-    mtm_bias_t: np.ndarray
-    mtm_scale_factor: np.ndarray
-    mtm_misalignment_rad: np.ndarray
-    mtm_coupling_t_per_am2: np.ndarray
-    mtm_clock: np.ndarray
-    mtm_held: np.ndarray
-    mtm_out: np.ndarray  # (N, 3) [T]
-    mtm_valid: np.ndarray  # (N,)
-    fs_enabled: np.ndarray
-    fs_period_s: np.ndarray
-    fs_dcm_sb: np.ndarray
-    fs_fov_half_angle_rad: np.ndarray
-    fs_noise_std_rad: np.ndarray
-    fs_bias_rad: np.ndarray
-    fs_min_sun_fraction: np.ndarray
-    fs_clock: np.ndarray
-    fs_held: np.ndarray
-    fs_out: np.ndarray  # (N, 5) [alpha, beta, u_b]
-    fs_valid: np.ndarray  # (N,)
-
-
 @njit(cache=True, inline="always")
-def _vector_sensors_lane(n, state, out, vec, rng, t, dipole_b):
-    """Sample lane n's magnetometer (stream 1; dipole_b (3,) the coils' dipole it couples to)
-    and fine sun sensor (stream 3) at time t."""
-    v = vec
-    v.mtm_valid[n] = magnetometer_sample_k(out.mag_b[n], dipole_b, v.mtm_enabled[n],
-                                           v.mtm_period_s[n], v.mtm_noise_std_t[n],
-                                           v.mtm_bias_t[n], v.mtm_scale_factor[n],
-                                           v.mtm_misalignment_rad[n],
-                                           v.mtm_coupling_t_per_am2[n], v.mtm_clock[n],
-                                           v.mtm_held[n], rng[n, 1], t, v.mtm_out[n])
-    v.fs_valid[n] = fine_sun_sample_k(out.sun_hat_b[n], out.nu[n], v.fs_enabled[n],
-                                      v.fs_period_s[n], v.fs_dcm_sb[n],
-                                      v.fs_fov_half_angle_rad[n], v.fs_noise_std_rad[n],
-                                      v.fs_bias_rad[n], v.fs_min_sun_fraction[n],
-                                      v.fs_clock[n], v.fs_held[n], rng[n, 3], t, v.fs_out[n])
+def _vector_sensors_lane(n, a, t, dipole_b):
+    """Sample lane n's magnetometer (dipole_b (3,) the coils' dipole it couples to) and fine
+    sun sensor ("fine_sun" stream) at time t."""
+    _magnetometer_lane(n, a, dipole_b, t)
+    a.fs_valid[n] = fine_sun_sample_k(a.fs_p, a.fs_s, n, a.out.sun_hat_b[n], a.out.nu[n],
+                                      a.rng[n, STREAM_FINE_SUN], t, a.fs_out[n])
 
 
 @njit(cache=True, _nrt=False)
 def _pointing_lanes(lo, hi, action, table, layout):
     """Lanes lo..hi-1 (at most CHUNK_LANES) of one control period, stage by stage; the arrays
     come packed in table (:func:`pointing_step`). Returns the number of non-finite lanes."""
+    a = unpack(table, literally(layout))  # PointingArrays or MissionArrays
     (state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat, ssat, power_w, mtq,
-     m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
-     gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp, obs,
-     reward, terminated, truncated, terms, err_rad, ok, stats,
-     inf) = unpack(table, literally(layout))
+     m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_out, gyro_valid, st_out, st_valid,
+     q_hat, beta_hat, p_hat, est_work, st_cov, task, tp, obs, reward, terminated, truncated,
+     terms, err_rad, ok, stats,
+     inf) = (a.state, a.params, a.models, a.out, a.rw, a.wheel_u_net, a.wheel_u_motor, a.tsat,
+             a.ssat, a.power_w, a.mtq, a.m_coil, a.dipole_b, a.torque_b, a.current_a, a.gyro_p,
+             a.gyro_out, a.gyro_valid, a.st_out, a.st_valid, a.q_hat, a.beta_hat, a.p_hat,
+             a.est_work, a.st_cov, a.task, a.tp, a.obs, a.reward, a.terminated, a.truncated,
+             a.terms, a.err_rad, a.ok, a.stats, a.inf)
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
@@ -843,8 +806,8 @@ def _pointing_lanes(lo, hi, action, table, layout):
     # head with a fix, else the last one dead-reckoned with the gyro
     for n in range(lo, hi):
         t = state.t_s[n]
-        gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-        first = _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
+        gyro_valid[n] = _gyro_lane(n, a, t)
+        first = _star_trackers_lane(n, a, t)
         if first >= 0:
             for j in range(4):
                 task[n, T_Q_OBS + j] = st_out[n * n_heads + first, j]
@@ -860,7 +823,7 @@ def _pointing_lanes(lo, hi, action, table, layout):
     if estimate or k_coils > 0:
         for n in range(lo, hi):
             t = state.t_s[n]
-            _vector_sensors_lane(n, state, out, vec, rng, t, dipole_b[n])
+            _vector_sensors_lane(n, a, t, dipole_b[n])
             if not estimate:
                 continue
             w = est_work[n]
@@ -872,17 +835,17 @@ def _pointing_lanes(lo, hi, action, table, layout):
                 if st_valid[r]:
                     mekf_update_star_tracker_k(q_hat[n], beta_hat[n], p_hat[n], st_out[r],
                                                st_cov[r], np.inf, w)
-            if vec.mtm_valid[n]:
-                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], vec.mtm_out[n],
-                                     out.mag_i[n], vec.mtm_noise_std_t[n], np.inf, w)
-            if vec.fs_valid[n]:
+            if a.mtm_valid[n]:
+                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], a.mtm_out[n],
+                                     out.mag_i[n], a.mtm_p.noise_std_t[n], np.inf, w)
+            if a.fs_valid[n]:
                 for j in range(3):
                     s_i[j] = state.sun_i[n, j] - state.r_i[n, j]
                 s_norm = _norm3(s_i)
                 for j in range(3):
                     s_i[j] /= s_norm
-                sig[:] = max(vec.fs_noise_std_rad[n, 0], vec.fs_noise_std_rad[n, 1])
-                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], vec.fs_out[n, 2:5], s_i,
+                sig[:] = max(a.fs_p.noise_std_rad[n, 0], a.fs_p.noise_std_rad[n, 1])
+                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], a.fs_out[n, 2:5], s_i,
                                      sig, np.inf, w)
     # 6. target, observation, reward, episode end, info
     bad = 0
@@ -894,7 +857,7 @@ def _pointing_lanes(lo, hi, action, table, layout):
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
         if k_coils > 0:
-            _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, False)
+            _mission_obs_lane(n, state, out, a.mtm_out, task, tp, q_hat, obs, False)
         w = _norm3(state.omega_bi_b[n])
         terms[n, 0] = -err_rad[n] / np.pi * period / 10.0
         terms[n, 1] = -tp[TP_EFFORT] * effort[i] * period / 10.0

@@ -131,28 +131,13 @@ def _mc_loop(state, params, models, env, dt, n_steps, method,
             t = state.t_s[n]
             sv_n = gp.sigma_v_rad_per_sqrt_s[n]
             su_n = gp.sigma_u_rad_per_s_sqrt_s[n]
-            gv = gyro_sample_k(state.omega_bi_b[n], gp.enabled[n], gp.period_s[n], sv_n, su_n,
-                               gp.scale_factor[n], gp.misalignment_rad[n], gp.lsb_rad_s[n],
-                               gp.max_rate_rad_s[n], gs.clock[n], gs.held[n], gs.bias_rad_s[n],
-                               g_rng[n], t, wm)
-            stv = star_tracker_sample_k(
-                state.q_bi[n], state.omega_bi_b[n], state.r_i[n], state.sun_i[n],
-                state.moon_i[n], stp.enabled[n], stp.period_s[n], stp.dcm_sb[n],
-                stp.sigma_cross_rad[n], stp.sigma_roll_rad[n], stp.misalignment_rad[n],
-                stp.max_rate_rad_s[n], stp.cos_sun_cone[n], stp.cos_moon_cone[n],
-                stp.cos_earth_cone[n], stp.sin_earth_cone[n], sts.clock[n], sts.held[n],
-                st_rng[n], t, qm)
-            mv = magnetometer_sample_k(env.mag_b[n], zero3, mp.enabled[n], mp.period_s[n],
-                                       mp.noise_std_t[n], mp.bias_t[n], mp.scale_factor[n],
-                                       mp.misalignment_rad[n], mp.coupling_t_per_am2[n],
-                                       ms.clock[n], ms.held[n], m_rng[n], t, magm)
-            sv = fine_sun_sample_k(env.sun_hat_b[n], env.nu[n], sp.enabled[n], sp.period_s[n],
-                                   sp.dcm_sb[n], sp.fov_half_angle_rad[n], sp.noise_std_rad[n],
-                                   sp.bias_rad[n], sp.min_sun_fraction[n], ss.clock[n],
-                                   ss.held[n], s_rng[n], t, sunm)
-            hv = horizon_sample_k(state.q_bi[n], state.r_i[n], hp.enabled[n], hp.period_s[n],
-                                  hp.dcm_sb[n], hp.fov_half_angle_rad[n], hp.noise_std_rad[n],
-                                  hs.clock[n], hs.held[n], h_rng[n], t, hzm)
+            gv = gyro_sample_k(gp, gs, n, state.omega_bi_b[n], g_rng[n], t, wm)
+            stv = star_tracker_sample_k(stp, sts, n, state.q_bi[n], state.omega_bi_b[n],
+                                        state.r_i[n], state.sun_i[n], state.moon_i[n],
+                                        st_rng[n], t, qm)
+            mv = magnetometer_sample_k(mp, ms, n, env.mag_b[n], zero3, m_rng[n], t, magm)
+            sv = fine_sun_sample_k(sp, ss, n, env.sun_hat_b[n], env.nu[n], s_rng[n], t, sunm)
+            hv = horizon_sample_k(hp, hs, n, state.q_bi[n], state.r_i[n], h_rng[n], t, hzm)
             rs = 0.0
             rn = 0.0
             for j in range(3):

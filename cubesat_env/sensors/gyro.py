@@ -187,15 +187,23 @@ def gyro_reset_lanes(params: GyroParams, state: GyroState, rng_states: NDArray[n
     state.bias_rad_s[idx] = bias
 
 
-@njit(cache=True)
-def gyro_sample_k(omega_bi_b, enabled, period_s, sigma_v, sigma_u, scale_factor,
-                  misalignment_rad, lsb_rad_s, max_rate_rad_s, clock, held, bias_rad_s,
-                  rng_state, t_s, out):
-    """One gyro at time t_s: measured rate [rad/s] (3,) into out; returns valid.
+@njit(cache=True, inline="always")
+def gyro_sample_k(p, s, i, omega_bi_b, rng_state, t_s, out):
+    """Gyro i of the batch (p: GyroParams, s: GyroState, row i) at time t_s: measured rate
+    [rad/s] (3,) into out; returns valid. omega_bi_b (3,) true body rate [rad/s]; the walking
+    bias s.bias_rad_s[i] is updated in place at each sample."""
+    return _gyro_sample_k(omega_bi_b, p.enabled[i], p.period_s[i], p.sigma_v_rad_per_sqrt_s[i],
+                          p.sigma_u_rad_per_s_sqrt_s[i], p.scale_factor[i],
+                          p.misalignment_rad[i], p.lsb_rad_s[i], p.max_rate_rad_s[i],
+                          s.clock[i], s.held[i], s.bias_rad_s[i], rng_state, t_s, out)
 
-    omega_bi_b (3,) true body rate [rad/s]; sigma_v, sigma_u (3,) [rad/s^0.5], [rad/s^1.5];
-    bias_rad_s (3,) is the walking bias state, updated in place at each sample.
-    """
+
+@njit(cache=True)
+def _gyro_sample_k(omega_bi_b, enabled, period_s, sigma_v, sigma_u, scale_factor,
+                   misalignment_rad, lsb_rad_s, max_rate_rad_s, clock, held, bias_rad_s,
+                   rng_state, t_s, out):
+    """:func:`gyro_sample_k` on one gyro's fields: sigma_v, sigma_u (3,) [rad/s^0.5],
+    [rad/s^1.5]; bias_rad_s (3,) the walking bias state."""
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
     last = clock[CLK_LAST]
@@ -221,17 +229,11 @@ def gyro_sample_k(omega_bi_b, enabled, period_s, sigma_v, sigma_u, scale_factor,
 
 
 @njit(cache=True)
-def gyro_sample_b(omega_bi_b, enabled, period_s, sigma_v, sigma_u, bias_mean, bias_std,
-                  scale_factor, misalignment_rad, lsb_rad_s, max_rate_rad_s, clock, held,
-                  bias_rad_s, rng_states, t_s, out, valid):
-    """N gyros (leading batch axis on every array of :func:`gyro_sample_k`; the GyroParams
-    order, so ``gyro_sample_b(omega, *params, *state, rng, t, out, valid)`` works; bias_mean
-    and bias_std are only used by :func:`gyro_state`)."""
+def gyro_sample_b(p, s, rng_states, t_s, omega_bi_b, out, valid):
+    """N gyros: :func:`gyro_sample_k` of every row of p (GyroParams) and s (GyroState);
+    rng_states (N, 4), t_s (N,), omega_bi_b (N, 3); out (N, 3), valid (N,) written."""
     for n in range(omega_bi_b.shape[0]):
-        valid[n] = gyro_sample_k(
-            omega_bi_b[n], enabled[n], period_s[n], sigma_v[n], sigma_u[n], scale_factor[n],
-            misalignment_rad[n], lsb_rad_s[n], max_rate_rad_s[n], clock[n], held[n],
-            bias_rad_s[n], rng_states[n], t_s[n], out[n])
+        valid[n] = gyro_sample_k(p, s, n, omega_bi_b[n], rng_states[n], t_s[n], out[n])
 
 
 def gyro_sample(
@@ -252,5 +254,5 @@ def gyro_sample(
     w = check_input("omega_bi_b", omega_bi_b, n, (3,))
     out = np.empty((n, 3))
     valid = np.empty(n, dtype=np.bool_)
-    gyro_sample_b(w, *params, *state, rng_states, check_time(t_s, n), out, valid)
+    gyro_sample_b(params, state, rng_states, check_time(t_s, n), w, out, valid)
     return out, valid

@@ -119,15 +119,23 @@ def magnetometer_state(n: int, first_sample_t_s: ArrayLike = 0.0) -> SensorState
     return new_state(n, 3, first_sample_t_s)
 
 
-@njit(cache=True)
-def magnetometer_sample_k(mag_b_t, dipole_b_am2, enabled, period_s, noise_std_t, bias_t,
-                          scale_factor, misalignment_rad, coupling_t_per_am2, clock, held,
-                          rng_state, t_s, out):
-    """One magnetometer at time t_s; writes the reading [T] (3,) into out, returns valid.
+@njit(cache=True, inline="always")
+def magnetometer_sample_k(p, s, i, mag_b_t, dipole_b_am2, rng_state, t_s, out):
+    """Magnetometer i of the batch (p: MagnetometerParams, s: SensorState, row i) at time
+    t_s; writes the reading [T] (3,) into out, returns valid. mag_b_t (3,) geomagnetic field
+    in body axes [T]; dipole_b_am2 (3,) the magnetorquers' present dipole [A m^2] (zeros when
+    off). Holds between samples (module docstring)."""
+    return _magnetometer_sample_k(mag_b_t, dipole_b_am2, p.enabled[i], p.period_s[i],
+                                  p.noise_std_t[i], p.bias_t[i], p.scale_factor[i],
+                                  p.misalignment_rad[i], p.coupling_t_per_am2[i], s.clock[i],
+                                  s.held[i], rng_state, t_s, out)
 
-    mag_b_t (3,) geomagnetic field in body axes [T]; dipole_b_am2 (3,) the magnetorquers'
-    present dipole [A m^2] (zeros when off). Holds between samples (module docstring).
-    """
+
+@njit(cache=True)
+def _magnetometer_sample_k(mag_b_t, dipole_b_am2, enabled, period_s, noise_std_t, bias_t,
+                           scale_factor, misalignment_rad, coupling_t_per_am2, clock, held,
+                           rng_state, t_s, out):
+    """:func:`magnetometer_sample_k` on one magnetometer's fields."""
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
     b_mtq = stack_empty(3)
@@ -142,16 +150,12 @@ def magnetometer_sample_k(mag_b_t, dipole_b_am2, enabled, period_s, noise_std_t,
 
 
 @njit(cache=True)
-def magnetometer_sample_b(mag_b_t, dipole_b_am2, enabled, period_s, noise_std_t, bias_t,
-                          scale_factor, misalignment_rad, coupling_t_per_am2, clock, held,
-                          rng_states, t_s, out, valid):
-    """N magnetometers: arrays of :func:`magnetometer_sample_k` with a leading batch axis;
-    t_s (N,); out (N, 3), valid (N,) bool written."""
+def magnetometer_sample_b(p, s, rng_states, t_s, mag_b_t, dipole_b_am2, out, valid):
+    """N magnetometers: :func:`magnetometer_sample_k` of every row of p and s; t_s (N,),
+    mag_b_t, dipole_b_am2 (N, 3); out (N, 3), valid (N,) bool written."""
     for n in range(mag_b_t.shape[0]):
-        valid[n] = magnetometer_sample_k(
-            mag_b_t[n], dipole_b_am2[n], enabled[n], period_s[n], noise_std_t[n], bias_t[n],
-            scale_factor[n], misalignment_rad[n], coupling_t_per_am2[n], clock[n], held[n],
-            rng_states[n], t_s[n], out[n])
+        valid[n] = magnetometer_sample_k(p, s, n, mag_b_t[n], dipole_b_am2[n], rng_states[n],
+                                         t_s[n], out[n])
 
 
 def magnetometer_sample(
@@ -175,8 +179,7 @@ def magnetometer_sample(
         "dipole_b_am2", dipole_b_am2, n, (3,))
     out = np.empty((n, 3))
     valid = np.empty(n, dtype=np.bool_)
-    magnetometer_sample_b(mag, dip, *params, state.clock, state.held, rng_states,
-                          check_time(t_s, n), out, valid)
+    magnetometer_sample_b(params, state, rng_states, check_time(t_s, n), mag, dip, out, valid)
     return out, valid
 
 

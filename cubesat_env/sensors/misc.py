@@ -141,13 +141,20 @@ def _direction_sample_k(dir_i, visible, q_bi, enabled, period_s, dcm_sb, fov_hal
     return finish_sample_k(clock, held, out, t_s, period_s, ok)
 
 
-@njit(cache=True)
-def horizon_sample_k(q_bi, r_i, enabled, period_s, dcm_sb, fov_half_angle_rad, noise_std_rad,
-                     clock, held, rng_state, t_s, out):
-    """Horizon sensor at t_s: measured nadir unit vector (3,) in body axes; returns valid.
+@njit(cache=True, inline="always")
+def horizon_sample_k(p, s, i, q_bi, r_i, rng_state, t_s, out):
+    """Horizon sensor i of the batch (p: DirectionSensorParams, s: SensorState, row i) at
+    t_s: measured nadir unit vector (3,) in body axes; returns valid. q_bi (4,) true
+    attitude; r_i (3,) ECI position [m]."""
+    return _horizon_sample_k(q_bi, r_i, p.enabled[i], p.period_s[i], p.dcm_sb[i],
+                             p.fov_half_angle_rad[i], p.noise_std_rad[i], s.clock[i], s.held[i],
+                             rng_state, t_s, out)
 
-    q_bi (4,) true attitude; r_i (3,) ECI position [m].
-    """
+
+@njit(cache=True)
+def _horizon_sample_k(q_bi, r_i, enabled, period_s, dcm_sb, fov_half_angle_rad, noise_std_rad,
+                      clock, held, rng_state, t_s, out):
+    """:func:`horizon_sample_k` on one sensor's fields."""
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
     d = stack_empty(3)
@@ -157,13 +164,20 @@ def horizon_sample_k(q_bi, r_i, enabled, period_s, dcm_sb, fov_half_angle_rad, n
                                noise_std_rad, clock, held, rng_state, t_s, out)
 
 
-@njit(cache=True)
-def moon_sensor_sample_k(q_bi, r_i, moon_i, enabled, period_s, dcm_sb, fov_half_angle_rad,
-                         noise_std_rad, clock, held, rng_state, t_s, out):
-    """Moon sensor at t_s: measured spacecraft-to-Moon unit vector (3,) in body axes.
+@njit(cache=True, inline="always")
+def moon_sensor_sample_k(p, s, i, q_bi, r_i, moon_i, rng_state, t_s, out):
+    """Moon sensor i of the batch (p: DirectionSensorParams, s: SensorState, row i) at t_s:
+    measured spacecraft-to-Moon unit vector (3,) in body axes; moon_i (3,) geocentric Moon
+    position [m]; invalid when the Earth hides the Moon."""
+    return _moon_sensor_sample_k(q_bi, r_i, moon_i, p.enabled[i], p.period_s[i], p.dcm_sb[i],
+                                 p.fov_half_angle_rad[i], p.noise_std_rad[i], s.clock[i],
+                                 s.held[i], rng_state, t_s, out)
 
-    moon_i (3,) geocentric Moon position [m]; invalid when the Earth hides the Moon.
-    """
+
+@njit(cache=True)
+def _moon_sensor_sample_k(q_bi, r_i, moon_i, enabled, period_s, dcm_sb, fov_half_angle_rad,
+                          noise_std_rad, clock, held, rng_state, t_s, out):
+    """:func:`moon_sensor_sample_k` on one sensor's fields."""
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
     d = stack_empty(3)
@@ -179,23 +193,18 @@ def moon_sensor_sample_k(q_bi, r_i, moon_i, enabled, period_s, dcm_sb, fov_half_
 
 
 @njit(cache=True)
-def horizon_sample_b(q_bi, r_i, enabled, period_s, dcm_sb, fov_half_angle_rad, noise_std_rad,
-                     clock, held, rng_states, t_s, out, valid):
-    """N horizon sensors: batched arrays of :func:`horizon_sample_k`; out (N, 3)."""
+def horizon_sample_b(p, s, rng_states, t_s, q_bi, r_i, out, valid):
+    """N horizon sensors: :func:`horizon_sample_k` of every row; out (N, 3)."""
     for n in range(q_bi.shape[0]):
-        valid[n] = horizon_sample_k(q_bi[n], r_i[n], enabled[n], period_s[n], dcm_sb[n],
-                                    fov_half_angle_rad[n], noise_std_rad[n], clock[n], held[n],
-                                    rng_states[n], t_s[n], out[n])
+        valid[n] = horizon_sample_k(p, s, n, q_bi[n], r_i[n], rng_states[n], t_s[n], out[n])
 
 
 @njit(cache=True)
-def moon_sensor_sample_b(q_bi, r_i, moon_i, enabled, period_s, dcm_sb, fov_half_angle_rad,
-                         noise_std_rad, clock, held, rng_states, t_s, out, valid):
-    """N Moon sensors: batched arrays of :func:`moon_sensor_sample_k`; out (N, 3)."""
+def moon_sensor_sample_b(p, s, rng_states, t_s, q_bi, r_i, moon_i, out, valid):
+    """N Moon sensors: :func:`moon_sensor_sample_k` of every row; out (N, 3)."""
     for n in range(q_bi.shape[0]):
-        valid[n] = moon_sensor_sample_k(q_bi[n], r_i[n], moon_i[n], enabled[n], period_s[n],
-                                        dcm_sb[n], fov_half_angle_rad[n], noise_std_rad[n],
-                                        clock[n], held[n], rng_states[n], t_s[n], out[n])
+        valid[n] = moon_sensor_sample_k(p, s, n, q_bi[n], r_i[n], moon_i[n], rng_states[n],
+                                        t_s[n], out[n])
 
 
 def _prep_direction(params, state, rng_states, q_bi, r_i):
@@ -223,8 +232,7 @@ def horizon_sample(
     n, q, r = _prep_direction(params, state, rng_states, q_bi, r_i)
     out = np.empty((n, 3))
     valid = np.empty(n, dtype=np.bool_)
-    horizon_sample_b(q, r, *params, state.clock, state.held, rng_states, check_time(t_s, n),
-                     out, valid)
+    horizon_sample_b(params, state, rng_states, check_time(t_s, n), q, r, out, valid)
     return out, valid
 
 
@@ -242,8 +250,7 @@ def moon_sensor_sample(
     m = check_input("moon_i", moon_i, n, (3,))
     out = np.empty((n, 3))
     valid = np.empty(n, dtype=np.bool_)
-    moon_sensor_sample_b(q, r, m, *params, state.clock, state.held, rng_states,
-                         check_time(t_s, n), out, valid)
+    moon_sensor_sample_b(params, state, rng_states, check_time(t_s, n), q, r, m, out, valid)
     return out, valid
 
 
@@ -296,10 +303,18 @@ def gps_state(n: int, first_sample_t_s: ArrayLike = 0.0) -> SensorState:
     return new_state(n, 6, first_sample_t_s)
 
 
+@njit(cache=True, inline="always")
+def gps_sample_k(p, s, i, r_i, v_i, rng_state, t_s, out):
+    """GPS receiver i of the batch (p: GpsParams, s: SensorState, row i) at t_s: out (6,) =
+    [r_i [m], v_i [m/s]] with noise; returns valid."""
+    return _gps_sample_k(r_i, v_i, p.enabled[i], p.period_s[i], p.pos_noise_std_m[i],
+                         p.vel_noise_std_m_s[i], s.clock[i], s.held[i], rng_state, t_s, out)
+
+
 @njit(cache=True)
-def gps_sample_k(r_i, v_i, enabled, period_s, pos_noise_std_m, vel_noise_std_m_s, clock,
-                 held, rng_state, t_s, out):
-    """GPS fix at t_s: out (6,) = [r_i [m], v_i [m/s]] with noise; returns valid."""
+def _gps_sample_k(r_i, v_i, enabled, period_s, pos_noise_std_m, vel_noise_std_m_s, clock,
+                  held, rng_state, t_s, out):
+    """:func:`gps_sample_k` on one receiver's fields."""
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
     for j in range(3):
@@ -310,13 +325,10 @@ def gps_sample_k(r_i, v_i, enabled, period_s, pos_noise_std_m, vel_noise_std_m_s
 
 
 @njit(cache=True)
-def gps_sample_b(r_i, v_i, enabled, period_s, pos_noise_std_m, vel_noise_std_m_s, clock, held,
-                 rng_states, t_s, out, valid):
-    """N GPS receivers: batched arrays of :func:`gps_sample_k`; out (N, 6)."""
+def gps_sample_b(p, s, rng_states, t_s, r_i, v_i, out, valid):
+    """N GPS receivers: :func:`gps_sample_k` of every row; out (N, 6)."""
     for n in range(r_i.shape[0]):
-        valid[n] = gps_sample_k(r_i[n], v_i[n], enabled[n], period_s[n], pos_noise_std_m[n],
-                                vel_noise_std_m_s[n], clock[n], held[n], rng_states[n],
-                                t_s[n], out[n])
+        valid[n] = gps_sample_k(p, s, n, r_i[n], v_i[n], rng_states[n], t_s[n], out[n])
 
 
 def gps_sample(
@@ -335,6 +347,5 @@ def gps_sample(
     v = check_input("v_i", v_i, n, (3,))
     out = np.empty((n, 6))
     valid = np.empty(n, dtype=np.bool_)
-    gps_sample_b(r, v, *params, state.clock, state.held, rng_states, check_time(t_s, n), out,
-                 valid)
+    gps_sample_b(params, state, rng_states, check_time(t_s, n), r, v, out, valid)
     return out, valid

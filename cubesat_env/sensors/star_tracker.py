@@ -216,16 +216,26 @@ def star_tracker_blinded_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, dcm_sb, cos_sun
     return _inside_cone_k(bore_i, d, cos_earth_cone * cos_rho - sin_earth_cone * sin_rho)
 
 
-@njit(cache=True)
-def star_tracker_sample_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, enabled, period_s, dcm_sb,
-                          sigma_cross_rad, sigma_roll_rad, misalignment_rad, max_rate_rad_s,
-                          cos_sun_cone, cos_moon_cone, cos_earth_cone, sin_earth_cone, clock,
-                          held, rng_state, t_s, out):
-    """Star tracker at t_s: measured q_bi (4,) (scalar first, q0 >= 0) into out; returns valid.
+@njit(cache=True, inline="always")
+def star_tracker_sample_k(p, s, i, q_bi, omega_bi_b, r_i, sun_i, moon_i, rng_state, t_s, out):
+    """Star tracker i of the batch (p: StarTrackerParams, s: SensorState, row i) at t_s:
+    measured q_bi (4,) (scalar first, q0 >= 0) into out; returns valid. q_bi (4,) true
+    attitude; omega_bi_b (3,) [rad/s]; r_i, sun_i, moon_i (3,) [m] ECI (geocentric Sun and
+    Moon)."""
+    return _star_tracker_sample_k(
+        q_bi, omega_bi_b, r_i, sun_i, moon_i, p.enabled[i], p.period_s[i], p.dcm_sb[i],
+        p.sigma_cross_rad[i], p.sigma_roll_rad[i], p.misalignment_rad[i], p.max_rate_rad_s[i],
+        p.cos_sun_cone[i], p.cos_moon_cone[i], p.cos_earth_cone[i], p.sin_earth_cone[i],
+        s.clock[i], s.held[i], rng_state, t_s, out)
 
-    q_bi (4,) true attitude; omega_bi_b (3,) [rad/s]; r_i, sun_i, moon_i (3,) [m] ECI; the
-    cones' cosines as in :class:`StarTrackerParams`.
-    """
+
+@njit(cache=True)
+def _star_tracker_sample_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, enabled, period_s, dcm_sb,
+                           sigma_cross_rad, sigma_roll_rad, misalignment_rad, max_rate_rad_s,
+                           cos_sun_cone, cos_moon_cone, cos_earth_cone, sin_earth_cone, clock,
+                           held, rng_state, t_s, out):
+    """:func:`star_tracker_sample_k` on one head's fields (the cones' cosines as in
+    :class:`StarTrackerParams`)."""
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
     th_s = stack_empty(3)
@@ -249,20 +259,12 @@ def star_tracker_sample_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, enabled, period_
 
 
 @njit(cache=True)
-def star_tracker_sample_b(q_bi, omega_bi_b, r_i, sun_i, moon_i, enabled, period_s, dcm_sb,
-                          fov_half_angle_rad, sigma_cross_rad, sigma_roll_rad,
-                          misalignment_rad, sun_exclusion_rad, moon_exclusion_rad,
-                          earth_exclusion_rad, max_rate_rad_s, cos_sun_cone, cos_moon_cone,
-                          cos_earth_cone, sin_earth_cone, clock, held, rng_states, t_s, out,
+def star_tracker_sample_b(p, s, rng_states, t_s, q_bi, omega_bi_b, r_i, sun_i, moon_i, out,
                           valid):
-    """N star trackers: batched arrays of :func:`star_tracker_sample_k` (the fields of
-    :class:`StarTrackerParams` in order); out (N, 4)."""
+    """N star trackers: :func:`star_tracker_sample_k` of every row of p and s; out (N, 4)."""
     for n in range(q_bi.shape[0]):
-        valid[n] = star_tracker_sample_k(
-            q_bi[n], omega_bi_b[n], r_i[n], sun_i[n], moon_i[n], enabled[n], period_s[n],
-            dcm_sb[n], sigma_cross_rad[n], sigma_roll_rad[n], misalignment_rad[n],
-            max_rate_rad_s[n], cos_sun_cone[n], cos_moon_cone[n], cos_earth_cone[n],
-            sin_earth_cone[n], clock[n], held[n], rng_states[n], t_s[n], out[n])
+        valid[n] = star_tracker_sample_k(p, s, n, q_bi[n], omega_bi_b[n], r_i[n], sun_i[n],
+                                         moon_i[n], rng_states[n], t_s[n], out[n])
 
 
 def star_tracker_sample(
@@ -295,6 +297,6 @@ def star_tracker_sample(
     m = check_input("moon_i", moon_i, n, (3,))
     out = np.empty((n, 4))
     valid = np.empty(n, dtype=np.bool_)
-    star_tracker_sample_b(q, w, r, s, m, *params, state.clock, state.held, rng_states,
-                          check_time(t_s, n), out, valid)
+    star_tracker_sample_b(params, state, rng_states, check_time(t_s, n), q, w, r, s, m, out,
+                          valid)
     return out, valid

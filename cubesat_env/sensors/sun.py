@@ -164,11 +164,22 @@ def coarse_sun_state(n: int, k: int = 6, first_sample_t_s: ArrayLike = 0.0) -> S
     return new_state(n, k, first_sample_t_s)
 
 
+@njit(cache=True, inline="always")
+def coarse_sun_sample_k(p, s, i, sun_b, nu, rng_state, t_s, out):
+    """Coarse-sensor set i of the batch (p: CoarseSunParams, s: SensorState, row i) at t_s:
+    K normalised currents into out (K,); sun_b (3,) Sun direction in body axes (any length),
+    nu illuminated fraction; returns valid."""
+    return _coarse_sun_sample_k(sun_b, nu, p.enabled[i], p.period_s[i], p.normals_b[i],
+                                p.fov_half_angle_rad[i], p.scale_factor[i], p.noise_std[i],
+                                p.min_sun_fraction[i], s.clock[i], s.held[i], rng_state, t_s,
+                                out)
+
+
 @njit(cache=True)
-def coarse_sun_sample_k(sun_b, nu, enabled, period_s, normals_b, fov_half_angle_rad,
-                        scale_factor, noise_std, min_sun_fraction, clock, held, rng_state,
-                        t_s, out):
-    """K coarse sensors at t_s: normalised currents (K,) into out; returns valid."""
+def _coarse_sun_sample_k(sun_b, nu, enabled, period_s, normals_b, fov_half_angle_rad,
+                         scale_factor, noise_std, min_sun_fraction, clock, held, rng_state,
+                         t_s, out):
+    """:func:`coarse_sun_sample_k` on one set's fields."""
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
     s_norm = norm3_k(sun_b)
@@ -184,16 +195,11 @@ def coarse_sun_sample_k(sun_b, nu, enabled, period_s, normals_b, fov_half_angle_
 
 
 @njit(cache=True)
-def coarse_sun_sample_b(sun_b, nu, enabled, period_s, normals_b, fov_half_angle_rad,
-                        scale_factor, noise_std, min_sun_fraction, clock, held, rng_states,
-                        t_s, out, valid):
-    """N sets of coarse sensors: sun_b (N, 3), nu (N,), params/state/rng batched, t_s (N,);
-    out (N, K), valid (N,)."""
+def coarse_sun_sample_b(p, s, rng_states, t_s, sun_b, nu, out, valid):
+    """N sets of coarse sensors: :func:`coarse_sun_sample_k` of every row; sun_b (N, 3),
+    nu (N,), t_s (N,); out (N, K), valid (N,)."""
     for n in range(sun_b.shape[0]):
-        valid[n] = coarse_sun_sample_k(
-            sun_b[n], nu[n], enabled[n], period_s[n], normals_b[n], fov_half_angle_rad[n],
-            scale_factor[n], noise_std[n], min_sun_fraction[n], clock[n], held[n],
-            rng_states[n], t_s[n], out[n])
+        valid[n] = coarse_sun_sample_k(p, s, n, sun_b[n], nu[n], rng_states[n], t_s[n], out[n])
 
 
 def coarse_sun_sample(
@@ -216,8 +222,7 @@ def coarse_sun_sample(
     nu_a = _check_nu(nu, n)
     out = np.empty((n, k))
     valid = np.empty(n, dtype=np.bool_)
-    coarse_sun_sample_b(s, nu_a, *params, state.clock, state.held, rng_states,
-                        check_time(t_s, n), out, valid)
+    coarse_sun_sample_b(params, state, rng_states, check_time(t_s, n), s, nu_a, out, valid)
     return out, valid
 
 
@@ -361,10 +366,20 @@ def fine_sun_state(n: int, first_sample_t_s: ArrayLike = 0.0) -> SensorState:
     return new_state(n, FINE_SUN_SIZE, first_sample_t_s)
 
 
+@njit(cache=True, inline="always")
+def fine_sun_sample_k(p, s, i, sun_b, nu, rng_state, t_s, out):
+    """Fine sun sensor i of the batch (p: FineSunParams, s: SensorState, row i) at t_s:
+    out (5,) = [alpha, beta [rad], u_b (3,)]; sun_b (3,) Sun direction in body axes, nu the
+    illuminated fraction; returns valid."""
+    return _fine_sun_sample_k(sun_b, nu, p.enabled[i], p.period_s[i], p.dcm_sb[i],
+                              p.fov_half_angle_rad[i], p.noise_std_rad[i], p.bias_rad[i],
+                              p.min_sun_fraction[i], s.clock[i], s.held[i], rng_state, t_s, out)
+
+
 @njit(cache=True)
-def fine_sun_sample_k(sun_b, nu, enabled, period_s, dcm_sb, fov_half_angle_rad, noise_std_rad,
-                      bias_rad, min_sun_fraction, clock, held, rng_state, t_s, out):
-    """Fine sun sensor at t_s: out (5,) = [alpha, beta [rad], u_b (3,)]; returns valid."""
+def _fine_sun_sample_k(sun_b, nu, enabled, period_s, dcm_sb, fov_half_angle_rad, noise_std_rad,
+                       bias_rad, min_sun_fraction, clock, held, rng_state, t_s, out):
+    """:func:`fine_sun_sample_k` on one sensor's fields."""
     if not sample_due_k(clock, t_s, period_s):
         return hold_k(clock, held, out)
     s_s = stack_empty(3)
@@ -399,14 +414,10 @@ def fine_sun_sample_k(sun_b, nu, enabled, period_s, dcm_sb, fov_half_angle_rad, 
 
 
 @njit(cache=True)
-def fine_sun_sample_b(sun_b, nu, enabled, period_s, dcm_sb, fov_half_angle_rad, noise_std_rad,
-                      bias_rad, min_sun_fraction, clock, held, rng_states, t_s, out, valid):
-    """N fine sun sensors: batched arrays of :func:`fine_sun_sample_k`; out (N, 5)."""
+def fine_sun_sample_b(p, s, rng_states, t_s, sun_b, nu, out, valid):
+    """N fine sun sensors: :func:`fine_sun_sample_k` of every row; out (N, 5)."""
     for n in range(sun_b.shape[0]):
-        valid[n] = fine_sun_sample_k(
-            sun_b[n], nu[n], enabled[n], period_s[n], dcm_sb[n], fov_half_angle_rad[n],
-            noise_std_rad[n], bias_rad[n], min_sun_fraction[n], clock[n], held[n],
-            rng_states[n], t_s[n], out[n])
+        valid[n] = fine_sun_sample_k(p, s, n, sun_b[n], nu[n], rng_states[n], t_s[n], out[n])
 
 
 def fine_sun_sample(
@@ -425,6 +436,5 @@ def fine_sun_sample(
     nu_a = _check_nu(nu, n)
     out = np.empty((n, FINE_SUN_SIZE))
     valid = np.empty(n, dtype=np.bool_)
-    fine_sun_sample_b(s, nu_a, *params, state.clock, state.held, rng_states,
-                      check_time(t_s, n), out, valid)
+    fine_sun_sample_b(params, state, rng_states, check_time(t_s, n), s, nu_a, out, valid)
     return out, valid
