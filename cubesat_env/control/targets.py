@@ -15,6 +15,13 @@ The reference frame R is the desired body frame: q_ri = q_bi when the target is 
   2014, ch. 5): t1 = a, t2 = unit(a x c), t3 = t1 x t2 in each frame; dcm_ri =
   [t1_b t2_b t3_b] [t1_i t2_i t3_i]^T. The Sun moves ~1 deg/day and the orbit normal
   precesses ~5 deg/day at 500 km: omega_ri_r = 0 is returned (~1e-6 rad/s neglected).
+
+This module is the one definition of the targets and of their kind codes (``TARGETS``): the
+environments' reference attitudes come from :func:`pointing_target_i_k` (the same targets with
+the rate in ECI axes, as the envs store it; the sun target with ``SUN_AXIS_B`` on the Sun and
+``SUN_SECONDARY_B`` towards the orbit normal) and ``envs.spec.TARGET_KINDS`` are the names of
+``TARGETS``. The kernels use stack scratch only (no allocation), so the task steps can call
+them.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._stack import stack_empty, stack_zeros
 from ..frames import dcm_lvlh_i_k
 from ..rotations import cross_k, dcm_to_quat_k
 from ._common import arr, broadcast, code, unit, unit_quat
@@ -34,10 +42,13 @@ __all__ = [
     "TARGET_INERTIAL",
     "TARGET_NADIR",
     "TARGET_SUN",
+    "SUN_AXIS_B",
+    "SUN_SECONDARY_B",
     "nadir_target",
     "nadir_target_k",
     "pointing_target",
     "pointing_target_batch",
+    "pointing_target_i_k",
     "pointing_target_k",
     "sun_target",
     "sun_target_k",
@@ -47,16 +58,20 @@ TARGET_INERTIAL = 0
 TARGET_NADIR = 1
 TARGET_SUN = 2
 TARGETS = {"inertial": TARGET_INERTIAL, "nadir": TARGET_NADIR, "sun": TARGET_SUN}
+#: the sun target's body axes (the defaults of :func:`pointing_target`): +z (e.g. the solar
+#: panels' normal) on the Sun, +x towards the orbit normal
+SUN_AXIS_B = np.array([0.0, 0.0, 1.0])
+SUN_SECONDARY_B = np.array([1.0, 0.0, 0.0])
 
 
 @njit(cache=True)
 def nadir_target_k(r_i, v_i, q_ri_out, omega_ri_r_out, alpha_ri_r_out):
     """Nadir target (LVLH): q_ri (4,), omega_ri_r (3,) [rad/s], alpha_ri_r (3,) [rad/s^2]
     from the position r_i (3,) [m] and velocity v_i (3,) [m/s] (navigation solution)."""
-    dcm = np.empty((3, 3))
+    dcm = stack_empty((3, 3))
     dcm_lvlh_i_k(r_i, v_i, dcm)
     dcm_to_quat_k(dcm, q_ri_out)
-    h = np.empty(3)
+    h = stack_empty(3)
     cross_k(r_i, v_i, h)
     hn = math.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
     r2 = r_i[0] * r_i[0] + r_i[1] * r_i[1] + r_i[2] * r_i[2]
@@ -84,7 +99,7 @@ def _triad_k(v1, v2, t):
         for j in range(1, 3):
             if abs(t[0, j]) < abs(t[0, k]):
                 k = j
-        e = np.zeros(3)
+        e = stack_zeros(3)
         e[k] = 1.0
         cross_k(t[0], e, t[1])
         n2 = math.sqrt(t[1, 0] ** 2 + t[1, 1] ** 2 + t[1, 2] ** 2)
@@ -98,11 +113,11 @@ def sun_target_k(sun_rel_i, secondary_i, axis_b, secondary_b, q_ri_out, omega_ri
                  alpha_ri_r_out):
     """Sun-pointing target: body axis_b (3,) along sun_rel_i (3,) (spacecraft->Sun, any
     length), body secondary_b (3,) towards secondary_i (3,); omega = alpha = 0."""
-    ti = np.empty((3, 3))
-    tb = np.empty((3, 3))
+    ti = stack_empty((3, 3))
+    tb = stack_empty((3, 3))
     _triad_k(sun_rel_i, secondary_i, ti)
     _triad_k(axis_b, secondary_b, tb)
-    dcm = np.empty((3, 3))
+    dcm = stack_empty((3, 3))
     for r in range(3):
         for c in range(3):
             dcm[r, c] = tb[0, r] * ti[0, c] + tb[1, r] * ti[1, c] + tb[2, r] * ti[2, c]
@@ -120,7 +135,7 @@ def pointing_target_k(kind, q_fixed_ri, r_i, v_i, sun_rel_i, axis_b, secondary_b
     if kind == TARGET_NADIR:
         nadir_target_k(r_i, v_i, q_ri_out, omega_ri_r_out, alpha_ri_r_out)
     elif kind == TARGET_SUN:
-        h = np.empty(3)
+        h = stack_empty(3)
         cross_k(r_i, v_i, h)
         sun_target_k(sun_rel_i, h, axis_b, secondary_b, q_ri_out, omega_ri_r_out,
                      alpha_ri_r_out)
@@ -130,6 +145,33 @@ def pointing_target_k(kind, q_fixed_ri, r_i, v_i, sun_rel_i, axis_b, secondary_b
         for j in range(3):
             omega_ri_r_out[j] = 0.0
             alpha_ri_r_out[j] = 0.0
+
+
+@njit(cache=True)
+def pointing_target_i_k(kind, q_fixed_ri, r_i, v_i, sun_rel_i, axis_b, secondary_b, q_ri_out,
+                        omega_ri_i_out):
+    """:func:`pointing_target_k` with the target's rate omega_ri (3,) [rad/s] in ECI axes
+    (what the environments store) and no acceleration: nadir h / |r|^2 (h = r x v, the
+    LVLH rate about the orbit normal; the same vector as omega_ri_r = [0, -|h|/r^2, 0]),
+    zero for the sun and inertial targets. q_ri_out may be q_fixed_ri (inertial: kept)."""
+    if kind == TARGET_NADIR:
+        dcm = stack_empty((3, 3))
+        dcm_lvlh_i_k(r_i, v_i, dcm)
+        dcm_to_quat_k(dcm, q_ri_out)
+        r2 = r_i[0] * r_i[0] + r_i[1] * r_i[1] + r_i[2] * r_i[2]
+        omega_ri_i_out[0] = (r_i[1] * v_i[2] - r_i[2] * v_i[1]) / r2
+        omega_ri_i_out[1] = (r_i[2] * v_i[0] - r_i[0] * v_i[2]) / r2
+        omega_ri_i_out[2] = (r_i[0] * v_i[1] - r_i[1] * v_i[0]) / r2
+    elif kind == TARGET_SUN:
+        h = stack_empty(3)
+        cross_k(r_i, v_i, h)
+        sun_target_k(sun_rel_i, h, axis_b, secondary_b, q_ri_out, omega_ri_i_out,
+                     omega_ri_i_out)
+    else:
+        for j in range(4):
+            q_ri_out[j] = q_fixed_ri[j]
+        for j in range(3):
+            omega_ri_i_out[j] = 0.0
 
 
 @njit(cache=True)

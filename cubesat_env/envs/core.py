@@ -24,6 +24,7 @@ from .._packed import pack
 from .._records import make_record
 from ..actuators.magnetorquers import MagnetorquerParams
 from ..constants import WGS84_A_M
+from ..control.targets import TARGETS
 from ..ephemeris import sun_position_i
 from ..estimation._common import WORK_ROWS
 from ..estimation.mekf import star_tracker_covariance_b
@@ -376,7 +377,7 @@ class BatchCore:
         self.task[k] = 0.0
         if self.is_pointing:
             kind = options.get("target", spec.targets[int(gen.integers(len(spec.targets)))])
-            self.task[k, K.T_KIND] = TARGET_KINDS.index(kind)
+            self.task[k, K.T_KIND] = TARGETS[kind]  # its control.targets code
             q_ri = quat_normalize(gen.normal(size=4))
             self.task[k, K.T_Q_REF:K.T_Q_REF + 4] = options.get("q_ri", q_ri)
             # the sun target needs this episode's Sun (the environment, evaluated after the

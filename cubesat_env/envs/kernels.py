@@ -41,13 +41,13 @@ from .._stack import stack_empty, stack_zeros
 from ..actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from ..actuators.wheels import reaction_wheel_k
 from ..constants import DAY_S
+from ..control.targets import SUN_AXIS_B, SUN_SECONDARY_B, pointing_target_i_k
 from ..coupled import HELD_ROWS, held_dipole_k, held_fill_k, hermite_k
 from ..estimation.mekf import (
     mekf_propagate_k,
     mekf_update_star_tracker_k,
     mekf_update_vector_k,
 )
-from ..frames import dcm_lvlh_i_k
 from ..magnetic import (
     GEO_ROWS,
     IGRF_LANES,
@@ -57,7 +57,6 @@ from ..magnetic import (
     igrf_synth_lanes_k,
 )
 from ..rotations import (
-    dcm_to_quat_k,
     quat_angle_k,
     quat_error_k,
     quat_propagate_exact_k,
@@ -81,7 +80,7 @@ T_TIMER = 0  # time spent inside the success region [s]
 T_PREV_MAG = 1  # 1..3 previous measured field [T] (detumble)
 T_Q_OBS = 4  # 4..7 dead-reckoned measured attitude (pointing)
 T_Q_REF = 8  # 8..11 target attitude q_ri
-T_KIND = 12  # target kind (0 inertial, 1 nadir, 2 sun)
+T_KIND = 12  # target kind (a code of control.targets.TARGETS)
 T_W_REF = 13  # 13..15 target rate omega_ri, ECI axes [rad/s]
 T_DONE_OK = 16  # 1 once success was reached this episode
 T_SAT_TIMER = 17  # time a wheel has been speed-saturated without a break [s] (pointing)
@@ -140,7 +139,6 @@ def info_size(task: str, n_wheels: int) -> int:
 
 
 MAG_SCALE_T = 5.0e-5  # observation scale of the field (LEO field magnitude)
-KIND_INERTIAL, KIND_NADIR, KIND_SUN = 0, 1, 2
 #: lanes per chunk (each chunk runs stage by stage; its per-lane scratch is on the stack)
 CHUNK_LANES = 32
 if CHUNK_LANES > IGRF_LANES:
@@ -535,49 +533,24 @@ def detumble_step_parallel(action, table, layout):
 
 
 @njit(cache=True, inline="always")
-def _update_target_lane(n, state, task, dcm):
-    kind = int(task[n, T_KIND])
-    r, v = state.r_i[n], state.v_i[n]
-    if kind == KIND_NADIR:
-        dcm_lvlh_i_k(r, v, dcm)
-        dcm_to_quat_k(dcm, task[n, T_Q_REF:T_Q_REF + 4])
-        r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
-        # LVLH rotates about the orbit normal at h / r^2
-        task[n, T_W_REF] = (r[1] * v[2] - r[2] * v[1]) / r2
-        task[n, T_W_REF + 1] = (r[2] * v[0] - r[0] * v[2]) / r2
-        task[n, T_W_REF + 2] = (r[0] * v[1] - r[1] * v[0]) / r2
-    elif kind == KIND_SUN:
-        z = stack_empty(3)
-        for j in range(3):
-            z[j] = state.sun_i[n, j] - r[j]
-        s_norm = _norm3(z)
-        for j in range(3):
-            z[j] /= s_norm
-        # x perpendicular to z and ECI z (ECI x if z is along ECI z)
-        x = stack_empty(3)
-        x[0], x[1], x[2] = -z[1], z[0], 0.0
-        if _norm3(x) < 1e-6:
-            x[0], x[1], x[2] = 1.0, 0.0, 0.0
-        x_norm = _norm3(x)
-        for j in range(3):
-            x[j] /= x_norm
-        y = stack_empty(3)
-        y[0] = z[1] * x[2] - z[2] * x[1]
-        y[1] = z[2] * x[0] - z[0] * x[2]
-        y[2] = z[0] * x[1] - z[1] * x[0]
-        for j in range(3):
-            dcm[0, j], dcm[1, j], dcm[2, j] = x[j], y[j], z[j]
-        dcm_to_quat_k(dcm, task[n, T_Q_REF:T_Q_REF + 4])
-        for j in range(3):
-            task[n, T_W_REF + j] = 0.0
+def _update_target_lane(n, state, task):
+    """Lane n's target (kind task[n, T_KIND], a ``control.targets`` code) at its current
+    orbit: q_ri into task[n, T_Q_REF:], its rate in ECI axes into task[n, T_W_REF:]
+    (:func:`cubesat_env.control.targets.pointing_target_i_k`; inertial targets keep their
+    q_ri; sun: body SUN_AXIS_B on the Sun, SUN_SECONDARY_B towards the orbit normal)."""
+    s_rel = stack_empty(3)
+    for j in range(3):
+        s_rel[j] = state.sun_i[n, j] - state.r_i[n, j]
+    q_ri = task[n, T_Q_REF:T_Q_REF + 4]
+    pointing_target_i_k(int(task[n, T_KIND]), q_ri, state.r_i[n], state.v_i[n], s_rel,
+                        SUN_AXIS_B, SUN_SECONDARY_B, q_ri, task[n, T_W_REF:T_W_REF + 3])
 
 
 @njit(cache=True)
 def update_targets(lanes, state, task):
-    """Refresh moving targets (nadir: LVLH; sun: +z to the Sun) of the given lanes."""
-    dcm = stack_empty((3, 3))
+    """Refresh the moving targets (nadir: LVLH; sun: +z to the Sun) of the given lanes."""
     for k in range(lanes.shape[0]):
-        _update_target_lane(lanes[k], state, task, dcm)
+        _update_target_lane(lanes[k], state, task)
 
 
 @njit(cache=True, inline="always")
@@ -762,7 +735,6 @@ def _pointing_lanes(lo, hi, action, table, layout):
     q_tmp = stack_empty(4)
     s_i = stack_empty(3)
     sig = stack_empty(3)
-    dcm = stack_empty((3, 3))
     _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
     # 2. wheels (and coils) and attitude in substeps; action = [wheels (W), coils (K)]
     for n in range(lo, hi):
@@ -853,7 +825,7 @@ def _pointing_lanes(lo, hi, action, table, layout):
         i = n - lo
         good = ok[n]
         bad += 0 if good else 1
-        _update_target_lane(n, state, task, dcm)
+        _update_target_lane(n, state, task)
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
         if k_coils > 0:

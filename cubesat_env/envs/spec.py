@@ -15,6 +15,7 @@ from ..atmosphere import ATMOSPHERE_MODELS
 from ..config import SENSOR_CONFIGS, ConfigError, Section, component, deep_merge, inertia_matrix
 from ..config import load_section as _load
 from ..constants import WGS84_A_M
+from ..control.targets import TARGETS
 from ..disturbances import DISTURBANCE_FLAGS, Facets, box_facets
 from ..eclipse import SHADOW_MODELS
 from ..gravity import GRAVITY_MODELS
@@ -24,7 +25,10 @@ from . import limits
 from .kernels import MAX_COILS, MAX_WHEELS
 
 OBSERVATION_SOURCES = ("estimate", "sensors", "truth")
-TARGET_KINDS = ("inertial", "nadir", "sun")
+#: the names of control.targets' kind codes, indexed by code (info "target" = TARGET_KINDS[code])
+TARGET_KINDS = tuple(sorted(TARGETS, key=TARGETS.__getitem__))
+if [TARGETS[k] for k in TARGET_KINDS] != list(range(len(TARGETS))):
+    raise ImportError(f"control.targets.TARGETS codes must be 0..{len(TARGETS) - 1}: {TARGETS}")
 #: The models' common validity [UTC Julian date]: 2000-01-01 .. 2030-01-01 (IGRF-14 ends in
 #: 2030, its predictive secular variation starting in 2025; the Sun and Moon ephemerides hold
 #: over 1800-2050 and are verified over 2000-2050). Every episode lies inside it.
