@@ -22,7 +22,7 @@ from cubesat_env.control import (
     sun_acquisition_torque,
 )
 from cubesat_env.envs.kernels import MAG_SCALE_T
-from cubesat_env.envs.spec import EnvSpec
+from cubesat_env.envs.spec import TaskConfig
 
 
 def _fraction_of_limit(u: np.ndarray, u_max: np.ndarray) -> np.ndarray:
@@ -48,7 +48,7 @@ class BDotAgent:
         whenever its component is non-zero (the gain plays no part).
     Every form keeps omega . tau <= 0 (docstring of cubesat_env.control.bdot)."""
 
-    def __init__(self, spec: EnvSpec, gain_scale: float = 1.0, saturation: str = "scale"):
+    def __init__(self, spec: TaskConfig, gain_scale: float = 1.0, saturation: str = "scale"):
         if saturation not in BDOT_SATURATIONS:
             raise ValueError(f"saturation must be one of {BDOT_SATURATIONS}, got {saturation!r}")
         if not (np.isfinite(gain_scale) and gain_scale > 0):
@@ -83,7 +83,7 @@ class QuaternionPDAgent:
     it the PD holds a ~1 deg offset against friction), scaled into the wheel torque limits
     (direction kept). max_rate_deg_s = inf gives the plain PD."""
 
-    def __init__(self, spec: EnvSpec, wn_rad_s: float = 0.08, zeta: float = 0.9,
+    def __init__(self, spec: TaskConfig, wn_rad_s: float = 0.08, zeta: float = 0.9,
                  max_rate_deg_s: float = 0.8):
         if not max_rate_deg_s > 0:
             raise ValueError(f"max_rate_deg_s must be > 0 (inf: no limit), got {max_rate_deg_s}")
@@ -129,7 +129,7 @@ class QuaternionPDAgent:
 
 
 class ModeManagerAgent:
-    """The classical flight software on CubeSat/Mission-v0: the mode manager of
+    """The classical flight software on the mission task: the mode manager of
     ``cubesat_env.control.modes`` (detumble -> sun acquisition -> pointing, thresholds with
     hysteresis and dwell) choosing, per spacecraft, between
       detumble: rate-form B-dot on the coils (the BDotAgent law), wheels idle;
@@ -139,7 +139,7 @@ class ModeManagerAgent:
     The mode state lives in this agent, one row per batch row, and restarts at detumble where
     ``episode_start`` is true (SB3's predict signature). ``modes`` holds the last modes."""
 
-    def __init__(self, spec: EnvSpec, dump_gain_1_s: float = 0.01,
+    def __init__(self, spec: TaskConfig, dump_gain_1_s: float = 0.01,
                  omega_detumbled_deg_s: float = 0.5, omega_tumbling_deg_s: float = 2.0,
                  sun_acquired_deg: float = 10.0, dwell_s: float = 60.0):
         if spec.task != "mission":

@@ -1,14 +1,14 @@
 """Evaluate an agent on K seeded episodes of a task (all lanes of one native vector env).
 
-    python -m agents.evaluate --env CubeSat/Detumble-v0 --agent bdot --episodes 100
-    python -m agents.evaluate --env CubeSat/Pointing-v0 --agent pd --episodes 100
+    python -m agents.evaluate --env detumble --agent bdot --episodes 100
+    python -m agents.evaluate --env pointing --agent pd --episodes 100
 
 Detumble: success rate, median / 95th-percentile time to |omega| < the success threshold (in
 orbits, the dwell excluded). Pointing: settle time (start of the first period in which the true
 error stayed below the threshold for the dwell), steady-state error (median of the true error
 over that settling dwell), final error (median over the episode's last dwell), success rate.
 The loop and the exact definitions are those of agents.benchmark and agents.metrics
-(docs/benchmark.md), which also compares several agents.
+(docs/agents_benchmark.md), which also compares several agents.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ import argparse
 import sys
 
 import numpy as np
+
+from cubesat_env.tasks import ENV_IDS, env_id_arg
 
 from .benchmark import DEFAULT_AGENT, ENVS, _stat, make_agent, run_episodes, task_of
 
@@ -54,8 +56,9 @@ def evaluate(env_id: str, episodes: int, seed: int = 0, agent=None, **env_kwargs
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--env", default="CubeSat/Detumble-v0", choices=sorted(ENVS))
-    ap.add_argument("--agent", default=None, choices=["bdot", "pd"],
+    ap.add_argument("--env", default=ENV_IDS[0], type=env_id_arg, choices=sorted(ENVS),
+                    help="env id or task name (default %(default)s)")
+    ap.add_argument("--agent", default=None, choices=sorted(DEFAULT_AGENT.values()),
                     help="baseline (default: the env's classical controller)")
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)

@@ -2,13 +2,14 @@
 loading trained policies from run folders (written by ``train.py``).
 
 Hyperparameter files (``configs/hyperparams/<algo>.yaml``) are rl-baselines3-zoo files that
-rl-zoo3 reads as they are: an env id (``"CubeSat/Detumble-v0"``) or ``"default"`` maps to the
-algorithm's settings, and the env's entry is used if there is one, else ``default`` (rl-zoo3's
-rule; entries share settings through YAML anchors, ``<<: *default``). ``policy_kwargs`` and
-``normalize`` may be the Python strings rl-zoo3 evaluates (``"dict(net_arch=[64, 64],
-activation_fn=nn.ReLU)"``); here they are parsed, never evaluated. Settings only ``train.py``
-reads (evaluation, checkpoints, logging, torch threads) live in the file's ``train.py`` entry,
-which rl-zoo3 ignores: its ``default`` merged under the env id's entry, key by key.
+rl-zoo3 reads as they are: an env id (of the task registry, :mod:`cubesat_env.tasks`) or
+``"default"`` maps to the algorithm's settings, and the env's entry is used if there is one,
+else ``default`` (rl-zoo3's rule; entries share settings through YAML anchors, ``<<:
+*default``). ``policy_kwargs`` and ``normalize`` may be the Python strings rl-zoo3 evaluates
+(``"dict(net_arch=[64, 64], activation_fn=nn.ReLU)"``); here they are parsed, never evaluated.
+Settings only ``train.py`` reads (evaluation, checkpoints, logging, torch threads) live in the
+file's ``train.py`` entry, which rl-zoo3 ignores: its ``default`` merged under the env id's
+entry, key by key.
 
 Every key is checked: an unknown key or a bad value raises
 :class:`cubesat_env.config.ConfigError` naming the file, the entry and the key. Numbers may be
@@ -33,11 +34,13 @@ import numpy as np
 import yaml
 
 from cubesat_env.config import CONFIG_DIR, ConfigError
+from cubesat_env.tasks import ENV_IDS as REGISTERED_IDS
 
 #: configs/hyperparams of the source checkout, or the installed package's copy of it
 HYPERPARAMS_DIR = CONFIG_DIR / "hyperparams"
 ALGOS = ("ppo", "sac")
-ENV_IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0")
+#: the env ids an entry may name: the task registry's
+ENV_IDS = REGISTERED_IDS
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "gelu", "silu")
 #: a number as people write it: 3, -2.5, .5, 5., 1e-3, 1E-3, 3e4, 1_000, 2.5e+06
 _NUMBER = r"[-+]?(?:[0-9](?:_?[0-9])*(?:\.(?:[0-9](?:_?[0-9])*)?)?|\.[0-9](?:_?[0-9])*)" \

@@ -1,7 +1,7 @@
 """Train RLlib PPO (new API stack) on a CubeSat task: each env runner steps the native vector
 env (all its lanes in one compiled call). Needs the ``ray`` extra.
 
-    python -m agents.rllib --env CubeSat/Detumble-v0                 # 2 runners x 64 lanes
+    python -m agents.rllib --env detumble                  # 2 runners x 64 lanes
     python -m agents.rllib --total-steps 200000 --eval-episodes 16 --name smoke
     python -m agents.rllib --vectorize sync --envs-per-runner 8      # RLlib's own vectorisation
 
@@ -46,6 +46,7 @@ import yaml  # noqa: E402
 from agents._ray import init_ray, warm_kernels
 from agents.rl import ConfigError, parse_overrides, resolve_hyperparams  # noqa: E402
 from agents.train import EVAL_KEYS, TASK_SHORT  # noqa: E402
+from cubesat_env.tasks import ENV_IDS, env_id_arg  # noqa: E402
 
 
 def ppo_config(env_id: str, hp: dict, *, env_runners: int = 2, envs_per_runner: int | None = None,
@@ -164,7 +165,8 @@ class RLlibAgent:
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m agents.rllib", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--env", default="CubeSat/Detumble-v0", choices=sorted(TASK_SHORT))
+    ap.add_argument("--env", default=ENV_IDS[0], type=env_id_arg, choices=sorted(TASK_SHORT),
+                    help="env id or task name (default %(default)s)")
     ap.add_argument("--seed", type=int, default=0, help="RLlib seed (default %(default)s)")
     ap.add_argument("--env-runners", type=int, default=2,
                     help="remote env runners (default %(default)s; 0: sample in the driver)")

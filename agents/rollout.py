@@ -1,7 +1,7 @@
 """Collect whole episodes of one env into arrays (for plots, benchmarks and rerun recordings).
 
-    python -m agents.rollout --env CubeSat/Detumble-v0 --seeds 0 1 --rerun detumble.rrd
-    python -m agents.rollout --env CubeSat/Pointing-v0 --seeds 0 --spawn
+    python -m agents.rollout --env detumble --seeds 0 1 --rerun detumble.rrd
+    python -m agents.rollout --env pointing --seeds 0 --spawn
 
 A rollout is a dict of arrays stacked over the T + 1 time points of an episode (the reset, then
 every step), so that row t holds the state *after* action t:
@@ -47,11 +47,12 @@ import gymnasium as gym
 import numpy as np
 
 import cubesat_env  # noqa: F401  (registers the env ids)
+from cubesat_env.tasks import ENV_IDS, TASKS, env_id_arg
 
-from .baselines import BDotAgent, ModeManagerAgent, QuaternionPDAgent
-
-BASELINES = {"bdot": BDotAgent, "pd": QuaternionPDAgent, "mode": ModeManagerAgent}
-TASK_BASELINE = {"detumble": "bdot", "pointing": "pd", "mission": "mode"}
+#: each task's own (untuned) baseline: name -> class, from the task registry
+BASELINES = {t.default_baseline: t.baseline_class() for t in TASKS.values()}
+#: task name -> its baseline's name
+TASK_BASELINE = {t.name: t.default_baseline for t in TASKS.values()}
 
 
 def flatten_info(info: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -215,8 +216,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0] + "\n\n" +
                                  __doc__.split("\n\n")[1],
                                  formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--env", default="CubeSat/Detumble-v0",
-                    choices=["CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0"])
+    ap.add_argument("--env", default=ENV_IDS[0], type=env_id_arg, choices=ENV_IDS,
+                    help="env id or task name (default %(default)s)")
     ap.add_argument("--agent", default=None, choices=sorted(BASELINES),
                     help="classical baseline (default: the env's own)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="one episode per seed")

@@ -51,6 +51,7 @@ import yaml  # noqa: E402
 from agents.rl import ConfigError, resolve_hyperparams  # noqa: E402
 from agents.train import EVAL_KEYS, TASK_SHORT  # noqa: E402
 from cubesat_env._layout import config_dir  # noqa: E402
+from cubesat_env.tasks import ENV_IDS  # noqa: E402
 
 #: the shipped sweep files (the checkout's configs/sweeps, or the installed package data)
 SWEEPS_DIR = config_dir() / "sweeps"
@@ -125,7 +126,7 @@ def load_sweep(path: str | Path, overrides: dict | None = None) -> dict:
     unknown = sorted(set(spec) - _KEYS)
     if unknown:
         raise ConfigError(f"{source}: unknown key(s) {unknown}; known: {sorted(_KEYS)}")
-    spec.setdefault("env", "CubeSat/Detumble-v0")
+    spec.setdefault("env", ENV_IDS[0])
     spec.setdefault("algo", "ppo")
     if spec["env"] not in TASK_SHORT:
         raise _err(source, "env", f"{spec['env']!r} is not one of {sorted(TASK_SHORT)}")

@@ -1,12 +1,13 @@
 """Train a stable-baselines3 agent (PPO or SAC) on a CubeSat task.
 
-    python train.py --env CubeSat/Detumble-v0 --algo ppo
-    python train.py --env CubeSat/Pointing-v0 --algo sac --total-steps 200000 --n-envs 16
-    python train.py --env CubeSat/Detumble-v0 --algo ppo --hyperparams n_steps=256 \\
+    python train.py --env detumble --algo ppo
+    python train.py --env pointing --algo sac --total-steps 200000 --n-envs 16
+    python train.py --env detumble --algo ppo --hyperparams n_steps=256 \\
         policy_kwargs.net_arch=[32,32] learning_rate=lin_3e-4 --env-kwargs spacecraft=6U
     python train.py --resume runs/detumble_ppo_20250101-120000
 
-Env ids: CubeSat/Detumble-v0, CubeSat/Pointing-v0, CubeSat/Mission-v0.
+--env: an env id of the task registry (cubesat_env.tasks; ``--help`` lists them) or its task's
+name (detumble, pointing, mission).
 
 Hyperparameters: configs/hyperparams/<algo>.yaml, rl-baselines3-zoo files (the env id's entry,
 else "default"; train.py's own settings from the file's "train.py" entry), then --hyperparams
@@ -67,9 +68,10 @@ from agents.rl import (  # noqa: E402
     run_env_kwargs,
     sb3_kwargs,
 )
+from cubesat_env.tasks import ENV_IDS, TASK_OF, env_id_arg  # noqa: E402
 
-TASK_SHORT = {"CubeSat/Detumble-v0": "detumble", "CubeSat/Pointing-v0": "pointing",
-              "CubeSat/Mission-v0": "mission"}
+#: env id -> task name (the registry's, cubesat_env.tasks)
+TASK_SHORT = TASK_OF
 #: evaluation figures logged per agent (from agents.evaluate.evaluate)
 EVAL_KEYS = {"detumble": ("success_rate", "detumble_orbits_median", "detumble_orbits_p95"),
              "pointing": ("success_rate", "settle_s_median", "settle_s_p95",
@@ -97,8 +99,9 @@ def _env_kwargs_arg(text: str | None) -> dict:
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__,  # prog: train.py or cubesat-train
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--env", default="CubeSat/Detumble-v0", choices=sorted(TASK_SHORT),
-                    help="env id: " + ", ".join(sorted(TASK_SHORT)) + " (default %(default)s)")
+    ap.add_argument("--env", default=ENV_IDS[0], type=env_id_arg, choices=sorted(TASK_SHORT),
+                    help="env id or task name: " + ", ".join(sorted(TASK_SHORT))
+                    + " (default %(default)s)")
     ap.add_argument("--algo", default="ppo", choices=["ppo", "sac"])
     ap.add_argument("--seed", type=int, default=0, help="training seed: lane k starts from "
                     "seed + k; also seeds the SB3 model (default %(default)s)")

@@ -1,6 +1,6 @@
 """Training statistics of the lanes between evaluations (for train.py's metrics.csv).
 
-Episodes of Detumble-v0 last up to 17,000 steps and rarely end inside a rollout, so SB3's
+Detumble episodes last up to 17,000 steps and rarely end inside a rollout, so SB3's
 episode statistics stay empty for most of a run. :class:`RolloutStats` wraps the SB3 adapter
 (under VecNormalize: raw rewards) and accumulates, over every lane-step since the last
 :meth:`RolloutStats.pop`:

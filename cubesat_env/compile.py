@@ -19,12 +19,11 @@ import sys
 import time
 from pathlib import Path
 
-TASKS = ("detumble", "pointing", "mission")
+from .tasks import TASKS as _REGISTRY
+
+#: every registered task (cubesat_env.tasks)
+TASKS = tuple(_REGISTRY)
 VARIANTS = ("serial", "parallel")
-_ENV_CLASSES = {"detumble": "DetumbleEnv", "pointing": "PointingEnv", "mission": "MissionEnv"}
-#: the classical baseline of each task (agents.baselines class name)
-_BASELINES = {"detumble": "BDotAgent", "pointing": "QuaternionPDAgent",
-              "mission": "ModeManagerAgent"}
 
 
 def compile_task(task: str, variant: str, agents: bool = True) -> tuple[float, bool]:
@@ -32,23 +31,22 @@ def compile_task(task: str, variant: str, agents: bool = True) -> tuple[float, b
     let the baseline act once); returns (seconds, whether anything had to be compiled)."""
     import numpy as np
 
-    from . import envs
     from ._jit_notice import compile_notice
     from .envs.core import BatchCore
 
     t0 = time.perf_counter()
     with compile_notice(f"the {task} kernels, {variant} step") as notice:
-        spec = getattr(envs, _ENV_CLASSES[task])().task_spec
+        spec = _REGISTRY[task].front_end()().task_spec
         core = BatchCore(spec, 2, parallel=variant == "parallel")
         core.reset_lanes(np.arange(2), [0, 1])
         core.step(np.zeros((2, core.act_dim)))
         if agents:
             try:
-                from agents import baselines
+                baseline = _REGISTRY[task].baseline_class()
             except ImportError:  # agents not installed: the env kernels only
                 pass
             else:
-                getattr(baselines, _BASELINES[task])(spec).predict(core.obs.copy())
+                baseline(spec).predict(core.obs.copy())
     return time.perf_counter() - t0, notice.compiled
 
 

@@ -2,7 +2,7 @@
 
 Propagates attitude (rigid body + wheels, RK4) and orbit (two-body + J2, RK4) together for one
 orbital period, then prints how well the invariants held and how fast the compiled core ran.
-(`make demo` follows it with B-dot on CubeSat/Detumble-v0: ``python -m agents.evaluate``.)
+(`make demo` follows it with B-dot on the detumble task: ``python -m agents.evaluate``.)
 
     python -m cubesat_env.demo [--n-spacecraft N] [--dt-s DT] [--alt-km H] [--rerun PATH] [--spawn]
 """
@@ -127,17 +127,18 @@ def main(argv: list[str] | None = None) -> None:
 
 
 def record_episodes(path: str | None, spawn: bool = False) -> str | None:
-    """One B-dot episode of CubeSat/Detumble-v0 and one PD episode of CubeSat/Pointing-v0
+    """One B-dot episode of the detumble task and one PD episode of the pointing task
     (seed 0, run to their end) sent to rerun (cubesat_env.viz.rerun_log.record)."""
     try:
         from agents.rollout import collect_episodes  # installed with cubesat-env
     except ImportError as e:
         raise ImportError("--rerun needs the agents package (installed with cubesat-env, or "
                           "the repository root on the path)") from e
+    from ..tasks import ENV_ID
     from .viz.rerun_log import record
 
-    rollouts = (collect_episodes("CubeSat/Detumble-v0", "bdot", [0])
-                + collect_episodes("CubeSat/Pointing-v0", "pd", [0]))
+    rollouts = (collect_episodes(ENV_ID["detumble"], "bdot", [0])
+                + collect_episodes(ENV_ID["pointing"], "pd", [0]))
     out = record(rollouts, path=path, spawn=spawn)
     for r in rollouts:
         m = r["meta"]

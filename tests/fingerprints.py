@@ -20,9 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
+from cubesat_env.tasks import ENV_ID
+
 DATA = Path(__file__).resolve().parent / "data" / "fingerprints.json"
 SEED = 12345
-STEPS = {"CubeSat/Detumble-v0": 300, "CubeSat/Pointing-v0": 120, "CubeSat/Mission-v0": 300}
+STEPS = {ENV_ID["detumble"]: 300, ENV_ID["pointing"]: 120, ENV_ID["mission"]: 300}
 SAMPLE_EVERY = 20
 
 

@@ -5,10 +5,11 @@ import numpy as np
 from agents.baselines import ModeManagerAgent, QuaternionPDAgent
 from agents.evaluate import evaluate
 from cubesat_env.envs import MissionVectorEnv, PointingEnv
+from cubesat_env.tasks import ENV_ID
 
 
 def test_bdot_agent_detumbles_every_episode_with_sensors():
-    res = evaluate("CubeSat/Detumble-v0", 6, seed=1)
+    res = evaluate(ENV_ID["detumble"], 6, seed=1)
     assert res["success_rate"] == 1.0
     assert 0.2 < res["detumble_orbits_median"] < 2.0
 
@@ -51,9 +52,9 @@ def test_pd_agent_slews_at_its_rate_limit_and_tracks_nadir():
 
 
 def test_mode_manager_flies_the_mission_detumble_sun_pointing():
-    """The classical flight software on Mission-v0 (truth observation, mild 3-4 deg/s tip-off):
-    every episode passes detumble -> sun acquisition -> pointing in that order and ends with
-    the pointing success (< 0.1 deg for 30 s)."""
+    """The classical flight software on the mission task (truth observation, mild 3-4 deg/s
+    tip-off): every episode passes detumble -> sun acquisition -> pointing in that order and
+    ends with the pointing success (< 0.1 deg for 30 s)."""
     n = 2
     venv = MissionVectorEnv(num_envs=n, observation_source="truth", overrides={"task": {
         "initial_rate_min_deg_s": 3.0, "initial_rate_max_deg_s": 4.0, "max_episode_s": 9000.0}})

@@ -10,9 +10,10 @@ import pytest
 from agents import benchmark as B
 from agents.baselines import BDotAgent, QuaternionPDAgent
 from cubesat_env.envs import DetumbleEnv, DetumbleVectorEnv, PointingVectorEnv
+from cubesat_env.tasks import ENV_ID
 
-DET = "CubeSat/Detumble-v0"
-PNT = "CubeSat/Pointing-v0"
+DET = ENV_ID["detumble"]
+PNT = ENV_ID["pointing"]
 K = 4
 # short detumble episodes from low rates: seeds 0..3 give a mix of successes and truncations
 DET_KW = {"overrides": {"task": {"max_episode_s": 2000.0, "initial_rate_min_deg_s": 1.5,
@@ -186,7 +187,7 @@ def test_a_trained_run_path_loads_through_agents_rl_and_gives_other_numbers(
     assert not _same(a["dipole_effort"], b["dipole_effort"])
     assert not _same(a["detumble_s"], b["detumble_s"])
     fake.load_agent = lambda path: StandIn(PNT)
-    with pytest.raises(ValueError, match="trained on CubeSat/Pointing-v0"):
+    with pytest.raises(ValueError, match=f"trained on {ENV_ID['pointing']}"):
         B.benchmark(DET, [str(run)], K, env_kwargs=DET_KW, progress=False)
 
 
@@ -194,7 +195,7 @@ def test_bad_agents_raise_clear_errors(capsys):
     with pytest.raises(ValueError,
                        match=r"unknown agent 'nope'.*valid choices: \['bdot', 'bdot_tuned'\]"):
         B.benchmark(DET, ["nope"], 2, env_kwargs=DET_KW, progress=False)
-    with pytest.raises(ValueError, match=r"'pd' does not act on CubeSat/Detumble-v0.*'bdot'"):
+    with pytest.raises(ValueError, match=f"'pd' does not act on {DET}" + r".*'bdot'"):
         B.benchmark(DET, ["pd"], 2, env_kwargs=DET_KW, progress=False)
     with pytest.raises(ValueError, match="unknown env"):
         B.benchmark("CubeSat/Nope-v0", ["bdot"], 2)

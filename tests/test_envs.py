@@ -12,16 +12,14 @@ from cubesat_env.envs import (
     DetumbleEnv,
     DetumbleVectorEnv,
     MissionEnv,
-    MissionVectorEnv,
     PointingEnv,
     PointingVectorEnv,
 )
+from cubesat_env.tasks import ENV_ID, ENV_IDS, TASKS
 
-IDS = ["CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0"]
-SINGLE = {"CubeSat/Detumble-v0": DetumbleEnv, "CubeSat/Pointing-v0": PointingEnv,
-          "CubeSat/Mission-v0": MissionEnv}
-VECTOR = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv,
-          "CubeSat/Mission-v0": MissionVectorEnv}
+IDS = list(ENV_IDS)  # every registered task (cubesat_env.tasks)
+SINGLE = {t.env_id: t.front_end() for t in TASKS.values()}
+VECTOR = {t.env_id: t.front_end(vector=True) for t in TASKS.values()}
 SHORT = {"task": {"max_episode_s": 20.0}}
 
 
@@ -116,7 +114,7 @@ def test_sb3_adapter_reports_terminal_observation_and_truncation():
     pytest.importorskip("stable_baselines3")
     from cubesat_env.envs.sb3 import CubeSatSB3VecEnv
 
-    env = CubeSatSB3VecEnv("CubeSat/Detumble-v0", num_envs=2, seed=0, overrides=SHORT)
+    env = CubeSatSB3VecEnv(ENV_ID["detumble"], num_envs=2, seed=0, overrides=SHORT)
     env.reset()
     for _ in range(19):
         _, _, dones, _ = env.step(np.zeros((2, 3)))
@@ -369,8 +367,8 @@ def test_parallel_chunks_equal_the_single_env(env_id):
 
 
 def test_mission_observation_and_actions():
-    """Mission-v0: action = [wheels (W), coils (K)]; the observation appends the measured field,
-    its finite difference, the Sun unit vector in body axes and the illuminated fraction."""
+    """The mission task: action = [wheels (W), coils (K)]; the observation appends the measured
+    field, its finite difference, the Sun unit vector in body axes and the illuminated fraction."""
     env = MissionEnv(observation_source="truth")
     w, k = env.core.n_wheels, env.core.m_coil.shape[1]
     assert env.action_space.shape == (w + k,) and env.observation_space.shape == (20 + w,)

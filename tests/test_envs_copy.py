@@ -16,18 +16,15 @@ import cubesat_env  # noqa: F401  (registers the ids)
 from cubesat_env.envs import (
     DetumbleEnv,
     DetumbleVectorEnv,
-    MissionEnv,
-    MissionVectorEnv,
     PointingEnv,
     PointingVectorEnv,
 )
 from cubesat_env.envs.core import OBS_BOUND
+from cubesat_env.tasks import ENV_ID, ENV_IDS, TASKS
 
-IDS = ["CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0"]
-SINGLE = {"CubeSat/Detumble-v0": DetumbleEnv, "CubeSat/Pointing-v0": PointingEnv,
-          "CubeSat/Mission-v0": MissionEnv}
-VECTOR = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv,
-          "CubeSat/Mission-v0": MissionVectorEnv}
+IDS = list(ENV_IDS)  # every registered task (cubesat_env.tasks)
+SINGLE = {t.env_id: t.front_end() for t in TASKS.values()}
+VECTOR = {t.env_id: t.front_end(vector=True) for t in TASKS.values()}
 SHORT = {"task": {"max_episode_s": 6.0}}  # 6 (detumble) or 12 (pointing, mission) steps
 
 
@@ -175,7 +172,7 @@ def test_sb3_adapter_copies_continue_like_an_uncopied_twin():
     from cubesat_env.envs.sb3 import CubeSatSB3VecEnv
 
     for how, f in COPIES.items():
-        env, twin = (CubeSatSB3VecEnv("CubeSat/Detumble-v0", num_envs=3, seed=2, overrides=SHORT)
+        env, twin = (CubeSatSB3VecEnv(ENV_ID["detumble"], num_envs=3, seed=2, overrides=SHORT)
                      for _ in range(2))
         acts = _actions(gym.spaces.Box(-1, 1, (3, 3)), 16)
         for e in (env, twin):
@@ -194,7 +191,7 @@ def test_sb3_adapter_copies_continue_like_an_uncopied_twin():
 def test_gymnasium_wrappers_copy(how):
     """gym.make's wrapper stack (TimeLimit, OrderEnforcing, PassiveEnvChecker) and
     gym.make_vec's native vector env copy with the env inside."""
-    env, twin = (gym.make("CubeSat/Pointing-v0", max_episode_steps=7) for _ in range(2))
+    env, twin = (gym.make(ENV_ID["pointing"], max_episode_steps=7) for _ in range(2))
     acts = _actions(env, 12)
     for e in (env, twin):
         e.reset(seed=3)
@@ -204,8 +201,8 @@ def test_gymnasium_wrappers_copy(how):
     ref = _play_single(twin, acts[3:])  # truncated by TimeLimit after 7 steps, then reset
     same(_play_single(c, acts[3:]), ref)
     same(_play_single(env, acts[3:]), ref)
-    venv = gym.make_vec("CubeSat/Detumble-v0", num_envs=2, vectorization_mode="vector_entry_point")
-    vtwin = gym.make_vec("CubeSat/Detumble-v0", num_envs=2,
+    venv = gym.make_vec(ENV_ID["detumble"], num_envs=2, vectorization_mode="vector_entry_point")
+    vtwin = gym.make_vec(ENV_ID["detumble"], num_envs=2,
                          vectorization_mode="vector_entry_point")
     va = _actions(venv, 6)
     for e in (venv, vtwin):
@@ -319,8 +316,8 @@ def test_sb3_adapter_survives_a_non_finite_lane():
 
     from cubesat_env.envs.sb3 import CubeSatSB3VecEnv
 
-    env = CubeSatSB3VecEnv("CubeSat/Pointing-v0", num_envs=3, seed=4)
-    clean = CubeSatSB3VecEnv("CubeSat/Pointing-v0", num_envs=3, seed=4)
+    env = CubeSatSB3VecEnv(ENV_ID["pointing"], num_envs=3, seed=4)
+    clean = CubeSatSB3VecEnv(ENV_ID["pointing"], num_envs=3, seed=4)
     mon = VecMonitor(env)
     mon.reset()
     clean.reset()
@@ -456,8 +453,8 @@ def test_sb3_adapter_lane_snapshots():
     pytest.importorskip("stable_baselines3")
     from cubesat_env.envs.sb3 import CubeSatSB3VecEnv
 
-    src = CubeSatSB3VecEnv("CubeSat/Pointing-v0", num_envs=2, seed=5)
-    dst = CubeSatSB3VecEnv("CubeSat/Pointing-v0", num_envs=3, seed=60)
+    src = CubeSatSB3VecEnv(ENV_ID["pointing"], num_envs=2, seed=5)
+    dst = CubeSatSB3VecEnv(ENV_ID["pointing"], num_envs=3, seed=60)
     venv = PointingVectorEnv(num_envs=2)
     src.reset()
     dst.reset()

@@ -23,8 +23,9 @@ from agents.rl import (
     resolve_hyperparams,
     sb3_kwargs,
 )
+from cubesat_env.tasks import ENV_ID
 
-DET = "CubeSat/Detumble-v0"
+DET = ENV_ID["detumble"]
 
 SPELLINGS = [("1e-3", 1e-3), ("1E-3", 1e-3), ("1.0e-3", 1e-3), ("1.e-3", 1e-3), ("+1e-3", 1e-3),
              (".001", 1e-3), ("0.001", 1e-3), ("1e-03", 1e-3), ("10e-4", 1e-3)]
@@ -129,11 +130,11 @@ def test_project_keys_kept_apart(tmp_path):
                                           r"'train.py' entry"):
         resolve_hyperparams("ppo", DET, path=path)
     path.write_text("default:\n  n_envs: 4\n  n_timesteps: 10\ntrain.py:\n  default:\n"
-                    "    eval_freq_steps: 5\n    eval_episodes: 3\n  CubeSat/Detumble-v0:\n"
+                    "    eval_freq_steps: 5\n    eval_episodes: 3\n  " + DET + ":\n"
                     "    eval_episodes: 7\n")
     hp, src = resolve_hyperparams("ppo", DET, path=path)
     assert (hp["eval_freq_steps"], hp["eval_episodes"]) == (5, 7)
-    assert src["entries"] == ["default", "train.py: default", "train.py: CubeSat/Detumble-v0"]
+    assert src["entries"] == ["default", "train.py: default", "train.py: " + DET]
     assert not set(sb3_kwargs("ppo", hp)) & set(PROJECT_SCHEMA)
     path.write_text("default:\n  n_envs: 4\n  n_timesteps: 10\ntrain.py:\n  default:\n"
                     "    gamma: 0.9\n")
@@ -145,12 +146,12 @@ def test_env_entry_replaces_default(tmp_path):
     """rl-zoo3's rule: the env id's entry alone (no merge with default)."""
     path = tmp_path / "ppo.yaml"
     path.write_text("default: &d\n  n_envs: 4\n  n_timesteps: 10\n  gamma: 0.9\n"
-                    "CubeSat/Detumble-v0:\n  n_envs: 2\n  n_timesteps: 20\n"
-                    "CubeSat/Pointing-v0:\n  <<: *d\n  n_envs: 3\n")
+                    + DET + ":\n  n_envs: 2\n  n_timesteps: 20\n"
+                    + ENV_ID["pointing"] + ":\n  <<: *d\n  n_envs: 3\n")
     assert "gamma" not in resolve_hyperparams("ppo", DET, path=path)[0]
-    hp, src = resolve_hyperparams("ppo", "CubeSat/Pointing-v0", path=path)
+    hp, src = resolve_hyperparams("ppo", ENV_ID["pointing"], path=path)
     assert (hp["n_envs"], hp["n_timesteps"], hp["gamma"]) == (3, 10, 0.9)
-    assert resolve_hyperparams("ppo", "CubeSat/Mission-v0", path=path)[1]["entries"] == [
+    assert resolve_hyperparams("ppo", ENV_ID["mission"], path=path)[1]["entries"] == [
         "default"]
 
 
@@ -206,7 +207,7 @@ def test_zoo_and_train_py_resolve_the_same(algo, env_id, tmp_path):
             "activation_fn=nn.ELU, ortho_init=False)'\n"
             "  normalize: {norm_obs: true, norm_reward: false, clip_obs: 5.0}\n"
             "train.py:\n  default: {eval_episodes: 2}\n"),
-    ("sac", "CubeSat/Pointing-v0:\n  n_envs: 2\n  n_timesteps: 1000\n  policy: MlpPolicy\n"
+    ("sac", ENV_ID["pointing"] + ":\n  n_envs: 2\n  n_timesteps: 1000\n  policy: MlpPolicy\n"
             "  train_freq: [2, step]\n  ent_coef: auto_0.1\n  learning_rate: lin_1.0e-3\n"
             "  normalize: true\n  policy_kwargs: 'dict(net_arch=dict(pi=[8], qf=[16]), "
             "n_critics=3, activation_fn=nn.LeakyReLU)'\n"),
@@ -215,5 +216,5 @@ def test_zoo_and_train_py_resolve_the_same_other_forms(algo, text, tmp_path):
     """Schedules, dict net_arch, normalize as a mapping or true, tuples, auto_<init>."""
     path = tmp_path / f"{algo}.yaml"
     path.write_text(text)
-    hp = _assert_same(algo, "CubeSat/Pointing-v0", tmp_path, path)
+    hp = _assert_same(algo, ENV_ID["pointing"], tmp_path, path)
     assert isinstance(hp["learning_rate"], str)  # a schedule reached both

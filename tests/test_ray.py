@@ -31,12 +31,13 @@ from agents import sweep  # noqa: E402
 from agents.rl import ConfigError, parse_overrides  # noqa: E402
 from cubesat_env.envs import DetumbleEnv, DetumbleVectorEnv  # noqa: E402
 from cubesat_env.envs.rllib import env_creator, split_env_config  # noqa: E402
+from cubesat_env.tasks import ENV_ID
 
 ROOT = Path(sweep.__file__).resolve().parents[1]
 SHORT_EP = {"overrides": {"task": {"max_episode_s": 300}}}
 
 TINY_SWEEP = {
-    "env": "CubeSat/Detumble-v0", "algo": "ppo", "metric": "agent_detumble_orbits_median",
+    "env": ENV_ID["detumble"], "algo": "ppo", "metric": "agent_detumble_orbits_median",
     "mode": "min", "nan_value": 3.0, "num_samples": 2, "seeds": [0],
     "hyperparams": {"n_envs": 8, "n_steps": 64, "batch_size": 256, "n_epochs": 1,
                     "n_timesteps": 2048, "eval_freq_steps": 1024, "eval_episodes": 2,
@@ -123,9 +124,9 @@ def test_param_space_grids_the_seeds():
 
 
 def test_env_creator_single_and_native_vector():
-    single = env_creator({"env_id": "CubeSat/Detumble-v0", **SHORT_EP})
+    single = env_creator({"env_id": ENV_ID["detumble"], **SHORT_EP})
     assert isinstance(single.unwrapped, DetumbleEnv)
-    venv = env_creator({"env_id": "CubeSat/Detumble-v0", "num_envs": 3, **SHORT_EP})
+    venv = env_creator({"env_id": ENV_ID["detumble"], "num_envs": 3, **SHORT_EP})
     assert isinstance(venv.unwrapped, DetumbleVectorEnv) and venv.num_envs == 3
     # lane k of the vector env is the single env seeded s + k (the project's seeding rule)
     obs_v, _ = venv.reset(seed=5)
@@ -160,10 +161,10 @@ def test_rllib_ppo_two_iterations_and_evaluation(ray_local):
     from agents.evaluate import evaluate
     from agents.rl import resolve_hyperparams
     from agents.rllib import RLlibAgent, ppo_config
-    hp, _ = resolve_hyperparams("ppo", "CubeSat/Detumble-v0", {
+    hp, _ = resolve_hyperparams("ppo", ENV_ID["detumble"], {
         "n_envs": 8, "n_steps": 32, "batch_size": 64, "n_epochs": 1,
         "policy_kwargs": {"net_arch": [16, 16]}})
-    cfg = ppo_config("CubeSat/Detumble-v0", hp, env_runners=2, seed=3, env_kwargs=SHORT_EP)
+    cfg = ppo_config(ENV_ID["detumble"], hp, env_runners=2, seed=3, env_kwargs=SHORT_EP)
     assert cfg.num_envs_per_env_runner == 4 and cfg.train_batch_size_per_learner == 256
     algo = cfg.build_algo()
     try:
@@ -183,7 +184,7 @@ def test_rllib_ppo_two_iterations_and_evaluation(ray_local):
         assert a.shape == (5, 3) and a.dtype == np.float32 and np.all(np.abs(a) <= 1)
         a1, _ = agent.predict(obs[0])
         np.testing.assert_allclose(a1, a[0], rtol=1e-6, atol=1e-7)
-        res = evaluate("CubeSat/Detumble-v0", 2, 1000, agent=agent, **SHORT_EP)
+        res = evaluate(ENV_ID["detumble"], 2, 1000, agent=agent, **SHORT_EP)
         assert res["episodes"] == 2 and 0.0 <= res["success_rate"] <= 1.0
     finally:
         algo.stop()

@@ -7,9 +7,10 @@ import pytest
 
 import cubesat_env  # noqa: F401  (registers the ids)
 from cubesat_env.rotations import quat_to_dcm
+from cubesat_env.tasks import ENV_ID, ENV_IDS
 from cubesat_env.viz import frame as F
 
-IDS = ["CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0"]
+IDS = list(ENV_IDS)  # every registered task (cubesat_env.tasks)
 SHAPE = (F.HEIGHT, F.WIDTH, 3)
 R, V = 6.9e6, 7.6e3  # circular-ish LEO [m], [m/s]
 
@@ -120,14 +121,14 @@ def test_rgb_array_frames_of_every_task(env_id):
 
 def test_render_fps_follows_the_control_period():
     with pytest.warns(UserWarning, match="max_episode_steps=2400"):  # the horizon changes too
-        env = gym.make("CubeSat/Pointing-v0", render_mode="rgb_array",
+        env = gym.make(ENV_ID["pointing"], render_mode="rgb_array",
                        overrides={"task": {"control_period_s": 0.25, "physics_dt_s": 0.05}})
     assert env.metadata["render_fps"] == 4
-    assert gym.make("CubeSat/Detumble-v0").metadata["render_fps"] == 1
+    assert gym.make(ENV_ID["detumble"]).metadata["render_fps"] == 1
 
 
 def test_render_without_a_mode_warns_and_returns_none():
-    env = gym.make("CubeSat/Detumble-v0")
+    env = gym.make(ENV_ID["detumble"])
     env.reset(seed=0)
     with pytest.warns(UserWarning, match="render_mode"):
         assert env.unwrapped.render() is None
@@ -147,7 +148,7 @@ def test_human_mode_without_a_display_warns_once_and_runs(monkeypatch):
     with pytest.raises(RuntimeError, match="rgb_array"):
         FrameWindow()
     with pytest.warns(UserWarning, match="no interactive backend"):
-        env = gym.make("CubeSat/Detumble-v0", render_mode="human")
+        env = gym.make(ENV_ID["detumble"], render_mode="human")
     env.reset(seed=0)
     env.step(env.action_space.sample())
     assert env.render() is None
@@ -165,7 +166,7 @@ def test_human_mode_draws_into_the_window(monkeypatch):
     monkeypatch.setattr(W, "interactive_backend", lambda: "fake")
     monkeypatch.setattr(plt, "pause", lambda s: None)
     monkeypatch.setattr(plt, "show", lambda block=False: None)
-    env = gym.make("CubeSat/Detumble-v0", render_mode="human")
+    env = gym.make(ENV_ID["detumble"], render_mode="human")
     env.reset(seed=0)
     win = env.unwrapped._window
     first = np.asarray(win._image.get_array()).copy()
@@ -179,7 +180,7 @@ def test_human_mode_draws_into_the_window(monkeypatch):
 
 def test_vector_frames_are_the_single_envs_frames():
     n, seed = 3, 4
-    env = gym.make_vec("CubeSat/Pointing-v0", num_envs=n, vectorization_mode="vector_entry_point",
+    env = gym.make_vec(ENV_ID["pointing"], num_envs=n, vectorization_mode="vector_entry_point",
                        render_mode="rgb_array", render_lanes=2)
     assert env.metadata["render_modes"] == ["rgb_array"] and env.metadata["render_fps"] == 2
     env.reset(seed=seed)
@@ -189,7 +190,7 @@ def test_vector_frames_are_the_single_envs_frames():
     frames = env.render()
     assert isinstance(frames, tuple) and len(frames) == 2
     for k in range(2):
-        single = gym.make("CubeSat/Pointing-v0", render_mode="rgb_array")
+        single = gym.make(ENV_ID["pointing"], render_mode="rgb_array")
         single.reset(seed=seed + k)
         for x in a:
             single.step(x[k])
@@ -202,7 +203,7 @@ def test_record_video_writes_the_frames(tmp_path):
     from moviepy import VideoFileClip
 
     steps = 12
-    env = gym.make("CubeSat/Detumble-v0", render_mode="rgb_array", max_episode_steps=steps)
+    env = gym.make(ENV_ID["detumble"], render_mode="rgb_array", max_episode_steps=steps)
     env = gym.wrappers.RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda e: True,
                                    name_prefix="detumble")
     env.reset(seed=2)
@@ -248,7 +249,7 @@ def test_vector_record_video_tiles_the_lanes(tmp_path):
     from gymnasium.wrappers.vector import RecordVideo
     from moviepy import VideoFileClip
 
-    env = gym.make_vec("CubeSat/Detumble-v0", num_envs=2, vectorization_mode="vector_entry_point",
+    env = gym.make_vec(ENV_ID["detumble"], num_envs=2, vectorization_mode="vector_entry_point",
                        render_mode="rgb_array", max_episode_steps=4)
     env = RecordVideo(env, str(tmp_path / "v"), episode_trigger=lambda e: e == 0)
     env.reset(seed=0)
@@ -269,7 +270,7 @@ def test_a_rendering_env_copies_and_pickles():
     import copy
     import pickle
 
-    env = gym.make("CubeSat/Detumble-v0", render_mode="rgb_array").unwrapped
+    env = gym.make(ENV_ID["detumble"], render_mode="rgb_array").unwrapped
     env.reset(seed=0)
     frame = env.render()
     for twin in (copy.deepcopy(env), pickle.loads(pickle.dumps(env))):

@@ -10,6 +10,7 @@ from cubesat_env.constants import MU_EARTH_M3_S2, WGS84_A_M
 from cubesat_env.envs import DetumbleEnv, DetumbleVectorEnv, PointingEnv, PointingVectorEnv
 from cubesat_env.envs.options import UNIT_QUAT_TOL
 from cubesat_env.envs.spec import SIM_JD_UTC_MAX
+from cubesat_env.tasks import ENV_ID
 from cubesat_env.timescale import julian_date
 
 SHORT = {"task": {"max_episode_s": 30.0}}
@@ -101,7 +102,7 @@ def test_a_refused_reset_changes_nothing_in_the_sb3_adapter():
     pytest.importorskip("stable_baselines3")
     from cubesat_env.envs.sb3 import CubeSatSB3VecEnv
 
-    a, b = (CubeSatSB3VecEnv("CubeSat/Pointing-v0", num_envs=3, seed=2, overrides=SHORT)
+    a, b = (CubeSatSB3VecEnv(ENV_ID["pointing"], num_envs=3, seed=2, overrides=SHORT)
             for _ in range(2))
     acts = np.random.default_rng(2).uniform(-1, 1, (70, 3, 3))
 

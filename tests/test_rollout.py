@@ -10,13 +10,14 @@ import cubesat_env  # noqa: F401
 from agents.baselines import BDotAgent, QuaternionPDAgent
 from agents.rollout import collect_episode, collect_episodes, flatten_info, make_agent
 from cubesat_env.envs.spec import TARGET_KINDS
+from cubesat_env.tasks import ENV_ID
 
 N_STEPS = 50
 
 
 @pytest.fixture(scope="module")
 def pointing_env():
-    env = gym.make("CubeSat/Pointing-v0")
+    env = gym.make(ENV_ID["pointing"])
     yield env
     env.close()
 
@@ -29,7 +30,7 @@ def pointing(pointing_env):
 
 @pytest.fixture(scope="module")
 def detumble():
-    return collect_episodes("CubeSat/Detumble-v0", BDotAgent, [5], max_steps=N_STEPS)[0]
+    return collect_episodes(ENV_ID["detumble"], BDotAgent, [5], max_steps=N_STEPS)[0]
 
 
 def _arrays(rollout):
@@ -56,7 +57,7 @@ def test_shapes_and_meta(pointing, pointing_env):
     assert pointing["t_s"][0] == 0.0
     np.testing.assert_allclose(np.diff(pointing["t_s"]), 0.5, rtol=0, atol=1e-9)
     m = pointing["meta"]
-    assert m["env_id"] == "CubeSat/Pointing-v0" and m["task"] == "pointing"
+    assert m["env_id"] == ENV_ID["pointing"] and m["task"] == "pointing"
     assert m["seed"] == 3 and m["spacecraft"] == "3U" and m["agent"] == "QuaternionPDAgent"
     assert m["control_period_s"] == 0.5 and m["observation_source"] == "estimate"
     assert m["orbit"]["alt_km"] == 500.0
@@ -151,7 +152,7 @@ def test_flatten_and_missing_keys():
             obs, r, te, tr, info = super().step(action)
             return obs, r, te, tr, {**info, "extra_w": 2.0}
 
-    env = ExtraKeyEnv(gym.make("CubeSat/Pointing-v0"))
+    env = ExtraKeyEnv(gym.make(ENV_ID["pointing"]))
     r = collect_episode(env, FakeAgent(), seed=0, max_steps=3)
     assert np.isnan(r["extra_w"][0]) and np.all(r["extra_w"][1:] == 2.0)
 

@@ -10,10 +10,10 @@ import pytest
 import cubesat_env
 from cubesat_env.envs import resolve
 from cubesat_env.envs.base import task_horizon_steps
+from cubesat_env.tasks import ENV_ID, ENV_IDS, TASK_OF
 
-IDS = ["CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0"]
-TASKS = {"CubeSat/Detumble-v0": "detumble", "CubeSat/Pointing-v0": "pointing",
-         "CubeSat/Mission-v0": "mission"}
+IDS = list(ENV_IDS)  # every registered task (cubesat_env.tasks)
+TASKS = TASK_OF
 
 
 def vec(env_id, n=2, **kw):
@@ -29,8 +29,8 @@ def test_registered_horizon_is_the_default_tasks(env_id):
 
 
 def test_time_aware_observation_sees_the_horizon():
-    env = gym.wrappers.TimeAwareObservation(gym.make("CubeSat/Pointing-v0"))
-    assert env.unwrapped.spec.id == "CubeSat/Pointing-v0" and env.spec.max_episode_steps == 1200
+    env = gym.wrappers.TimeAwareObservation(gym.make(ENV_ID["pointing"]))
+    assert env.unwrapped.spec.id == ENV_ID["pointing"] and env.spec.max_episode_steps == 1200
     obs, _ = env.reset(seed=0)
     assert obs[-1] == 0.0 and obs.shape == (env.unwrapped.core.obs_dim + 1,)
     for k in range(1, 4):
@@ -49,7 +49,7 @@ def run_until_done(env, action, limit):
 @pytest.mark.parametrize("steps", [5, 1500])
 def test_gym_make_max_episode_steps_truncates_there_shorter_or_longer(steps):
     """gym.make's TimeLimit is the one limit (the env's own 600 s would end at 1200 steps)."""
-    env = gym.make("CubeSat/Pointing-v0", max_episode_steps=steps, observation_source="truth")
+    env = gym.make(ENV_ID["pointing"], max_episode_steps=steps, observation_source="truth")
     assert env.spec.max_episode_steps == steps
     env.reset(seed=3)
     k, te, tr, info = run_until_done(env, np.zeros(3, dtype=np.float32), 2000)
@@ -58,7 +58,7 @@ def test_gym_make_max_episode_steps_truncates_there_shorter_or_longer(steps):
 
 
 def test_gym_make_default_horizon_ends_where_the_task_says():
-    env = gym.make("CubeSat/Pointing-v0", observation_source="truth")
+    env = gym.make(ENV_ID["pointing"], observation_source="truth")
     env.reset(seed=3)
     k, te, tr, info = run_until_done(env, np.zeros(3, dtype=np.float32), 2000)
     assert (k, te, tr) == (1200, False, True) and info["t_s"] == pytest.approx(600.0)
@@ -67,17 +67,17 @@ def test_gym_make_default_horizon_ends_where_the_task_says():
 def test_a_kwargs_horizon_under_gym_make_is_kept_and_named_in_a_warning():
     kw = {"overrides": {"task": {"max_episode_s": 7.0}}, "observation_source": "truth"}
     with pytest.warns(UserWarning, match="max_episode_steps=14"):
-        env = gym.make("CubeSat/Pointing-v0", **kw)
+        env = gym.make(ENV_ID["pointing"], **kw)
     assert env.unwrapped.max_episode_steps == 14
     env.reset(seed=0)
     assert run_until_done(env, np.zeros(3, dtype=np.float32), 50)[:3] == (14, False, True)
     # with the matching max_episode_steps both limits agree, and the spec says so
-    env = gym.make("CubeSat/Pointing-v0", max_episode_steps=14, **kw)
+    env = gym.make(ENV_ID["pointing"], max_episode_steps=14, **kw)
     assert env.spec.max_episode_steps == env.unwrapped.max_episode_steps == 14
 
 
 def test_make_vec_max_episode_steps_truncates_every_lane_and_autoresets():
-    env = vec("CubeSat/Pointing-v0", 3, max_episode_steps=5, observation_source="truth")
+    env = vec(ENV_ID["pointing"], 3, max_episode_steps=5, observation_source="truth")
     assert env.spec.max_episode_steps == 5 and env.unwrapped.max_episode_steps == 5
     env.reset(seed=0)
     a = np.zeros((3, 3))
@@ -93,17 +93,17 @@ def test_make_vec_max_episode_steps_truncates_every_lane_and_autoresets():
 
 
 def test_make_vec_default_and_kwargs_horizons():
-    env = vec("CubeSat/Detumble-v0")
+    env = vec(ENV_ID["detumble"])
     assert env.unwrapped.max_episode_steps == env.spec.max_episode_steps == 17000
     # the kwargs' horizon beats the registered value make_vec injects; an explicit count wins
     kw = {"overrides": {"task": {"max_episode_s": 4.0}}, "observation_source": "truth"}
-    env = vec("CubeSat/Detumble-v0", **kw)
+    env = vec(ENV_ID["detumble"], **kw)
     assert env.unwrapped.max_episode_steps == env.spec.max_episode_steps == 4
     env.reset(seed=1)
     for _ in range(4):
         _, _, te, tr, _ = env.step(np.zeros((2, 3)))
     assert tr.all() and not te.any()
-    env = vec("CubeSat/Detumble-v0", max_episode_steps=2, **kw)
+    env = vec(ENV_ID["detumble"], max_episode_steps=2, **kw)
     assert env.unwrapped.max_episode_steps == env.spec.max_episode_steps == 2
 
 
@@ -166,8 +166,8 @@ def test_vector_info_matches_what_sync_vector_env_builds():
     """The batching convention is gymnasium's own: SyncVectorEnv over single envs gives the
     same keys, masks, dtypes and shapes."""
     n = 2
-    ours = vec("CubeSat/Detumble-v0", n)
-    sync = gym.make_vec("CubeSat/Detumble-v0", num_envs=n, vectorization_mode="sync")
+    ours = vec(ENV_ID["detumble"], n)
+    sync = gym.make_vec(ENV_ID["detumble"], num_envs=n, vectorization_mode="sync")
     _, a = ours.reset(seed=5)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

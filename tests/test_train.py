@@ -30,6 +30,7 @@ from agents.rl import (  # noqa: E402
 )
 from cubesat_env.envs import DetumbleVectorEnv  # noqa: E402
 from cubesat_env.envs.sb3 import CubeSatSB3VecEnv  # noqa: E402
+from cubesat_env.tasks import ENV_ID
 
 ROOT = Path(train.__file__).resolve().parents[1]
 SHORT = ["--env-kwargs", "overrides.task.max_episode_s=300"]
@@ -38,7 +39,7 @@ TINY_PPO = ["--hyperparams", "n_steps=64", "batch_size=256", "n_epochs=1",
 
 
 def _tiny(tmp: Path, *extra: str, name: str = "tiny") -> list[str]:
-    return ["--env", "CubeSat/Detumble-v0", "--algo", "ppo", "--n-envs", "8",
+    return ["--env", ENV_ID["detumble"], "--algo", "ppo", "--n-envs", "8",
             "--total-steps", "2048", "--eval-freq", "1024", "--eval-episodes", "2",
             "--checkpoint-freq", "1024", "--out", str(tmp), "--name", name, "--no-progress",
             *SHORT, *TINY_PPO, *extra]
@@ -82,22 +83,22 @@ def test_run_folder(run_dir):
     assert cfg["env_kwargs"] == {"overrides": {"task": {"max_episode_s": 300}}}
     assert cfg["env_spec"]["max_episode_s"] == 300.0
     assert cfg["hyperparams_sources"]["entries"] == [
-        "CubeSat/Detumble-v0", "train.py: default", "train.py: CubeSat/Detumble-v0"]
+        ENV_ID["detumble"], "train.py: default", f"train.py: {ENV_ID['detumble']}"]
 
 
 def test_load_agent_front_ends(run_dir):
     agent = load_agent(run_dir)
-    assert (agent.env_id, agent.algo, agent.name) == ("CubeSat/Detumble-v0", "ppo", run_dir.name)
+    assert (agent.env_id, agent.algo, agent.name) == (ENV_ID["detumble"], "ppo", run_dir.name)
     src = agent.env_kwargs["observation_source"]  # pinned: the source it was trained on
     assert src in ("sensors", "estimate", "truth")
     assert agent.env_kwargs["overrides"] == {"task": {"max_episode_s": 300}}
     seed, n = 5, 4
     kw = {"observation_source": src}
-    single = gym.make("CubeSat/Detumble-v0", max_episode_steps=None, **kw)
+    single = gym.make(ENV_ID["detumble"], max_episode_steps=None, **kw)
     obs1, _ = single.reset(seed=seed + 2)
     venv = DetumbleVectorEnv(num_envs=n, **kw)
     obs_v, _ = venv.reset(seed=seed)
-    sb3 = CubeSatSB3VecEnv("CubeSat/Detumble-v0", num_envs=n, seed=seed, **kw)
+    sb3 = CubeSatSB3VecEnv(ENV_ID["detumble"], num_envs=n, seed=seed, **kw)
     obs_s = sb3.reset()
     np.testing.assert_array_equal(obs_v, obs_s)
     np.testing.assert_array_equal(obs_v[2], obs1)
@@ -165,14 +166,14 @@ def test_keyboard_interrupt_leaves_checkpoint(tmp_path):
 
 
 def test_sac_tiny(tmp_path):
-    run = train.main(["--env", "CubeSat/Pointing-v0", "--algo", "sac", "--n-envs", "4",
+    run = train.main(["--env", ENV_ID["pointing"], "--algo", "sac", "--n-envs", "4",
                       "--total-steps", "400", "--eval-freq", "0", "--eval-episodes", "2",
                       "--out", str(tmp_path), "--name", "s", "--no-progress", "--env-kwargs",
                       "overrides.task.max_episode_s=20", "--hyperparams", "learning_starts=100",
                       "batch_size=64", "policy_kwargs.net_arch=[16,16]", "buffer_size=2000"])
     agent = load_agent(run)
-    assert agent.algo == "sac" and agent.env_id == "CubeSat/Pointing-v0"
-    venv = CubeSatSB3VecEnv("CubeSat/Pointing-v0", num_envs=3, seed=1)
+    assert agent.algo == "sac" and agent.env_id == ENV_ID["pointing"]
+    venv = CubeSatSB3VecEnv(ENV_ID["pointing"], num_envs=3, seed=1)
     a, _ = agent.predict(venv.reset())
     assert a.shape == (3, venv.action_space.shape[0]) and a.dtype == np.float32
     assert "agent_steady_state_err_deg_median" in _rows(run)[-1]
@@ -202,11 +203,11 @@ def test_bad_hyperparams_name_file_entry_key(tmp_path, entry, key):
     import yaml
     path = tmp_path / "ppo.yaml"
     path.write_text(yaml.safe_dump({"default": {"n_envs": 4, "n_timesteps": 10},
-                                    "CubeSat/Detumble-v0": entry}))
+                                    ENV_ID["detumble"]: entry}))
     with pytest.raises(ConfigError) as e:
-        resolve_hyperparams("ppo", "CubeSat/Detumble-v0", path=path)
+        resolve_hyperparams("ppo", ENV_ID["detumble"], path=path)
     msg = str(e.value)
-    assert str(path) in msg and "CubeSat/Detumble-v0" in msg and f"{key}:" in msg
+    assert str(path) in msg and ENV_ID["detumble"] in msg and f"{key}:" in msg
 
 
 def test_bad_entry_and_cli_override(tmp_path):
@@ -214,8 +215,8 @@ def test_bad_entry_and_cli_override(tmp_path):
     path = tmp_path / "sac.yaml"
     path.write_text(yaml.safe_dump({"CubeSat/Nope-v0": {"n_envs": 1}}))
     with pytest.raises(ConfigError, match=r"sac\.yaml: CubeSat/Nope-v0: unknown entry"):
-        resolve_hyperparams("sac", "CubeSat/Detumble-v0", path=path)
-    with pytest.raises(ConfigError, match=r"<--hyperparams>: CubeSat/Detumble-v0: n_epochs"):
+        resolve_hyperparams("sac", ENV_ID["detumble"], path=path)
+    with pytest.raises(ConfigError, match=f"<--hyperparams>: {ENV_ID['detumble']}: n_epochs"):
         train.main(["--algo", "sac", "--out", str(tmp_path), "--hyperparams", "n_epochs=3"])
     r = subprocess.run([sys.executable, str(ROOT / "train.py"), "--out", str(tmp_path),
                         "--hyperparams", "gamma=7"], capture_output=True, text=True, cwd=ROOT,
@@ -251,8 +252,8 @@ def test_rollout_stats_against_single_envs():
     from agents.train_stats import RolloutStats
     n, seed, steps = 3, 11, 30
     kw = {"overrides": {"task": {"max_episode_s": 20}}}
-    venv = RolloutStats(CubeSatSB3VecEnv("CubeSat/Detumble-v0", num_envs=n, seed=seed, **kw))
-    singles = [gym.make("CubeSat/Detumble-v0", max_episode_steps=None, **kw) for _ in range(n)]
+    venv = RolloutStats(CubeSatSB3VecEnv(ENV_ID["detumble"], num_envs=n, seed=seed, **kw))
+    singles = [gym.make(ENV_ID["detumble"], max_episode_steps=None, **kw) for _ in range(n)]
     for k, e in enumerate(singles):
         e.reset(seed=seed + k)
     venv.reset()
@@ -288,7 +289,7 @@ def test_resume_finished_run_stops(run_dir, tmp_path, capsys):
     capsys.readouterr()
     # flags that agree with the run's config are accepted
     assert train.main(["--resume", str(run), "--no-progress", "--algo", "ppo", "--env",
-                       "CubeSat/Detumble-v0", "--n-envs", "8"]) == run
+                       ENV_ID["detumble"], "--n-envs", "8"]) == run
     assert "is finished: 2048 env steps trained" in capsys.readouterr().out
     assert train.main(["--resume", str(run), "--total-steps", "1000", "--no-progress"]) == run
     assert ((run / "metrics.csv").read_text(), (run / "config.yaml").read_text()) == before
@@ -296,7 +297,7 @@ def test_resume_finished_run_stops(run_dir, tmp_path, capsys):
 
 @pytest.mark.parametrize("flags, named", [
     (["--algo", "sac"], "--algo sac (the run's: ppo)"),
-    (["--env", "CubeSat/Pointing-v0"], "--env CubeSat/Pointing-v0"),
+    (["--env", ENV_ID["pointing"]], f"--env {ENV_ID['pointing']}"),
     (["--seed", "3"], "--seed 3 (the run's: 0)"),
     (["--n-envs", "16"], "--n-envs 16 (the run's: 8)"),
     (["--hyperparams", "gamma=0.5"], "gamma=0.5 (the run's: 0.995)"),

@@ -8,8 +8,9 @@ from agents import benchmark as B
 from agents import tune as T
 from agents.baselines import BDotAgent
 from cubesat_env.envs import DetumbleVectorEnv
+from cubesat_env.tasks import ENV_ID
 
-DET = "CubeSat/Detumble-v0"
+DET = ENV_ID["detumble"]
 # short detumble episodes from low rates (the test_benchmark settings)
 DET_KW = {"overrides": {"task": {"max_episode_s": 2000.0, "initial_rate_min_deg_s": 1.5,
                                  "initial_rate_max_deg_s": 4.0}}}

@@ -15,6 +15,8 @@ from collections import defaultdict
 import numpy as np
 import pytest
 
+from cubesat_env.tasks import ENV_ID
+
 rr = pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402
 
@@ -72,8 +74,8 @@ def _read(path):
 
 @pytest.fixture(scope="module")
 def rollouts():
-    p = collect_episodes("CubeSat/Pointing-v0", "pd", [0], max_steps=N_STEPS)
-    d = collect_episodes("CubeSat/Detumble-v0", "bdot", [0], max_steps=N_STEPS)
+    p = collect_episodes(ENV_ID["pointing"], "pd", [0], max_steps=N_STEPS)
+    d = collect_episodes(ENV_ID["detumble"], "bdot", [0], max_steps=N_STEPS)
     return p + d
 
 

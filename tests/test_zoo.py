@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cubesat_env.tasks import ENV_ID
+
 pytest.importorskip("rl_zoo3")
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,14 +33,15 @@ def test_zoo_train_load_enjoy(tmp_path):
     """python -m rl_zoo3.train on configs/hyperparams/ppo.yaml as it is (before: PPO.__init__()
     got an unexpected keyword argument 'eval_freq_steps'); lanes and rollout shrunk on the
     command line to fit a test."""
-    env_id = "CubeSat/Detumble-v0"
+    env_id = ENV_ID["detumble"]
     r = _zoo("train", "--algo", "ppo", "--env", env_id, "--conf-file", str(CONF / "ppo.yaml"),
              "-n", "2048", "--eval-freq", "-1", "-f", str(tmp_path), "--seed", "0",
              "--device", "cpu", "--num-threads", "1", "-params", "n_envs:4", "n_steps:256",
              "batch_size:256", "n_epochs:1", *SHORT)
     assert "Using 4 environments" in r.stdout
-    run = tmp_path / "ppo" / "CubeSat-Detumble-v0_1"
-    params = run / "CubeSat-Detumble-v0"
+    zoo_name = env_id.replace("/", "-")  # rl-zoo3's folder and file name of the id
+    run = tmp_path / "ppo" / f"{zoo_name}_1"
+    params = run / zoo_name
     # rl-zoo3's saved config: the file's values (the string forms it evaluated)
     import yaml
     saved = dict(yaml.unsafe_load((params / "config.yml").read_text()))
@@ -51,7 +54,7 @@ def test_zoo_train_load_enjoy(tmp_path):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     import cubesat_env  # noqa: F401
-    model = PPO.load(str(run / "CubeSat-Detumble-v0.zip"), device="cpu")
+    model = PPO.load(str(run / f"{zoo_name}.zip"), device="cpu")
     assert model.num_timesteps == 2048
     assert model.policy.activation_fn is nn.ReLU and model.gamma == 0.995
     venv = VecNormalize.load(str(params / "vecnormalize.pkl"), DummyVecEnv(
@@ -70,9 +73,9 @@ def test_zoo_train_load_enjoy(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algo, env_id", [("ppo", "CubeSat/Detumble-v0"),
-                                          ("sac", "CubeSat/Pointing-v0"),
-                                          ("ppo", "CubeSat/Mission-v0")])
+@pytest.mark.parametrize("algo, env_id", [("ppo", ENV_ID["detumble"]),
+                                          ("sac", ENV_ID["pointing"]),
+                                          ("ppo", ENV_ID["mission"])])
 def test_zoo_optimize_tiny(tmp_path, algo, env_id):
     """rl-zoo3's Optuna search (-optimize) on the shipped file: one trial, a tiny budget."""
     extra = (["n_envs:2"] if algo == "ppo" else ["n_envs:2", "learning_starts:50",
@@ -93,7 +96,7 @@ def test_zoo_record_video(tmp_path):
     import gymnasium as gym
 
     import cubesat_env  # noqa: F401
-    env_id = "CubeSat/Pointing-v0"
+    env_id = ENV_ID["pointing"]
     if "rgb_array" not in gym.make(env_id).metadata.get("render_modes", []):
         pytest.skip("the env has no rgb_array rendering")
     _zoo("train", "--algo", "ppo", "--env", env_id, "--conf-file", str(CONF / "ppo.yaml"),

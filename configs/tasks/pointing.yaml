@@ -14,11 +14,14 @@ success_error_deg: 0.1
 success_dwell_s: 30.0
 failure_rate_deg_s: 10.0
 failure_wheel_saturated_s: 10.0  # failure: a wheel at its speed limit this long without a break
-effort_weight: 0.01
 rate_scale_deg_s: 1.0
 randomize_inertia_fraction: 0.0       # principal moments x U(1-f, 1+f) per episode
 randomize_sensor_noise_fraction: 0.0  # sensor noise stds x U(1-f, 1+f) per episode
-environment:
+reward:                      # weight of each reward term (docs/configuration.md, "Reward")
+  state: 1.0
+  effort: 0.01
+  terminal: 1.0
+environment:      # the space environment's models (not the Gym env)
   gravity: j2
   magnetic: igrf
   shadow: conical

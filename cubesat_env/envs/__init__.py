@@ -1,4 +1,7 @@
-"""Gymnasium environments: CubeSat/Detumble-v0, Pointing-v0 and Mission-v0 (single and vector)."""
+"""The Gymnasium front ends of the tasks of :mod:`cubesat_env.tasks` (single and vector envs).
+
+"Env" here is the Gym env; the space environment (field, Sun, atmosphere, disturbances) is
+:mod:`cubesat_env.simulator`'s, configured by a task file's ``environment:`` section."""
 
 from .._jit_notice import compile_notice
 
@@ -9,8 +12,8 @@ with compile_notice("the simulator's array functions"):
     from .detumble import DetumbleEnv, DetumbleVectorEnv
     from .mission import MissionEnv, MissionVectorEnv
     from .pointing import PointingEnv, PointingVectorEnv
-    from .spec import EnvSpec, resolve
+    from .spec import TaskConfig, resolve
 
 __all__ = ["BatchCore", "CubeSatEnv", "CubeSatVectorEnv", "DetumbleEnv", "DetumbleVectorEnv",
-           "EnvSpec", "MissionEnv", "MissionVectorEnv", "PointingEnv", "PointingVectorEnv",
+           "MissionEnv", "MissionVectorEnv", "PointingEnv", "PointingVectorEnv", "TaskConfig",
            "resolve"]

@@ -26,6 +26,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
+from ..tasks import ENV_ID, TASKS
 from . import kernels as K
 from .core import OBS_BOUND, BatchCore, OwnsArrays
 from .spec import resolve
@@ -50,8 +51,7 @@ def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
 
 
 #: gymnasium id of each task (the frames' titles and the registry look-ups)
-TASK_IDS = {"detumble": "CubeSat/Detumble-v0", "pointing": "CubeSat/Pointing-v0",
-            "mission": "CubeSat/Mission-v0"}
+TASK_IDS = ENV_ID
 _WARNED: set[tuple[str, int]] = set()
 
 
@@ -62,10 +62,8 @@ def task_horizon_steps(task_spec) -> int:
 
 
 def registered_horizon(task: str) -> int:
-    """max_episode_steps registered for the task's id (cubesat_env.MAX_EPISODE_STEPS)."""
-    from .. import MAX_EPISODE_STEPS
-
-    return MAX_EPISODE_STEPS[TASK_IDS[task]]
+    """max_episode_steps registered for the task's id (its TaskDef, cubesat_env.tasks)."""
+    return TASKS[task].max_episode_steps
 
 
 def step_limit(task_spec, max_episode_steps: int | None) -> int | None:
@@ -255,7 +253,7 @@ def make_renderer(task_spec):
 
     sc = task_spec.spacecraft
     return FrameRenderer(box_size_m(sc.facets),
-                         f"{TASK_IDS[task_spec.task].split('/')[1]} · {sc.name}")
+                         f"{TASKS[task_spec.task].short_id} · {sc.name}")
 
 
 def render_lane(renderer, core: BatchCore, k: int) -> np.ndarray:

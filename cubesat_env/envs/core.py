@@ -47,7 +47,7 @@ from ..sensors import (
 from ..sensors import reset_lanes as reset_sensor_lanes
 from . import kernels as K
 from .options import check_orbit, check_reset_options
-from .spec import TARGET_KINDS, EnvSpec
+from .spec import TARGET_KINDS, TaskConfig
 
 #: per-lane noise streams: gyro, magnetometer, star tracker head 0, fine sun sensor, then one
 #: per further star-tracker head
@@ -85,11 +85,11 @@ SNAPSHOT_FORMAT = "cubesat_env.lane_state/1"
 
 
 class BatchCore:
-    """N lanes of one task (``spec.task`` is "detumble" or "pointing")."""
+    """N lanes of one task (``spec.task``: a name of :data:`cubesat_env.tasks.TASKS`)."""
 
     _reset_kernels_loaded = False  # set on the first reset (which loads or compiles them)
 
-    def __init__(self, spec: EnvSpec, n: int, parallel: bool | None = None):
+    def __init__(self, spec: TaskConfig, n: int, parallel: bool | None = None):
         if n < 1:
             raise ValueError(f"number of lanes must be >= 1, got {n}")
         self.spec, self.n = spec, n
@@ -312,10 +312,12 @@ class BatchCore:
             tp[K.TP_SUCCESS] = np.radians(p["success_rate_deg_s"])
         tp[K.TP_DWELL] = p["success_dwell_s"]
         tp[K.TP_FAIL_RATE] = np.radians(p["failure_rate_deg_s"])
-        tp[K.TP_EFFORT] = p["effort_weight"]
+        w = s.reward_weights  # the task's reward terms (cubesat_env.tasks): state, effort, terminal
+        tp[K.TP_W_STATE], tp[K.TP_EFFORT], tp[K.TP_W_TERMINAL] = (w["state"], w["effort"],
+                                                                  w["terminal"])
         tp[K.TP_RATE_SCALE] = np.radians(p["rate_scale_deg_s"])
         tp[K.TP_SAT_FAIL] = p.get("failure_wheel_saturated_s", np.inf)
-        tp[K.TP_END_ON_SUCCESS] = 1.0 if self.is_mission else 0.0
+        tp[K.TP_END_ON_SUCCESS] = 1.0 if s.task_def.end_on_success else 0.0
         tp[K.TP_SOURCE] = {"sensors": K.SRC_SENSORS, "truth": K.SRC_TRUTH,
                            "estimate": K.SRC_ESTIMATE}[s.observation_source]
         return tp

@@ -1,7 +1,9 @@
-"""CubeSat/Detumble-v0: magnetorquer detumbling."""
+"""Gymnasium front ends of the detumble task (magnetorquer detumbling); the task itself is declared
+in :mod:`cubesat_env.tasks.detumble` (its env id, config keys, observation, reward and rules)."""
 
 from __future__ import annotations
 
+from ..tasks import TASKS
 from .base import CubeSatEnv, CubeSatVectorEnv
 
 _DOC = """Detumble a CubeSat with three magnetorquers.
@@ -70,10 +72,10 @@ class DetumbleEnv(CubeSatEnv):
     task = "detumble"
     # one frame per control period of the default task file (1 s); an instance made
     # with another control_period_s carries its own render_fps
-    metadata = {**CubeSatEnv.metadata, "render_fps": 1}
+    metadata = {**CubeSatEnv.metadata, "render_fps": TASKS["detumble"].render_fps}
 
 
 class DetumbleVectorEnv(CubeSatVectorEnv):
     __doc__ = "Native vector version of DetumbleEnv (one compiled call for all lanes).\n\n" + _DOC
     task = "detumble"
-    metadata = {**CubeSatVectorEnv.metadata, "render_fps": 1}
+    metadata = {**CubeSatVectorEnv.metadata, "render_fps": TASKS["detumble"].render_fps}

@@ -27,8 +27,8 @@ chunks of CHUNK_LANES lanes, so every scratch array has a fixed size and lives o
 (:mod:`cubesat_env._stack`); the lanes functions compile without numba's runtime
 (``_nrt=False``: no allocation, no reference counts) and the per-lane and per-substep helpers
 are inlined (``inline="always"``: a call that passes NamedTuples of arrays copies every field
-of every array). All of this was measured with ``perf`` (docs/benchmarks.md, "Where the time
-goes").
+of every array). All of this was measured with ``perf`` (docs/simulator_benchmarks.md, "Where
+the time goes").
 """
 
 from __future__ import annotations
@@ -96,12 +96,14 @@ TP_MAX_T = 3  # episode time limit [s]
 TP_SUCCESS = 4  # success threshold: rate [rad/s] (detumble) / error [rad] (pointing)
 TP_DWELL = 5  # dwell inside the success region [s]
 TP_FAIL_RATE = 6  # failure: |omega| above [rad/s]
-TP_EFFORT = 7  # effort weight
+TP_EFFORT = 7  # weight of the effort reward term (task key reward.effort)
 TP_RATE_SCALE = 8  # observation scale of rates [rad/s]
 TP_SOURCE = 9  # observation source: SRC_SENSORS, SRC_TRUTH or SRC_ESTIMATE
 TP_SAT_FAIL = 10  # failure: a wheel speed-saturated for this long [s] (pointing)
 TP_END_ON_SUCCESS = 11  # 1: success ends the episode (mission); 0: it only sets the flag
-TP_SIZE = 12
+TP_W_STATE = 12  # weight of the state reward term (task key reward.state)
+TP_W_TERMINAL = 13  # weight of the terminal reward term (task key reward.terminal)
+TP_SIZE = 14
 SRC_SENSORS, SRC_TRUTH, SRC_ESTIMATE = 0.0, 1.0, 2.0
 
 # per-lane info rows (N, info_size(task, W)): what ``info`` carries, written by the kernels
@@ -467,7 +469,7 @@ def _detumble_lanes(lo, hi, action, table, layout):
         bad += 0 if good else 1
         _detumble_obs_lane(n, state, out, mtm_out, gyro_out, beta_hat, task, tp, obs)
         w = _norm3(state.omega_bi_b[n])
-        terms[n, 0] = -w / tp[TP_RATE_SCALE] * period / 100.0
+        terms[n, 0] = -tp[TP_W_STATE] * w / tp[TP_RATE_SCALE] * period / 100.0
         terms[n, 1] = -tp[TP_EFFORT] * effort[i] * period / 100.0
         terms[n, 2] = 0.0
         if w < tp[TP_SUCCESS]:
@@ -478,14 +480,14 @@ def _detumble_lanes(lo, hi, action, table, layout):
         if not good:  # non-finite physics: a failure; the state term is undefined
             terminated[n] = True
             terms[n, 0] = 0.0
-            terms[n, 2] = -1.0
+            terms[n, 2] = -tp[TP_W_TERMINAL]
         elif task[n, T_TIMER] >= tp[TP_DWELL] - 1e-9:
             terminated[n] = True
             task[n, T_DONE_OK] = 1.0
-            terms[n, 2] = 1.0
+            terms[n, 2] = tp[TP_W_TERMINAL]
         elif w > tp[TP_FAIL_RATE]:
             terminated[n] = True
-            terms[n, 2] = -1.0
+            terms[n, 2] = -tp[TP_W_TERMINAL]
         truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
         reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
         stats[n, 0] += reward[n]
@@ -896,7 +898,7 @@ def _pointing_lanes(lo, hi, action, table, layout):
         if k_coils > 0:
             _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, False)
         w = _norm3(state.omega_bi_b[n])
-        terms[n, 0] = -err_rad[n] / np.pi * period / 10.0
+        terms[n, 0] = -tp[TP_W_STATE] * err_rad[n] / np.pi * period / 10.0
         terms[n, 1] = -tp[TP_EFFORT] * effort[i] * period / 10.0
         terms[n, 2] = 0.0
         if err_rad[n] < tp[TP_SUCCESS]:
@@ -918,12 +920,12 @@ def _pointing_lanes(lo, hi, action, table, layout):
         terminated[n] = False
         if w > tp[TP_FAIL_RATE] or not good or task[n, T_SAT_TIMER] >= tp[TP_SAT_FAIL] - 1e-9:
             terminated[n] = True
-            terms[n, 2] = -1.0
+            terms[n, 2] = -tp[TP_W_TERMINAL]
             if not good:  # non-finite physics: the state term is undefined
                 terms[n, 0] = 0.0
         elif reached and tp[TP_END_ON_SUCCESS] > 0.5:
             terminated[n] = True
-            terms[n, 2] = 1.0
+            terms[n, 2] = tp[TP_W_TERMINAL]
         truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
         reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
         stats[n, 0] += reward[n]

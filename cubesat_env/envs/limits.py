@@ -105,8 +105,11 @@ def check_resolution(sc: SpacecraftSpec, task: str, failure_rate_rad_s: float, p
                      dt_s: float, turn_rad: float, sc_source: str, task_source: str) -> None:
     """ConfigError when the actuators or the wheel friction outrun the task's steps (module
     docstring)."""
-    alpha = max_angular_acceleration(sc, coils=task in ("detumble", "mission"),
-                                     wheels=task in ("pointing", "mission"))
+    from ..tasks import TASKS
+
+    parts = TASKS[task].actuators
+    alpha = max_angular_acceleration(sc, coils="magnetorquers" in parts,
+                                     wheels="reaction_wheels" in parts)
     room = turn_rad / dt_s - failure_rate_rad_s
     if alpha * period_s > room:
         raise ConfigError(
@@ -119,7 +122,7 @@ def check_resolution(sc: SpacecraftSpec, task: str, failure_rate_rad_s: float, p
             f"({turn_rad / dt_s:.3g} rad/s): allowed authority x control period <= "
             f"{room:.3g} rad/s (smaller actuators, a larger inertia or shorter steps)")
     w = sc.wheels
-    if w is not None and task != "detumble":  # the detumble task locks the wheels
+    if w is not None and "reaction_wheels" in parts:  # a task without them locks them
         ratio = np.asarray(w.viscous_nms) * dt_s / np.asarray(w.inertia_kgm2)
         bad = np.flatnonzero(ratio > 1.0)
         if bad.size:

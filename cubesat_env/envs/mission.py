@@ -1,7 +1,10 @@
-"""CubeSat/Mission-v0: from separation to the mission pointing, magnetorquers and wheels."""
+"""Gymnasium front ends of the mission task (from separation to the mission pointing,
+magnetorquers and wheels); the task itself is declared in :mod:`cubesat_env.tasks.mission`
+(its env id, config keys, observation, reward and rules)."""
 
 from __future__ import annotations
 
+from ..tasks import TASKS
 from .base import CubeSatEnv, CubeSatVectorEnv
 
 _DOC = """Take a tumbling CubeSat from separation to the mission pointing.
@@ -59,10 +62,10 @@ class MissionEnv(CubeSatEnv):
     task = "mission"
     # one frame per control period of the default task file (0.5 s); an instance made
     # with another control_period_s carries its own render_fps
-    metadata = {**CubeSatEnv.metadata, "render_fps": 2}
+    metadata = {**CubeSatEnv.metadata, "render_fps": TASKS["mission"].render_fps}
 
 
 class MissionVectorEnv(CubeSatVectorEnv):
     __doc__ = "Native vector version of MissionEnv (one compiled call for all lanes).\n\n" + _DOC
     task = "mission"
-    metadata = {**CubeSatVectorEnv.metadata, "render_fps": 2}
+    metadata = {**CubeSatVectorEnv.metadata, "render_fps": TASKS["mission"].render_fps}

@@ -35,7 +35,7 @@ from .spec import (
     SIM_JD_UTC_MAX,
     SIM_JD_UTC_MIN,
     TARGET_KINDS,
-    EnvSpec,
+    TaskConfig,
 )
 
 #: | |q| - 1 | up to which a quaternion option is normalised (beyond it: refused).
@@ -93,7 +93,7 @@ def check_orbit(r: np.ndarray, v: np.ndarray, what: str) -> None:
                          "re-enters or hits the Earth)")
 
 
-def check_reset_options(spec: EnvSpec, options: Any) -> dict[str, Any]:
+def check_reset_options(spec: TaskConfig, options: Any) -> dict[str, Any]:
     """The validated, normalised options (a new dict of float64 arrays, floats and strings).
 
     ValueError naming the option for an unknown key, a wrong type or shape, a non-finite value

@@ -1,7 +1,9 @@
-"""CubeSat/Pointing-v0: reaction-wheel pointing."""
+"""Gymnasium front ends of the pointing task (reaction-wheel pointing); the task itself is declared
+in :mod:`cubesat_env.tasks.pointing` (its env id, config keys, observation, reward and rules)."""
 
 from __future__ import annotations
 
+from ..tasks import TASKS
 from .base import CubeSatEnv, CubeSatVectorEnv
 
 _DOC = """Point a CubeSat at a target attitude with reaction wheels.
@@ -65,10 +67,10 @@ class PointingEnv(CubeSatEnv):
     task = "pointing"
     # one frame per control period of the default task file (0.5 s); an instance made
     # with another control_period_s carries its own render_fps
-    metadata = {**CubeSatEnv.metadata, "render_fps": 2}
+    metadata = {**CubeSatEnv.metadata, "render_fps": TASKS["pointing"].render_fps}
 
 
 class PointingVectorEnv(CubeSatVectorEnv):
     __doc__ = "Native vector version of PointingEnv (one compiled call for all lanes).\n\n" + _DOC
     task = "pointing"
-    metadata = {**CubeSatVectorEnv.metadata, "render_fps": 2}
+    metadata = {**CubeSatVectorEnv.metadata, "render_fps": TASKS["pointing"].render_fps}

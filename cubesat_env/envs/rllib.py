@@ -2,7 +2,7 @@
 
     from cubesat_env.envs.rllib import register
     register()                                   # tune.register_env("cubesat", env_creator)
-    config = (PPOConfig().environment("cubesat", env_config={"env_id": "CubeSat/Detumble-v0"})
+    config = (PPOConfig().environment("cubesat", env_config={"env_id": env_id})
               .env_runners(num_env_runners=2, num_envs_per_env_runner=64,
                            gym_env_vectorize_mode="vector_entry_point"))
 
@@ -15,10 +15,10 @@ the native vector env; with the default ``"sync"`` RLlib vectorises single envs 
 compiled call per lane and step: slower, the same episodes). The native vector env autoresets
 at the next step (Gymnasium's ``NEXT_STEP`` mode), which is the mode RLlib's runners expect.
 
-env_config keys: ``env_id`` (default ``CubeSat/Detumble-v0``) and the env kwargs
-(``spacecraft``, ``orbit``, ``task_config``, ``overrides``, ``observation_source``); anything
-else raises ``ConfigError`` naming the key. Seeding is RLlib's (``config.debugging(seed=...)``:
-each runner resets its lanes from its own seed).
+env_config keys: ``env_id`` (an id of :mod:`cubesat_env.tasks`; default the first registered)
+and the env kwargs (``spacecraft``, ``orbit``, ``task_config``, ``overrides``,
+``observation_source``); anything else raises ``ConfigError`` naming the key. Seeding is
+RLlib's (``config.debugging(seed=...)``: each runner resets its lanes from its own seed).
 """
 
 from __future__ import annotations
@@ -29,9 +29,10 @@ from typing import Any
 import gymnasium as gym
 
 from ..config import ConfigError
+from ..tasks import ENV_IDS as REGISTERED_IDS
 
 #: the env ids this creator builds
-ENV_IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0")
+ENV_IDS = REGISTERED_IDS
 #: env kwargs accepted in env_config (besides env_id and RLlib's num_envs)
 ENV_KWARGS = ("spacecraft", "orbit", "task_config", "overrides", "observation_source")
 #: the default name for :func:`register`

@@ -14,19 +14,20 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from ..tasks import ENV_IDS, TASK_OF
 from .base import OBS_BOUND, check_action
 from .core import BatchCore, OwnsArrays
 from .spec import resolve
 
-TASKS = {"CubeSat/Detumble-v0": "detumble", "CubeSat/Pointing-v0": "pointing",
-         "CubeSat/Mission-v0": "mission"}
+#: env id -> task name (the registry's, cubesat_env.tasks)
+TASKS = TASK_OF
 
 
 class CubeSatSB3VecEnv(OwnsArrays, VecEnv):
     """num_envs lanes of one task id in a single compiled step."""
 
-    def __init__(self, env_id: str = "CubeSat/Detumble-v0", num_envs: int = 1, seed: int | None
-                 = None, **env_kwargs: Any):
+    def __init__(self, env_id: str = ENV_IDS[0], num_envs: int = 1, seed: int | None = None,
+                 **env_kwargs: Any):
         if env_id not in TASKS:
             raise ValueError(f"unknown env id {env_id!r}; known: {sorted(TASKS)}")
         self.task_spec = resolve(TASKS[env_id], **env_kwargs)

@@ -1,5 +1,9 @@
-"""Resolve a configuration (spacecraft, orbit, task) into an :class:`EnvSpec` of validated
-values and component configs; all checking happens here, once, at construction."""
+"""Resolve a configuration (spacecraft, orbit, task) into a :class:`TaskConfig` of validated
+values and component configs; all checking happens here, once, at construction.
+
+The task's keys, ranges, hardware and reward terms come from its declaration in
+:mod:`cubesat_env.tasks`. (A ``TaskConfig`` is what one env instance runs; Gymnasium's
+``EnvSpec`` is the registration of an id: ``env.spec``.)"""
 
 from __future__ import annotations
 
@@ -19,6 +23,7 @@ from ..disturbances import DISTURBANCE_FLAGS, Facets, box_facets
 from ..eclipse import SHADOW_MODELS
 from ..gravity import GRAVITY_MODELS
 from ..magnetic import MAG_MODELS
+from ..tasks import TASKS, TaskDef
 from ..timescale import jd_from_datetime
 from . import limits
 from .kernels import MAX_COILS, MAX_WHEELS
@@ -36,6 +41,8 @@ MIN_ALTITUDE_M = 100e3
 #: reach times physics_dt_s stays below it, so the RK4 step resolves the rotation (its
 #: kinematic error per step, ~(w dt)^5 / 3840, is ~2.5e-3 rad there).
 MAX_TURN_PER_STEP_RAD = math.pi / 2
+#: the spacecraft section a task's ``actuators`` name -> the SpacecraftSpec field holding it
+_ACTUATOR_FIELDS = {"magnetorquers": "magnetorquers", "reaction_wheels": "wheels"}
 
 
 @dataclass(frozen=True)
@@ -65,7 +72,13 @@ class OrbitSpec:
 
 
 @dataclass(frozen=True)
-class EnvSpec:
+class TaskConfig:
+    """The validated configuration of one env instance: the task's name, the spacecraft, the
+    orbit, the space-environment models (the task file's ``environment:`` section), the
+    timing, the observation source, the task's numbers (``params``, keys of its
+    :class:`~cubesat_env.tasks.TaskDef`), its reward weights, its targets and where each
+    section came from."""
+
     task: str
     spacecraft: SpacecraftSpec
     orbit: OrbitSpec
@@ -77,10 +90,16 @@ class EnvSpec:
     params: dict[str, float] = field(default_factory=dict)  # task-specific numbers
     targets: tuple[str, ...] = ("inertial",)
     sources: dict[str, str] = field(default_factory=dict)
+    reward_weights: dict[str, float] = field(default_factory=dict)  # term name -> weight
 
     @property
     def n_substeps(self) -> int:
         return int(round(self.control_period_s / self.physics_dt_s))
+
+    @property
+    def task_def(self) -> TaskDef:
+        """The task's declaration (:mod:`cubesat_env.tasks`)."""
+        return TASKS[self.task]
 
 
 def _spacecraft(data: dict, source: str) -> SpacecraftSpec:
@@ -179,42 +198,44 @@ def _models(s: Section) -> dict[str, Any]:
     return m
 
 
+#: task name -> its numeric keys: (default, lo, hi) (declared by the task modules)
 TASK_NUMBERS: dict[str, dict[str, tuple[float, float, float]]] = {
-    # name: (default, lo, hi)
-    "detumble": {
-        "initial_rate_min_deg_s": (5.0, 0.0, 180.0),
-        "initial_rate_max_deg_s": (15.0, 0.0, 180.0),
-        "success_rate_deg_s": (1.0, 1e-3, 90.0),
-        "success_dwell_s": (60.0, 0.0, 1e5),
-        "failure_rate_deg_s": (60.0, 1.0, 720.0),
-        "effort_weight": (0.01, 0.0, 100.0),
-        "rate_scale_deg_s": (10.0, 1e-3, 720.0),
-        "randomize_inertia_fraction": (0.0, 0.0, 0.3),
-        "randomize_sensor_noise_fraction": (0.0, 0.0, 0.9),
-    },
-    "pointing": {
-        "initial_error_max_deg": (90.0, 0.0, 180.0),
-        "initial_rate_max_deg_s": (0.5, 0.0, 30.0),
-        "initial_wheel_fraction": (0.1, 0.0, 0.9),
-        "success_error_deg": (0.1, 1e-4, 90.0),
-        "success_dwell_s": (30.0, 0.0, 1e5),
-        "failure_rate_deg_s": (10.0, 0.1, 360.0),
-        "failure_wheel_saturated_s": (10.0, 0.5, 1e7),
-        "effort_weight": (0.01, 0.0, 100.0),
-        "rate_scale_deg_s": (1.0, 1e-3, 360.0),
-        "randomize_inertia_fraction": (0.0, 0.0, 0.3),
-        "randomize_sensor_noise_fraction": (0.0, 0.0, 0.9),
-    },
-}
-# the mission: pointing's numbers from detumble's tumbling start, failing above 60 deg/s
-TASK_NUMBERS["mission"] = {
-    **{k: v for k, v in TASK_NUMBERS["pointing"].items()
-       if k not in ("initial_error_max_deg", "initial_rate_max_deg_s")},
-    "initial_rate_min_deg_s": TASK_NUMBERS["detumble"]["initial_rate_min_deg_s"],
-    "initial_rate_max_deg_s": TASK_NUMBERS["detumble"]["initial_rate_max_deg_s"],
-    "initial_wheel_fraction": (0.0, 0.0, 0.9),
-    "failure_rate_deg_s": (60.0, 0.1, 720.0),
-}
+    name: t.numbers for name, t in TASKS.items()}
+#: old spelling of the effort weight (reward.effort), still accepted
+EFFORT_ALIAS = "effort_weight"
+
+
+def _effort_alias(data: dict | None, source: str) -> dict | None:
+    """A task mapping with ``effort_weight`` (the old key) moved to ``reward.effort``, before
+    the file and the overrides merge (so either spelling in the overrides replaces either in
+    the file); ConfigError if one mapping spells both."""
+    if not isinstance(data, dict) or EFFORT_ALIAS not in data:
+        return data
+    out = dict(data)
+    value = out.pop(EFFORT_ALIAS)
+    reward = out.get("reward", {})
+    if not isinstance(reward, dict):
+        return data  # the reward section's own check names it
+    if "effort" in reward:
+        raise ConfigError(f"{source}: task.{EFFORT_ALIAS}: given twice, with task.reward.effort "
+                          "(effort_weight is its old name): keep one")
+    out["reward"] = {**reward, "effort": value}
+    return out
+
+
+def _reward_weights(t: Section, task: TaskDef) -> dict[str, float]:
+    """The weight of each reward term: the task's ``reward:`` mapping (term name -> weight in
+    [0, max_weight]) over the declared defaults."""
+    weights = task.reward_weights
+    terms = {r.name: r for r in task.reward}
+    r = t.sub("reward")
+    for name in list(r.data):
+        if name not in terms:
+            raise r.error(name, f"unknown reward term; the {task.name} task's terms: "
+                                f"{list(terms)}")
+        weights[name] = r.number(name, lo=0.0, hi=terms[name].max_weight)
+    r.finish()
+    return weights
 
 
 def _check_consistency(t: Section, task: str, p: dict[str, float], dt: float, max_s: float,
@@ -226,7 +247,7 @@ def _check_consistency(t: Section, task: str, p: dict[str, float], dt: float, ma
         raise t.error("initial_rate_max_deg_s", f"= {p['initial_rate_max_deg_s']:g} must be "
                                                 f"below failure_rate_deg_s = {fail:g}: an "
                                                 "allowed range [0, failure_rate_deg_s)")
-    if task == "detumble" and p["success_rate_deg_s"] >= fail:
+    if "success_rate_deg_s" in p and p["success_rate_deg_s"] >= fail:
         raise t.error("success_rate_deg_s", f"= {p['success_rate_deg_s']:g} must be below "
                                             f"failure_rate_deg_s = {fail:g}: an allowed range "
                                             "(0, failure_rate_deg_s)")
@@ -250,11 +271,12 @@ def _check_consistency(t: Section, task: str, p: dict[str, float], dt: float, ma
 
 
 def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_config: Any = None,
-            overrides: dict | None = None, observation_source: str | None = None) -> EnvSpec:
-    """Build an EnvSpec. spacecraft / orbit / task_config: name, path or dict; overrides: a
+            overrides: dict | None = None, observation_source: str | None = None) -> TaskConfig:
+    """Build a TaskConfig. spacecraft / orbit / task_config: name, path or dict; overrides: a
     dict {"spacecraft": {...}, "orbit": {...}, "task": {...}} deep-merged on top."""
-    if task not in TASK_NUMBERS:
-        raise ConfigError(f"<kwargs>: task: {task!r} is not one of {sorted(TASK_NUMBERS)}")
+    if task not in TASKS:
+        raise ConfigError(f"<kwargs>: task: {task!r} is not one of {sorted(TASKS)}")
+    tdef = TASKS[task]
     overrides = overrides or {}
     unknown = set(overrides) - {"spacecraft", "orbit", "task"}
     if unknown:
@@ -262,9 +284,12 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
                           "['orbit', 'spacecraft', 'task']")
     sc, sc_src = _load("spacecraft", spacecraft)
     orb, orb_src = _load("orbit", orbit)
-    tk, tk_src = _load("task", task if task_config is None else task_config)
-    sc, orb, tk = (deep_merge(d, overrides.get(k)) for d, k in
-                   ((sc, "spacecraft"), (orb, "orbit"), (tk, "task")))
+    tk, tk_src = _load("task", tdef.config if task_config is None else task_config)
+    tk = _effort_alias(tk, tk_src)
+    task_over = _effort_alias(overrides.get("task"), "<kwargs>")
+    sc, orb, tk = (deep_merge(d, o) for d, o in
+                   ((sc, overrides.get("spacecraft")), (orb, overrides.get("orbit")),
+                    (tk, task_over)))
     sc_spec = _spacecraft(sc, sc_src)
     orbit_spec = _orbit(orb, orb_src)
     t = Section(tk, tk_src, "task")
@@ -279,9 +304,10 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
         raise ConfigError(f"<kwargs>: observation_source: {src!r} is not one of "
                           f"{list(OBSERVATION_SOURCES)}")
     t.used.add("observation_source")
-    numbers = {k: t.number(k, d, lo=lo, hi=hi) for k, (d, lo, hi) in TASK_NUMBERS[task].items()}
+    numbers = {k: t.number(k, d, lo=lo, hi=hi) for k, (d, lo, hi) in tdef.numbers.items()}
+    weights = _reward_weights(t, tdef)
     targets: tuple[str, ...] = ("inertial",)
-    if task in ("pointing", "mission"):
+    if tdef.targets:
         raw = t.raw("targets", ["inertial"])
         targets = tuple([raw] if isinstance(raw, str) else raw) if isinstance(
             raw, (str, list)) else ()
@@ -289,20 +315,19 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
         if bad or not targets:
             raise t.error("targets", f"= {raw!r}: expected a non-empty list of names of "
                                      f"{list(TARGET_KINDS)}")
-        if sc_spec.wheels is None:
-            raise ConfigError(f"{sc_src}: spacecraft.reaction_wheels: the {task} task needs "
-                              "reaction wheels")
     if sc_spec.wheels is not None and sc_spec.wheels.axes_b.shape[0] > MAX_WHEELS:
         raise ConfigError(f"{sc_src}: spacecraft.reaction_wheels.axes_b: "
                           f"{sc_spec.wheels.axes_b.shape[0]} wheels; the task kernels take 1 to "
                           f"{MAX_WHEELS}")
-    if task in ("detumble", "mission"):
-        if sc_spec.magnetorquers is None:
-            raise ConfigError(f"{sc_src}: spacecraft.magnetorquers: the {task} task needs "
-                              "magnetorquers")
+    for part in tdef.actuators:
+        if getattr(sc_spec, _ACTUATOR_FIELDS[part]) is None:
+            raise ConfigError(f"{sc_src}: spacecraft.{part}: the {task} task needs "
+                              f"{part.replace('_', ' ')}")
+    if "magnetorquers" in tdef.actuators:
         if sc_spec.magnetorquers.n_coils > MAX_COILS:
             raise ConfigError(f"{sc_src}: spacecraft.magnetorquers: {sc_spec.magnetorquers.n_coils}"
                               f" coils; the task kernels take 1 to {MAX_COILS}")
+    if "initial_rate_min_deg_s" in numbers:
         if numbers["initial_rate_min_deg_s"] > numbers["initial_rate_max_deg_s"]:
             raise t.error("initial_rate_min_deg_s", "must be <= initial_rate_max_deg_s")
     _check_consistency(t, task, numbers, dt, max_s, orbit_spec, orb_src)
@@ -316,15 +341,12 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
                                           f"{e}") from None
     models = _models(t.sub("environment"))
     t.finish()
-    needed = {"sensors": {"detumble": ["gyro", "magnetometer"],
-                          "pointing": ["gyro", "star_tracker"],
-                          "mission": ["gyro", "star_tracker", "magnetometer"]}[task]}
     if src != "truth":
-        missing = [x for x in needed["sensors"] if x not in sc_spec.sensors]
+        missing = [x for x in tdef.sensors if x not in sc_spec.sensors]
         if missing:
             raise ConfigError(f"{sc_src}: spacecraft.sensors: observation_source {src!r} of the "
                               f"{task} task needs sensors {missing}")
     if not math.isfinite(max_s):
         raise t.error("max_episode_s", "must be finite")
-    return EnvSpec(task, sc_spec, orbit_spec, models, period, dt, max_s, src, numbers, targets,
-                   {"spacecraft": sc_src, "orbit": orb_src, "task": tk_src})
+    return TaskConfig(task, sc_spec, orbit_spec, models, period, dt, max_s, src, numbers,
+                      targets, {"spacecraft": sc_src, "orbit": orb_src, "task": tk_src}, weights)

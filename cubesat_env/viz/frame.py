@@ -356,7 +356,10 @@ def main(argv=None) -> int:
         prog="python -m cubesat_env.viz.frame",
         description="Save the rgb_array frame of an env after --steps zero-action steps as PNG "
                     "(the pictures of docs/gymnasium.md).")
-    ap.add_argument("--env", default="CubeSat/Pointing-v0", help="gymnasium id")
+    from ..tasks import ENV_ID, ENV_IDS, env_id_arg
+
+    ap.add_argument("--env", default=ENV_ID["pointing"], type=env_id_arg, choices=ENV_IDS,
+                    help="gymnasium id or task name (default %(default)s)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--steps", type=int, default=0, help="zero-action steps before the frame")
     ap.add_argument("--target", help="reset option target (pointing tasks): inertial, nadir, sun")

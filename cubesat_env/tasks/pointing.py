@@ -1,0 +1,75 @@
+"""The pointing task (``CubeSat/Pointing-v0``): reaction wheels hold a target attitude drawn per
+episode. The front ends are :mod:`cubesat_env.envs.pointing`; the compiled step is the pointing
+lane function of :mod:`cubesat_env.envs.kernels` (shared with the mission task)."""
+
+from __future__ import annotations
+
+from ._def import PER_WHEEL, ObsField, RewardTerm, Rule, TaskDef
+
+#: the numeric task keys: name -> (default, lo, hi)
+NUMBERS: dict[str, tuple[float, float, float]] = {
+    "initial_error_max_deg": (90.0, 0.0, 180.0),
+    "initial_rate_max_deg_s": (0.5, 0.0, 30.0),
+    "initial_wheel_fraction": (0.1, 0.0, 0.9),
+    "success_error_deg": (0.1, 1e-4, 90.0),
+    "success_dwell_s": (30.0, 0.0, 1e5),
+    "failure_rate_deg_s": (10.0, 0.1, 360.0),
+    "failure_wheel_saturated_s": (10.0, 0.5, 1e7),
+    "rate_scale_deg_s": (1.0, 1e-3, 360.0),
+    "randomize_inertia_fraction": (0.0, 0.0, 0.3),
+    "randomize_sensor_noise_fraction": (0.0, 0.0, 0.9),
+}
+
+#: the observation of the pointing task (the mission's starts with it)
+OBS = (
+    ObsField("q_br", 4, "1", "-", "error quaternion conj(q_ri) x q_bi of the observed attitude, "
+             "q0 >= 0"),
+    ObsField("omega_br_b", 3, "rate_scale_deg_s", "rad/s",
+             "body rate minus the target rate, body axes of the observed attitude"),
+    ObsField("omega_ri_b", 3, "rate_scale_deg_s", "rad/s",
+             "target rate, body axes of the observed attitude"),
+    ObsField("wheel_rate", PER_WHEEL, "reaction_wheels.max_speed_rad_s", "rad/s",
+             "wheel speeds (tachometers, exact)"),
+)
+
+REWARD = (
+    RewardTerm("state", 1.0, "-err / pi x period / 10 (err: true pointing error [rad])"),
+    RewardTerm("effort", 0.01, "-mean(a^2) x period / 10 (a: the action in [-1, 1])"),
+    RewardTerm("terminal", 1.0, "-1 on failure (+1 on success where success ends the "
+                                "episode)"),
+)
+
+TASK = TaskDef(
+    name="pointing",
+    env_id="CubeSat/Pointing-v0",
+    summary="reaction-wheel pointing",
+    max_episode_steps=1200,  # 600 s at 0.5 s
+    render_fps=2,
+    config="pointing",
+    numbers=NUMBERS,
+    actuators=("reaction_wheels",),
+    sensors=("gyro", "star_tracker"),
+    targets=True,
+    obs=OBS,
+    reward=REWARD,
+    rules=(
+        Rule("settled", "success", ("success_error_deg", "success_dwell_s"),
+             "true error below success_error_deg for success_dwell_s: info['success'] (the "
+             "episode runs on)"),
+        Rule("spun_up", "failure", ("failure_rate_deg_s",),
+             "true |omega| above failure_rate_deg_s: terminated"),
+        Rule("wheels_saturated", "failure", ("failure_wheel_saturated_s",),
+             "a wheel within 1 % of its speed limit (or its guard acting) for "
+             "failure_wheel_saturated_s: terminated"),
+        Rule("time_limit", "truncation", ("max_episode_s",), "t >= max_episode_s: truncated"),
+    ),
+    info=("t_s", "q_bi", "omega_bi_b", "rate_deg_s", "r_i", "mag_b_t", "sun_hat_b",
+          "sun_fraction", "reward_terms", "success", "power_w", "wheel_rate_rad_s", "q_ri",
+          "est_att_3sigma_deg", "est_bias_rad_s", "att_err_deg", "target",
+          "wheel_torque_saturated", "wheel_speed_saturated", "star_tracker_valid",
+          "star_tracker_fixes", "est_att_err_deg"),
+    baselines={"pd": "agents.baselines:QuaternionPDAgent",
+               "pd_tuned": "agents.baselines:QuaternionPDAgent"},  # configs/baselines/tuned.yaml
+    env_class="cubesat_env.envs.pointing:PointingEnv",
+    vector_env_class="cubesat_env.envs.pointing:PointingVectorEnv",
+)
