@@ -42,10 +42,10 @@ def calls(name: str, b, r, w):
         b1, b2 = np.ascontiguousarray(b[:, 0]), np.ascontiguousarray(b[:, 1])
         r1, r2 = np.ascontiguousarray(r[:, 0]), np.ascontiguousarray(r[:, 1])
         return (lambda: D.triad(b1, b2, r1, r2),
-                lambda: D._triad_b(b1, b2, r1, r2, out, status))
+                lambda: D._triad_batch(b1, b2, r1, r2, out, status))
     code = D.METHODS[name]
     return (lambda: D.determine(name, b, r, w),
-            lambda: D._determine_b(code, b, r, w, out, status))
+            lambda: D._determine_batch(code, b, r, w, out, status))
 
 
 def main() -> None:

@@ -25,17 +25,17 @@ from numba import njit
 from cubesat_env.estimation import (
     USQUE_WORK_ROWS,
     WORK_ROWS,
-    mekf_propagate_b,
+    mekf_propagate_batch,
     mekf_propagate_k,
-    mekf_update_star_tracker_b,
+    mekf_update_star_tracker_batch,
     mekf_update_star_tracker_k,
-    mekf_update_vector_b,
+    mekf_update_vector_batch,
     mekf_update_vector_k,
-    usque_propagate_b,
+    usque_propagate_batch,
     usque_propagate_k,
-    usque_update_star_tracker_b,
+    usque_update_star_tracker_batch,
     usque_update_star_tracker_k,
-    usque_update_vector_b,
+    usque_update_vector_batch,
     usque_update_vector_k,
 )
 from cubesat_env.rotations import prv_to_quat, quat_mul, quat_rotate
@@ -105,27 +105,27 @@ def _inner_usque(q, beta, p, w, dt, sv, su, q_meas, r_cov, b_mag, r_mag, s_mag, 
 
 
 def batch_mekf(d, vectors):
-    mekf_propagate_b(d["q"], d["beta"], d["p"], d["w"], d["dt"], d["sv"], d["su"], d["valid"])
+    mekf_propagate_batch(d["q"], d["beta"], d["p"], d["w"], d["dt"], d["sv"], d["su"], d["valid"])
     if vectors:
-        mekf_update_vector_b(d["q"], d["beta"], d["p"], d["b_mag"], d["r_mag"], d["s_mag"],
+        mekf_update_vector_batch(d["q"], d["beta"], d["p"], d["b_mag"], d["r_mag"], d["s_mag"],
                              d["gate"], d["valid"], d["nis"])
-        mekf_update_vector_b(d["q"], d["beta"], d["p"], d["b_sun"], d["r_sun"], d["s_sun"],
+        mekf_update_vector_batch(d["q"], d["beta"], d["p"], d["b_sun"], d["r_sun"], d["s_sun"],
                              d["gate"], d["valid"], d["nis"])
     else:
-        mekf_update_star_tracker_b(d["q"], d["beta"], d["p"], d["q_meas"], d["r_cov"],
+        mekf_update_star_tracker_batch(d["q"], d["beta"], d["p"], d["q_meas"], d["r_cov"],
                                    d["gate"], d["valid"], d["nis"])
 
 
 def batch_usque(d, vectors):
-    usque_propagate_b(d["q"], d["beta"], d["p"], d["w"], d["dt"], d["sv"], d["su"], LAM, GRP_A,
+    usque_propagate_batch(d["q"], d["beta"], d["p"], d["w"], d["dt"], d["sv"], d["su"], LAM, GRP_A,
                       GRP_F, d["valid"], d["ok"])
     if vectors:
-        usque_update_vector_b(d["q"], d["beta"], d["p"], d["b_mag"], d["r_mag"], d["s_mag"],
+        usque_update_vector_batch(d["q"], d["beta"], d["p"], d["b_mag"], d["r_mag"], d["s_mag"],
                               LAM, GRP_A, GRP_F, d["gate"], d["valid"], d["nis"])
-        usque_update_vector_b(d["q"], d["beta"], d["p"], d["b_sun"], d["r_sun"], d["s_sun"],
+        usque_update_vector_batch(d["q"], d["beta"], d["p"], d["b_sun"], d["r_sun"], d["s_sun"],
                               LAM, GRP_A, GRP_F, d["gate"], d["valid"], d["nis"])
     else:
-        usque_update_star_tracker_b(d["q"], d["beta"], d["p"], d["q_meas"], d["r_cov"], GRP_A,
+        usque_update_star_tracker_batch(d["q"], d["beta"], d["p"], d["q_meas"], d["r_cov"], GRP_A,
                                     GRP_F, d["gate"], d["valid"], d["nis"])
 
 

@@ -51,6 +51,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from ._checks import mode_code
 from .constants import OMEGA_EARTH_RAD_S
 from .frames import ecef_to_geodetic_k
 
@@ -142,19 +143,19 @@ def air_velocity_rel_i_k(r_i, v_i, out):
 
 
 @njit(cache=True)
-def _exponential_density_b(alt, out):
+def _exponential_density_batch(alt, out):
     for k in range(alt.shape[0]):
         out[k] = exponential_density_k(alt[k])
 
 
 @njit(cache=True)
-def _density_b(r, jd, model, out):
+def _density_batch(r, jd, model, out):
     for k in range(r.shape[0]):
         out[k] = density_k(r[k], jd[k], model)
 
 
 @njit(cache=True)
-def _air_velocity_rel_i_b(r, v, out):
+def _air_velocity_rel_i_batch(r, v, out):
     for k in range(r.shape[0]):
         air_velocity_rel_i_k(r[k], v[k], out[k])
 
@@ -165,17 +166,8 @@ def _air_velocity_rel_i_b(r, v, out):
 
 
 def _model_code(model: str | int) -> int:
-    if isinstance(model, str):
-        if model not in ATMOSPHERE_MODELS:
-            raise ValueError(f"unknown atmosphere model {model!r}; "
-                             f"known: {sorted(ATMOSPHERE_MODELS)}")
-        return ATMOSPHERE_MODELS[model]
-    if isinstance(model, (bool, np.bool_)) or int(model) != model or \
-            int(model) not in ATMOSPHERE_MODELS.values():
-        raise ValueError(f"atmosphere model code must be one of "
-                         f"{sorted(ATMOSPHERE_MODELS.values())} (ATMOSPHERE_MODELS), "
-                         f"got {model!r}")
-    return int(model)
+    """ATMOSPHERE_MODELS code of a model name or code; ValueError if unknown."""
+    return mode_code("atmosphere model", model, ATMOSPHERE_MODELS)
 
 
 def _vectors(**arrays: ArrayLike) -> list[NDArray[np.float64]]:
@@ -197,7 +189,7 @@ def exponential_density(alt_m: ArrayLike) -> NDArray[np.float64]:
         raise ValueError("alt_m must be finite")
     flat = np.ascontiguousarray(alt).ravel()
     out = np.empty(flat.shape[0])
-    _exponential_density_b(flat, out)
+    _exponential_density_batch(flat, out)
     return out.reshape(alt.shape)[()]
 
 
@@ -215,7 +207,7 @@ def density(
     r_flat = np.ascontiguousarray(np.broadcast_to(r, (*shape, 3))).reshape(-1, 3)
     jd_flat = np.ascontiguousarray(np.broadcast_to(jd, shape)).ravel()
     out = np.empty(r_flat.shape[0])
-    _density_b(r_flat, jd_flat, code, out)
+    _density_batch(r_flat, jd_flat, code, out)
     return out.reshape(shape)[()]
 
 
@@ -226,5 +218,5 @@ def air_velocity_rel_i(r_i: ArrayLike, v_i: ArrayLike) -> NDArray[np.float64]:
     r_flat = np.ascontiguousarray(np.broadcast_to(r, (*shape, 3))).reshape(-1, 3)
     v_flat = np.ascontiguousarray(np.broadcast_to(v, (*shape, 3))).reshape(-1, 3)
     out = np.empty_like(r_flat)
-    _air_velocity_rel_i_b(r_flat, v_flat, out)
+    _air_velocity_rel_i_batch(r_flat, v_flat, out)
     return out.reshape((*shape, 3))

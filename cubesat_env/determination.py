@@ -619,25 +619,25 @@ def wahba_loss_k(q, b, r, w):
 
 
 @njit(cache=True)
-def _triad_b(b1, b2, r1, r2, out, status):
+def _triad_batch(b1, b2, r1, r2, out, status):
     for k in range(out.shape[0]):
         status[k] = triad_k(b1[k], b2[k], r1[k], r2[k], out[k])
 
 
 @njit(cache=True)
-def _determine_b(method, b, r, w, out, status):
+def _determine_batch(method, b, r, w, out, status):
     for k in range(out.shape[0]):
         status[k] = determine_k(method, b[k], r[k], w[k], out[k])
 
 
 @njit(cache=True)
-def _quest_covariance_b(b, sigma, out, status):
+def _quest_covariance_batch(b, sigma, out, status):
     for k in range(out.shape[0]):
         status[k] = quest_covariance_k(b[k], sigma[k], out[k])
 
 
 @njit(cache=True)
-def _davenport_matrix_b(b, r, w, out, status):
+def _davenport_matrix_batch(b, r, w, out, status):
     bmat = np.empty((3, 3))
     for k in range(out.shape[0]):
         st, _ = attitude_profile_k(b[k], r[k], w[k], bmat)
@@ -646,7 +646,7 @@ def _davenport_matrix_b(b, r, w, out, status):
 
 
 @njit(cache=True)
-def _wahba_loss_b(q, b, r, w, out):
+def _wahba_loss_batch(q, b, r, w, out):
     for k in range(out.shape[0]):
         out[k] = wahba_loss_k(q[k], b[k], r[k], w[k])
 
@@ -717,7 +717,7 @@ def _solve(method: int, b, r, w) -> NDArray[np.float64]:
     shape, (bf, rf, wf) = _vector_sets(b, r, w)
     out = np.empty((bf.shape[0], 4))
     status = np.empty(bf.shape[0], dtype=np.int64)
-    _determine_b(method, bf, rf, wf, out, status)
+    _determine_batch(method, bf, rf, wf, out, status)
     _raise_status(status, {v: k for k, v in METHODS.items()}[method])
     return out.reshape((*shape, 4))
 
@@ -742,7 +742,7 @@ def triad(b1: ArrayLike, b2: ArrayLike, r1: ArrayLike, r2: ArrayLike) -> NDArray
     flat = [_flat(v, shape, (3,)) for v in vs]
     out = np.empty((flat[0].shape[0], 4))
     status = np.empty(flat[0].shape[0], dtype=np.int64)
-    _triad_b(*flat, out, status)
+    _triad_batch(*flat, out, status)
     _raise_status(status, "triad")
     return out.reshape((*shape, 4))
 
@@ -790,7 +790,7 @@ def quest_covariance(b: ArrayLike, sigma: ArrayLike) -> NDArray[np.float64]:
     shape, (bf, sf) = _vector_sets(ba, None, sa, wname="sigma")
     out = np.empty((bf.shape[0], 3, 3))
     status = np.empty(bf.shape[0], dtype=np.int64)
-    _quest_covariance_b(bf, sf, out, status)
+    _quest_covariance_batch(bf, sf, out, status)
     _raise_status(status, "quest_covariance")
     return out.reshape((*shape, 3, 3))
 
@@ -800,7 +800,7 @@ def davenport_matrix(b: ArrayLike, r: ArrayLike, w: ArrayLike | None = None) -> 
     shape, (bf, rf, wf) = _vector_sets(b, r, w)
     out = np.empty((bf.shape[0], 4, 4))
     status = np.empty(bf.shape[0], dtype=np.int64)
-    _davenport_matrix_b(bf, rf, wf, out, status)
+    _davenport_matrix_batch(bf, rf, wf, out, status)
     _raise_status(status, "davenport_matrix")
     return out.reshape((*shape, 4, 4))
 
@@ -825,5 +825,5 @@ def wahba_loss(q_bi: ArrayLike, b: ArrayLike, r: ArrayLike,
 
     qf = np.ascontiguousarray(np.broadcast_to(qa, (*full, 4))).reshape(-1, 4)
     out = np.empty(qf.shape[0])
-    _wahba_loss_b(qf, flat(bf, (n, 3)), flat(rf, (n, 3)), flat(wf, (n,)), out)
+    _wahba_loss_batch(qf, flat(bf, (n, 3)), flat(rf, (n, 3)), flat(wf, (n,)), out)
     return out.reshape(full)[()]

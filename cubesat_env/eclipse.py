@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from cubesat_env._checks import mode_code
 from cubesat_env.constants import R_EARTH_EQ_M
 
 __all__ = ["SHADOW_MODELS", "R_SUN_M", "shadow_fraction_k", "shadow_fraction"]
@@ -110,7 +111,7 @@ def shadow_fraction_k(r_i, sun_i, model):
 
 
 @njit(cache=True)
-def _shadow_fraction_b(r_i, sun_i, model, out):
+def _shadow_fraction_batch(r_i, sun_i, model, out):
     for n in range(r_i.shape[0]):
         out[n] = shadow_fraction_k(r_i[n], sun_i[n], model)
 
@@ -125,8 +126,9 @@ def shadow_fraction(
     arrays whose last axis is not 3, non-finite values, or a Sun vector that does not lie
     outside the solar radius from ``r_i``.
     """
-    if model not in SHADOW_MODELS:
-        raise ValueError(f"unknown shadow model {model!r}; choose one of {list(SHADOW_MODELS)}")
+    if not isinstance(model, str):
+        raise ValueError(f"unknown shadow model {model!r}; allowed: {sorted(SHADOW_MODELS)}")
+    mode_code("shadow model", model, SHADOW_MODELS)
     r = np.asarray(r_i, dtype=np.float64)
     s = np.asarray(sun_i, dtype=np.float64)
     for name, arr in (("r_i", r), ("sun_i", s)):
@@ -140,5 +142,5 @@ def shadow_fraction(
     if r_f.shape[0] and np.min(np.linalg.norm(s_f - r_f, axis=-1)) <= R_SUN_M:
         raise ValueError("sun_i must be the geocentric Sun position [m], farther than R_SUN_M")
     out = np.empty(r_f.shape[0])
-    _shadow_fraction_b(r_f, s_f, SHADOW_MODELS[model], out)
+    _shadow_fraction_batch(r_f, s_f, SHADOW_MODELS[model], out)
     return out.reshape(shape)[()]

@@ -233,13 +233,13 @@ def moon_position_i_k(jd_utc, out):
 
 
 @njit(cache=True)
-def _sun_position_i_b(jd_utc, out):
+def _sun_position_i_batch(jd_utc, out):
     for n in range(jd_utc.shape[0]):
         sun_position_i_k(jd_utc[n], out[n])
 
 
 @njit(cache=True)
-def _moon_position_i_b(jd_utc, out):
+def _moon_position_i_batch(jd_utc, out):
     for n in range(jd_utc.shape[0]):
         moon_position_i_k(jd_utc[n], out[n])
 
@@ -270,7 +270,7 @@ def sun_position_i(jd_utc: ArrayLike) -> NDArray[np.float64]:
     """
     shape, jd = _flat_jd(jd_utc)
     out = np.empty((jd.shape[0], 3))
-    _sun_position_i_b(jd, out)
+    _sun_position_i_batch(jd, out)
     return out.reshape((*shape, 3))
 
 
@@ -281,5 +281,5 @@ def moon_position_i(jd_utc: ArrayLike) -> NDArray[np.float64]:
     """
     shape, jd = _flat_jd(jd_utc)
     out = np.empty((jd.shape[0], 3))
-    _moon_position_i_b(jd, out)
+    _moon_position_i_batch(jd, out)
     return out.reshape((*shape, 3))

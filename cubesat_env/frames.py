@@ -300,73 +300,73 @@ def dcm_lvlh_i_k(r_i, v_i, out):
 
 
 @njit(cache=True)
-def _dcm_ei_b(jd, out):
+def _dcm_ei_batch(jd, out):
     for k in range(jd.shape[0]):
         dcm_ei_k(jd[k], out[k])
 
 
 @njit(cache=True)
-def _eci_to_ecef_b(r, jd, out):
+def _eci_to_ecef_batch(r, jd, out):
     for k in range(jd.shape[0]):
         eci_to_ecef_k(r[k], jd[k], out[k])
 
 
 @njit(cache=True)
-def _ecef_to_eci_b(r, jd, out):
+def _ecef_to_eci_batch(r, jd, out):
     for k in range(jd.shape[0]):
         ecef_to_eci_k(r[k], jd[k], out[k])
 
 
 @njit(cache=True)
-def _eci_to_ecef_state_b(r, v, jd, r_out, v_out):
+def _eci_to_ecef_state_batch(r, v, jd, r_out, v_out):
     for k in range(jd.shape[0]):
         eci_to_ecef_state_k(r[k], v[k], jd[k], r_out[k], v_out[k])
 
 
 @njit(cache=True)
-def _ecef_to_eci_state_b(r, v, jd, r_out, v_out):
+def _ecef_to_eci_state_batch(r, v, jd, r_out, v_out):
     for k in range(jd.shape[0]):
         ecef_to_eci_state_k(r[k], v[k], jd[k], r_out[k], v_out[k])
 
 
 @njit(cache=True)
-def _geodetic_to_ecef_b(lat, lon, alt, out):
+def _geodetic_to_ecef_batch(lat, lon, alt, out):
     for k in range(lat.shape[0]):
         geodetic_to_ecef_k(lat[k], lon[k], alt[k], out[k])
 
 
 @njit(cache=True)
-def _ecef_to_geodetic_b(r, out):
+def _ecef_to_geodetic_batch(r, out):
     for k in range(r.shape[0]):
         out[k, 0], out[k, 1], out[k, 2] = ecef_to_geodetic_k(r[k])
 
 
 @njit(cache=True)
-def _spherical_from_cartesian_b(r, out):
+def _spherical_from_cartesian_batch(r, out):
     for k in range(r.shape[0]):
         out[k, 0], out[k, 1], out[k, 2] = spherical_from_cartesian_k(r[k])
 
 
 @njit(cache=True)
-def _cartesian_from_spherical_b(rho, colat, lon, out):
+def _cartesian_from_spherical_batch(rho, colat, lon, out):
     for k in range(rho.shape[0]):
         cartesian_from_spherical_k(rho[k], colat[k], lon[k], out[k])
 
 
 @njit(cache=True)
-def _dcm_ned_e_b(lat, lon, out):
+def _dcm_ned_e_batch(lat, lon, out):
     for k in range(lat.shape[0]):
         dcm_ned_e_k(lat[k], lon[k], out[k])
 
 
 @njit(cache=True)
-def _dcm_hill_i_b(r, v, out):
+def _dcm_hill_i_batch(r, v, out):
     for k in range(r.shape[0]):
         dcm_hill_i_k(r[k], v[k], out[k])
 
 
 @njit(cache=True)
-def _dcm_lvlh_i_b(r, v, out):
+def _dcm_lvlh_i_batch(r, v, out):
     for k in range(r.shape[0]):
         dcm_lvlh_i_k(r[k], v[k], out[k])
 
@@ -404,7 +404,7 @@ def dcm_ei(jd_ut1: ArrayLike) -> NDArray[np.float64]:
     """ECI -> ECEF DCM, shape (..., 3, 3), at UT1 Julian dates ``jd_ut1`` (...) [day]."""
     shape, _, (jd,) = _prep((), (jd_ut1,))
     out = np.empty((_n(shape), 3, 3))
-    _dcm_ei_b(jd, out)
+    _dcm_ei_batch(jd, out)
     return out.reshape((*shape, 3, 3))
 
 
@@ -412,7 +412,7 @@ def eci_to_ecef(r_i: ArrayLike, jd_ut1: ArrayLike) -> NDArray[np.float64]:
     """ECI vectors (..., 3) -> ECEF (..., 3) (rotation only: positions or directions)."""
     shape, (r,), (jd,) = _prep((r_i,), (jd_ut1,))
     out = np.empty((_n(shape), 3))
-    _eci_to_ecef_b(r, jd, out)
+    _eci_to_ecef_batch(r, jd, out)
     return out.reshape((*shape, 3))
 
 
@@ -420,7 +420,7 @@ def ecef_to_eci(r_e: ArrayLike, jd_ut1: ArrayLike) -> NDArray[np.float64]:
     """ECEF vectors (..., 3) -> ECI (..., 3); inverse of :func:`eci_to_ecef`."""
     shape, (r,), (jd,) = _prep((r_e,), (jd_ut1,))
     out = np.empty((_n(shape), 3))
-    _ecef_to_eci_b(r, jd, out)
+    _ecef_to_eci_batch(r, jd, out)
     return out.reshape((*shape, 3))
 
 
@@ -431,7 +431,7 @@ def eci_to_ecef_state(
     shape, (r, v), (jd,) = _prep((r_i, v_i), (jd_ut1,))
     r_out = np.empty((_n(shape), 3))
     v_out = np.empty((_n(shape), 3))
-    _eci_to_ecef_state_b(r, v, jd, r_out, v_out)
+    _eci_to_ecef_state_batch(r, v, jd, r_out, v_out)
     return r_out.reshape((*shape, 3)), v_out.reshape((*shape, 3))
 
 
@@ -442,7 +442,7 @@ def ecef_to_eci_state(
     shape, (r, v), (jd,) = _prep((r_e, v_e), (jd_ut1,))
     r_out = np.empty((_n(shape), 3))
     v_out = np.empty((_n(shape), 3))
-    _ecef_to_eci_state_b(r, v, jd, r_out, v_out)
+    _ecef_to_eci_state_batch(r, v, jd, r_out, v_out)
     return r_out.reshape((*shape, 3)), v_out.reshape((*shape, 3))
 
 
@@ -452,7 +452,7 @@ def geodetic_to_ecef(
     """WGS-84 geodetic latitude, longitude [rad] and height [m], (...) -> r_e [m] (..., 3)."""
     shape, _, (lat, lon, alt) = _prep((), (lat_rad, lon_rad, alt_m))
     out = np.empty((_n(shape), 3))
-    _geodetic_to_ecef_b(lat, lon, alt, out)
+    _geodetic_to_ecef_batch(lat, lon, alt, out)
     return out.reshape((*shape, 3))
 
 
@@ -460,7 +460,7 @@ def ecef_to_geodetic(r_e: ArrayLike) -> tuple[ArrayLike, ArrayLike, ArrayLike]:
     """r_e [m] (..., 3) -> WGS-84 ``(lat_rad, lon_rad, alt_m)``, each (...); exact closed form."""
     shape, (r,), _ = _prep((r_e,), ())
     out = np.empty((_n(shape), 3))
-    _ecef_to_geodetic_b(r, out)
+    _ecef_to_geodetic_batch(r, out)
     return _split3(out, shape)
 
 
@@ -472,7 +472,7 @@ def spherical_from_cartesian(r: ArrayLike) -> tuple[ArrayLike, ArrayLike, ArrayL
     """
     shape, (rr,), _ = _prep((r,), ())
     out = np.empty((_n(shape), 3))
-    _spherical_from_cartesian_b(rr, out)
+    _spherical_from_cartesian_batch(rr, out)
     return _split3(out, shape)
 
 
@@ -482,7 +482,7 @@ def cartesian_from_spherical(
     """Geocentric radius [m], colatitude, longitude [rad], (...) -> r [m] (..., 3)."""
     shape, _, (rho, colat, lon) = _prep((), (rho_m, colat_rad, lon_rad))
     out = np.empty((_n(shape), 3))
-    _cartesian_from_spherical_b(rho, colat, lon, out)
+    _cartesian_from_spherical_batch(rho, colat, lon, out)
     return out.reshape((*shape, 3))
 
 
@@ -493,7 +493,7 @@ def dcm_ned_e(lat_rad: ArrayLike, lon_rad: ArrayLike) -> NDArray[np.float64]:
     """
     shape, _, (lat, lon) = _prep((), (lat_rad, lon_rad))
     out = np.empty((_n(shape), 3, 3))
-    _dcm_ned_e_b(lat, lon, out)
+    _dcm_ned_e_batch(lat, lon, out)
     return out.reshape((*shape, 3, 3))
 
 
@@ -501,7 +501,7 @@ def dcm_hill_i(r_i: ArrayLike, v_i: ArrayLike) -> NDArray[np.float64]:
     """ECI -> Hill DCM (..., 3, 3): x radial out, z orbit normal, y = z x x (Basilisk, RSW)."""
     shape, (r, v), _ = _prep((r_i, v_i), ())
     out = np.empty((_n(shape), 3, 3))
-    _dcm_hill_i_b(r, v, out)
+    _dcm_hill_i_batch(r, v, out)
     return out.reshape((*shape, 3, 3))
 
 
@@ -509,5 +509,5 @@ def dcm_lvlh_i(r_i: ArrayLike, v_i: ArrayLike) -> NDArray[np.float64]:
     """ECI -> CCSDS LVLH DCM (..., 3, 3): z nadir (-r_hat), y = -h_hat, x = y x z."""
     shape, (r, v), _ = _prep((r_i, v_i), ())
     out = np.empty((_n(shape), 3, 3))
-    _dcm_lvlh_i_b(r, v, out)
+    _dcm_lvlh_i_batch(r, v, out)
     return out.reshape((*shape, 3, 3))

@@ -58,6 +58,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from ._checks import mode_code
 from .constants import J2_EARTH, MU_EARTH_M3_S2, R_EARTH_EQ_M
 
 __all__ = [
@@ -227,19 +228,19 @@ def gravity_potential_k(r_i, model, mu_m3_s2):
 
 
 @njit(cache=True)
-def _accel_gravity_b(r, model, mu, out):
+def _accel_gravity_batch(r, model, mu, out):
     for k in range(r.shape[0]):
         accel_gravity_k(r[k], model, mu, out[k])
 
 
 @njit(cache=True)
-def _gravity_potential_b(r, model, mu, out):
+def _gravity_potential_batch(r, model, mu, out):
     for k in range(r.shape[0]):
         out[k] = gravity_potential_k(r[k], model, mu)
 
 
 @njit(cache=True)
-def _accel_zonal_b(r, n_min, n_max, mu, out):
+def _accel_zonal_batch(r, n_min, n_max, mu, out):
     for k in range(r.shape[0]):
         accel_zonal_k(r[k], n_min, n_max, mu, out[k])
 
@@ -251,15 +252,7 @@ def _accel_zonal_b(r, n_min, n_max, mu, out):
 
 def _model_code(model: str | int) -> int:
     """GRAVITY_MODELS code of a model name or code; ValueError if unknown."""
-    if isinstance(model, str):
-        if model not in GRAVITY_MODELS:
-            raise ValueError(f"unknown gravity model {model!r}; known: {sorted(GRAVITY_MODELS)}")
-        return GRAVITY_MODELS[model]
-    if isinstance(model, (bool, np.bool_)) or int(model) != model or \
-            int(model) not in GRAVITY_MODELS.values():
-        raise ValueError(f"gravity model code must be one of {sorted(GRAVITY_MODELS.values())} "
-                         f"(GRAVITY_MODELS), got {model!r}")
-    return int(model)
+    return mode_code("gravity model", model, GRAVITY_MODELS)
 
 
 def _flat_positions(r_i: ArrayLike) -> tuple[tuple[int, ...], NDArray[np.float64]]:
@@ -281,7 +274,7 @@ def accel_gravity(
     code = _model_code(model)
     shape, r = _flat_positions(r_i)
     out = np.empty_like(r)
-    _accel_gravity_b(r, code, float(mu_m3_s2), out)
+    _accel_gravity_batch(r, code, float(mu_m3_s2), out)
     return out.reshape((*shape, 3))
 
 
@@ -292,7 +285,7 @@ def gravity_potential(
     code = _model_code(model)
     shape, r = _flat_positions(r_i)
     out = np.empty(r.shape[0])
-    _gravity_potential_b(r, code, float(mu_m3_s2), out)
+    _gravity_potential_batch(r, code, float(mu_m3_s2), out)
     return out.reshape(shape)[()]
 
 
@@ -310,5 +303,5 @@ def accel_zonal(
                          f"got n_min={n_min!r}, n_max={n_max!r}")
     shape, r = _flat_positions(r_i)
     out = np.empty_like(r)
-    _accel_zonal_b(r, int(n_min), int(n_max), float(mu_m3_s2), out)
+    _accel_zonal_batch(r, int(n_min), int(n_max), float(mu_m3_s2), out)
     return out.reshape((*shape, 3))

@@ -62,6 +62,7 @@ from cubesat_env.frames import (
 )
 from cubesat_env.timescale import decimal_year, decimal_year_k, gmst_rad_k
 
+from ._checks import mode_code
 from ._stack import stack_empty
 
 __all__ = [
@@ -578,25 +579,25 @@ def mag_field_i_batch(r_i, jd_utc, model, g, h, epochs, nmax, out):
 
 
 @njit(cache=True)
-def _igrf_geocentric_b(r, colat, lon, dy, g, h, epochs, nmax, out):
+def _igrf_geocentric_batch(r, colat, lon, dy, g, h, epochs, nmax, out):
     for n in range(r.shape[0]):
         igrf_geocentric_k(r[n], colat[n], lon[n], dy[n], g, h, epochs, nmax, out[n])
 
 
 @njit(cache=True)
-def _igrf_potential_b(r, colat, lon, dy, g, h, epochs, nmax, out):
+def _igrf_potential_batch(r, colat, lon, dy, g, h, epochs, nmax, out):
     for n in range(r.shape[0]):
         out[n] = igrf_potential_k(r[n], colat[n], lon[n], dy[n], g, h, epochs, nmax)
 
 
 @njit(cache=True)
-def _igrf_ned_b(lat, lon, alt, dy, g, h, epochs, nmax, out):
+def _igrf_ned_batch(lat, lon, alt, dy, g, h, epochs, nmax, out):
     for n in range(lat.shape[0]):
         igrf_ned_k(lat[n], lon[n], alt[n], dy[n], g, h, epochs, nmax, out[n])
 
 
 @njit(cache=True)
-def _dipole_moment_e_b(dy, g, h, epochs, out):
+def _dipole_moment_e_batch(dy, g, h, epochs, out):
     for n in range(dy.shape[0]):
         _dipole_moment_e_k(dy[n], g, h, epochs, out[n])
 
@@ -654,7 +655,7 @@ def igrf_geocentric(
         raise ValueError("r_m must be positive")
     _check_years(dy, coeffs)
     out = np.empty((r.shape[0], 3))
-    _igrf_geocentric_b(r, colat, lon, dy, *coeffs[:3], nmax, out)
+    _igrf_geocentric_batch(r, colat, lon, dy, *coeffs[:3], nmax, out)
     return out.reshape((*shape, 3))
 
 
@@ -675,7 +676,7 @@ def igrf_potential(
         raise ValueError("r_m must be positive")
     _check_years(dy, coeffs)
     out = np.empty(r.shape[0])
-    _igrf_potential_b(r, colat, lon, dy, *coeffs[:3], nmax, out)
+    _igrf_potential_batch(r, colat, lon, dy, *coeffs[:3], nmax, out)
     return out.reshape(shape)
 
 
@@ -701,7 +702,7 @@ def igrf_ned(
         raise ValueError("lat_deg must lie in [-90, 90]")
     _check_years(dy, coeffs)
     out = np.empty((lat.shape[0], 3))
-    _igrf_ned_b(np.radians(lat), np.radians(lon), alt, dy, *coeffs[:3], nmax, out)
+    _igrf_ned_batch(np.radians(lat), np.radians(lon), alt, dy, *coeffs[:3], nmax, out)
     return out.reshape((*shape, 3))
 
 
@@ -715,7 +716,7 @@ def dipole_moment_e(decimal_year: ArrayLike, coeffs: MagModel = IGRF14) -> NDArr
     (dy,) = _flat(dy_arr.shape, dy_arr)
     _check_years(dy, coeffs)
     out = np.empty((dy.shape[0], 3))
-    _dipole_moment_e_b(dy, *coeffs[:3], out)
+    _dipole_moment_e_batch(dy, *coeffs[:3], out)
     return out.reshape((*dy_arr.shape, 3))
 
 
@@ -731,8 +732,9 @@ def mag_field_i(
     model: ``"igrf"`` (degree ``nmax``, default 13) or ``"dipole"`` (centred tilted dipole).
     The date must fall in 1900-2030. See :func:`mag_field_i_k` for the frame chain.
     """
-    if model not in MAG_MODELS:
-        raise ValueError(f"unknown magnetic model {model!r}; choose from {sorted(MAG_MODELS)}")
+    if not isinstance(model, str):
+        raise ValueError(f"unknown magnetic model {model!r}; allowed: {sorted(MAG_MODELS)}")
+    mode_code("magnetic model", model, MAG_MODELS)
     nmax = _check_nmax(nmax, coeffs)
     r = np.asarray(r_i, dtype=np.float64)
     if r.ndim == 0 or r.shape[-1] != 3:

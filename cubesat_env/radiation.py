@@ -94,13 +94,13 @@ def accel_srp_cannonball_k(r_i, sun_i, nu, cr, area_m2, mass_kg, out):
 
 
 @njit(cache=True)
-def _solar_pressure_b(r, sun, nu, out):
+def _solar_pressure_batch(r, sun, nu, out):
     for k in range(r.shape[0]):
         out[k] = solar_pressure_k(r[k], sun[k], nu[k])
 
 
 @njit(cache=True)
-def _accel_srp_cannonball_b(r, sun, nu, cr, area, mass, out):
+def _accel_srp_cannonball_batch(r, sun, nu, cr, area, mass, out):
     for k in range(r.shape[0]):
         accel_srp_cannonball_k(r[k], sun[k], nu[k], cr[k], area[k], mass[k], out[k])
 
@@ -143,7 +143,7 @@ def solar_pressure(r_i: ArrayLike, sun_i: ArrayLike, nu: ArrayLike = 1.0) -> NDA
     shape, (r, sun), (nu_f,) = _prep({"r_i": r_i, "sun_i": sun_i}, {"nu": nu})
     _check_nu(nu_f)
     out = np.empty(r.shape[0])
-    _solar_pressure_b(r, sun, nu_f, out)
+    _solar_pressure_batch(r, sun, nu_f, out)
     return out.reshape(shape)[()]
 
 
@@ -161,5 +161,5 @@ def accel_srp_cannonball(
     if np.any(cr_f < 0.0) or np.any(area < 0.0) or np.any(mass <= 0.0):
         raise ValueError("need cr >= 0, area_m2 >= 0 and mass_kg > 0")
     out = np.empty_like(r)
-    _accel_srp_cannonball_b(r, sun, nu_f, cr_f, area, mass, out)
+    _accel_srp_cannonball_batch(r, sun, nu_f, cr_f, area, mass, out)
     return out.reshape((*shape, 3))

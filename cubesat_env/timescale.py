@@ -158,13 +158,13 @@ def gmst_rate_rad_s_k(jd_ut1):
 
 
 @njit(cache=True)
-def _julian_date_b(year, month, day, hour, minute, second, out):
+def _julian_date_batch(year, month, day, hour, minute, second, out):
     for k in range(out.shape[0]):
         out[k] = julian_date_k(year[k], month[k], day[k], hour[k], minute[k], second[k])
 
 
 @njit(cache=True)
-def _calendar_from_jd_b(jd, ints, second):
+def _calendar_from_jd_batch(jd, ints, second):
     for k in range(jd.shape[0]):
         y, mo, d, h, mi, s = calendar_from_jd_k(jd[k])
         ints[k, 0] = y
@@ -176,19 +176,19 @@ def _calendar_from_jd_b(jd, ints, second):
 
 
 @njit(cache=True)
-def _decimal_year_b(jd, out):
+def _decimal_year_batch(jd, out):
     for k in range(jd.shape[0]):
         out[k] = decimal_year_k(jd[k])
 
 
 @njit(cache=True)
-def _gmst_rad_b(jd, out):
+def _gmst_rad_batch(jd, out):
     for k in range(jd.shape[0]):
         out[k] = gmst_rad_k(jd[k])
 
 
 @njit(cache=True)
-def _gmst_rate_rad_s_b(jd, out):
+def _gmst_rate_rad_s_batch(jd, out):
     for k in range(jd.shape[0]):
         out[k] = gmst_rate_rad_s_k(jd[k])
 
@@ -232,7 +232,7 @@ def julian_date(
     shape = np.broadcast_shapes(*(np.shape(a) for a in args))
     flat = _flat(shape, *args)
     out = np.empty(flat[0].shape[0])
-    _julian_date_b(*flat, out)
+    _julian_date_batch(*flat, out)
     return out.reshape(shape)[()]
 
 
@@ -247,7 +247,7 @@ def calendar_from_jd(
     (flat,) = _flat(jd_arr.shape, jd_arr)
     ints = np.empty((flat.shape[0], 5), dtype=np.int64)
     sec = np.empty(flat.shape[0])
-    _calendar_from_jd_b(flat, ints, sec)
+    _calendar_from_jd_batch(flat, ints, sec)
     fields = [ints[:, i].reshape(jd_arr.shape)[()] for i in range(5)]
     return (*fields, sec.reshape(jd_arr.shape)[()])
 
@@ -265,14 +265,14 @@ def jd_from_datetime(dt: datetime) -> float:
 
 def decimal_year(jd_utc: ArrayLike) -> float | NDArray[np.float64]:
     """Decimal year [yr], shape (...): 2000-07-02 00:00 UTC -> 2000.5 (366-day year)."""
-    return _scalar_map(_decimal_year_b, jd_utc)
+    return _scalar_map(_decimal_year_batch, jd_utc)
 
 
 def gmst_rad(jd_ut1: ArrayLike) -> float | NDArray[np.float64]:
     """IAU-1982 Greenwich mean sidereal time [rad] in [0, 2 pi), shape (...) of ``jd_ut1``."""
-    return _scalar_map(_gmst_rad_b, jd_ut1)
+    return _scalar_map(_gmst_rad_batch, jd_ut1)
 
 
 def gmst_rate_rad_s(jd_ut1: ArrayLike) -> float | NDArray[np.float64]:
     """Rate of :func:`gmst_rad` [rad/s] (Earth rotation rate w.r.t. the mean equinox)."""
-    return _scalar_map(_gmst_rate_rad_s_b, jd_ut1)
+    return _scalar_map(_gmst_rate_rad_s_batch, jd_ut1)

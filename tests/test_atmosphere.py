@@ -122,7 +122,7 @@ def test_models_and_validation():
     np.testing.assert_array_equal(atmosphere.density(r, JD, 1), atmosphere.density(r, JD))
     with pytest.raises(ValueError, match="unknown atmosphere model"):
         atmosphere.density(r, JD, "nrlmsise00")
-    with pytest.raises(ValueError, match="code must be one of"):
+    with pytest.raises(ValueError, match=r"unknown atmosphere model code 2; allowed: \{"):
         atmosphere.density(r, JD, 2)
     with pytest.raises(ValueError, match="shape"):
         atmosphere.density(np.ones(2), JD)

@@ -18,8 +18,8 @@ from cubesat_env.estimation import (
     SteadyStateFilter,
     attitude_steady_state,
     closed_loop_lincov,
-    mekf_propagate_b,
-    mekf_update_star_tracker_b,
+    mekf_propagate_batch,
+    mekf_update_star_tracker_batch,
     solve_dare,
     solve_discrete_lyapunov,
     star_tracker_covariance_b,
@@ -66,9 +66,9 @@ def test_mekf_covariance_converges_to_the_dare_solution():
         r_cov = R_ST[None].copy()
         gate, valid, nis = np.full(1, np.inf), np.ones(1, dtype=bool), np.empty(1)
         for _ in range(20000):
-            mekf_propagate_b(f.q_hat, f.beta_hat, f.P, *args)
+            mekf_propagate_batch(f.q_hat, f.beta_hat, f.P, *args)
             # the measurement's value does not enter P: measure the estimate itself
-            mekf_update_star_tracker_b(f.q_hat, f.beta_hat, f.P, f.q_hat.copy(), r_cov, gate,
+            mekf_update_star_tracker_batch(f.q_hat, f.beta_hat, f.P, f.q_hat.copy(), r_cov, gate,
                                        valid, nis)
         assert np.abs(f.P[0] - ss.p_post).max() < 1e-6 * np.abs(ss.p_post).max()
 

@@ -223,9 +223,9 @@ def test_model_codes_and_validation():
     np.testing.assert_array_equal(gravity.accel_gravity(r, 1), gravity.accel_gravity(r, "j2"))
     with pytest.raises(ValueError, match="unknown gravity model"):
         gravity.accel_gravity(r, "egm2008")
-    with pytest.raises(ValueError, match="code must be one of"):
+    with pytest.raises(ValueError, match=r"unknown gravity model code 3; allowed: \{"):
         gravity.accel_gravity(r, 3)
-    with pytest.raises(ValueError, match="code must be one of"):
+    with pytest.raises(ValueError, match="unknown gravity model code True"):
         gravity.accel_gravity(r, True)
     with pytest.raises(ValueError, match="shape"):
         gravity.accel_gravity(np.ones(4))

@@ -8,7 +8,7 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._checks import interval_text, non_finite, outside
+from .._checks import check_finite, check_range, interval_text, mode_code, outside
 
 #: Tolerance on | |axis| - 1 | accepted for actuator axes.
 UNIT_TOL = 1e-9
@@ -36,13 +36,8 @@ def field(
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
         raise ValueError(f"{name} must be a scalar or have shape ({n},), got {arr.shape}")
-    if non_finite(arr, allow_inf):
-        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    bad = outside(arr, lo, hi, lo_open, hi_open)
-    if np.any(bad):
-        k = int(np.argmax(bad))
-        raise ValueError(f"{name}[{k}] = {float(arr[k])} outside the allowed range "
-                         f"{interval_text(lo, hi, lo_open, hi_open)}")
+    check_finite(name, arr, allow_inf, show=True)
+    check_range(name, arr, lo, hi, lo_open, hi_open, index=True)
     return np.ascontiguousarray(arr)
 
 
@@ -51,8 +46,7 @@ def unit_axes(name: str, value: ArrayLike, unit_tol: float = UNIT_TOL) -> NDArra
     arr = np.ascontiguousarray(value, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 1:
         raise ValueError(f"{name} must have shape (K, 3) with K >= 1, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite")
+    check_finite(name, arr)
     err = np.abs(np.linalg.norm(arr, axis=1) - 1.0)
     if np.any(err > unit_tol):
         k = int(np.argmax(err))
@@ -96,8 +90,7 @@ def batch_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[
     arr = np.ascontiguousarray(value, dtype=np.float64)
     if arr.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite")
+    check_finite(name, arr)
     return arr
 
 
@@ -110,12 +103,5 @@ def positive_scalar(name: str, value: float, allow_zero: bool = False) -> float:
     return v
 
 
-def model_code(name: str, value: int | str, codes: dict[str, int]) -> int:
-    """Integer code of a model/mode given by name or code; ValueError for an unknown one."""
-    if isinstance(value, str):
-        if value not in codes:
-            raise ValueError(f"unknown {name} {value!r}; known: {list(codes)}")
-        return codes[value]
-    if int(value) not in codes.values():
-        raise ValueError(f"unknown {name} code {value}; known: {codes}")
-    return int(value)
+#: integer code of a model/mode given by name or code (the shared check, cubesat_env._checks)
+model_code = mode_code

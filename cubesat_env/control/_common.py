@@ -9,7 +9,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from .._checks import interval_text, non_finite, outside
+from .._checks import check_finite, check_range, check_unit, mode_code
 
 #: How a vector command is brought inside per-axis limits.
 SAT_SCALE = 0  # scale the whole vector by one factor: direction preserved
@@ -46,15 +46,8 @@ def saturate_k(v, limit, mode, out):
 # ------------------------------------------------------------------------------------------
 
 
-def code(what: str, value: int | str, table: dict[str, int]) -> int:
-    """Integer code of a mode given by name or code; ValueError naming what is allowed."""
-    if isinstance(value, str):
-        if value not in table:
-            raise ValueError(f"unknown {what} {value!r}; allowed: {sorted(table)}")
-        return table[value]
-    if int(value) not in table.values():
-        raise ValueError(f"unknown {what} code {value}; allowed: {table}")
-    return int(value)
+#: integer code of a mode given by name or code (the shared check, cubesat_env._checks)
+code = mode_code
 
 
 def arr(name: str, x: ArrayLike, core: tuple[int, ...], lo: float | None = None,
@@ -66,14 +59,9 @@ def arr(name: str, x: ArrayLike, core: tuple[int, ...], lo: float | None = None,
     if a.ndim < nc or a.shape[a.ndim - nc:] != core:
         want = "(..., " + ", ".join(str(c) for c in core) + ")" if nc else "scalar or (...)"
         raise ValueError(f"{name} must have shape {want}, got {a.shape}")
-    if non_finite(a, allow_inf):
-        raise ValueError(f"{name} must be finite" + ("" if not allow_inf else " or +inf"))
+    check_finite(name, a, allow_inf)
     if lo is not None:
-        bad = outside(a, lo, None, lo_open)
-        if np.any(bad):
-            v = float(a[bad].flat[0])
-            raise ValueError(f"{name} = {v} outside the allowed range "
-                             f"{interval_text(lo, None, lo_open)}")
+        check_range(name, a, lo, None, lo_open)
     return a
 
 
@@ -98,19 +86,14 @@ def broadcast(*items: tuple[NDArray[np.float64], tuple[int, ...]]
 def unit(name: str, x: ArrayLike, tol: float = 1e-9) -> NDArray[np.float64]:
     """(..., 3) array of unit vectors (| |x| - 1 | <= tol); ValueError otherwise."""
     a = arr(name, x, (3,))
-    err = np.abs(np.linalg.norm(a, axis=-1) - 1.0)
-    if np.any(err > tol):
-        raise ValueError(f"{name} must be unit vectors (| |x| - 1 | = {float(err.max()):.3g})")
+    check_unit(name, a, tol)
     return a
 
 
 def unit_quat(name: str, q: ArrayLike, tol: float = 1e-6) -> NDArray[np.float64]:
     """(..., 4) array of unit quaternions (| |q| - 1 | <= tol); ValueError otherwise."""
     a = arr(name, q, (4,))
-    err = np.abs(np.linalg.norm(a, axis=-1) - 1.0)
-    if np.any(err > tol):
-        raise ValueError(f"{name} must be unit quaternions (| |q| - 1 | = "
-                         f"{float(err.max()):.3g} > {tol:g})")
+    check_unit(name, a, tol, "unit quaternions")
     return a
 
 

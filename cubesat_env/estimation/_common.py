@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from .._checks import check_finite, check_unit
 from .._stack import stack_empty
 from ..rotations import quat_error_k, quat_to_prv_k
 from ._linalg import chol_k, chol_quad_k, inv3_k, quad3_k, symmetrize_k
@@ -156,14 +157,14 @@ def nees_k(e, p, work):
 
 
 @njit(cache=True)
-def estimation_error_b(q_true, beta_true, q_hat, beta_hat, out):
+def estimation_error_batch(q_true, beta_true, q_hat, beta_hat, out):
     """(N, 6) errors of :func:`estimation_error_k`."""
     for n in range(q_true.shape[0]):
         estimation_error_k(q_true[n], beta_true[n], q_hat[n], beta_hat[n], out[n])
 
 
 @njit(cache=True)
-def nees_b(q_true, beta_true, q_hat, beta_hat, p, out, out_att):
+def nees_batch(q_true, beta_true, q_hat, beta_hat, p, out, out_att):
     """(N,) NEES of the full 6-state and (N,) of the attitude block (3 dof)."""
     work = np.empty((WORK_ROWS, 6))
     e = stack_empty(6)
@@ -188,8 +189,7 @@ def batch(name: str, x: ArrayLike, n: int, tail: tuple[int, ...]) -> NDArray[np.
         a = np.broadcast_to(a, (n, *tail))
     if a.shape != (n, *tail):
         raise ValueError(f"{name} must have shape {(n, *tail)} or {tail}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite")
+    check_finite(name, a)
     return np.ascontiguousarray(a)
 
 
@@ -198,8 +198,7 @@ def batch_scalar(name: str, x: ArrayLike, n: int, positive: bool = True) -> NDAr
     a = np.asarray(x, dtype=np.float64)
     if a.shape not in ((), (n,)):
         raise ValueError(f"{name} must be a scalar or have shape ({n},), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite")
+    check_finite(name, a)
     if positive and np.any(a <= 0.0):
         raise ValueError(f"{name} must be > 0, got {a.min():g}")
     return np.ascontiguousarray(np.broadcast_to(a, (n,)))
@@ -228,9 +227,8 @@ def batch_valid(valid: ArrayLike | None, n: int) -> NDArray[np.bool_]:
 def unit_quats(name: str, q: ArrayLike, n: int) -> NDArray[np.float64]:
     """(n, 4) unit quaternions (|q| within 1e-6 of 1), normalised exactly."""
     a = batch(name, q, n, (4,)).copy()
+    check_unit(name, a, 1e-6, "unit quaternions")
     nrm = np.linalg.norm(a, axis=1)
-    if np.any(np.abs(nrm - 1.0) > 1e-6):
-        raise ValueError(f"{name} must be unit quaternions (|q| = 1 within 1e-6)")
     return np.ascontiguousarray(a / nrm[:, None])
 
 
@@ -333,7 +331,7 @@ def estimation_error(q_true: ArrayLike, beta_true: ArrayLike, q_hat: ArrayLike,
     f = lambda name, x, k: batch(name, np.reshape(  # noqa: E731
         np.broadcast_to(np.asarray(x, dtype=np.float64), (*shape, k)), (n, k)), n, (k,))
     out = np.empty((n, 6))
-    estimation_error_b(f("q_true", qt, 4), f("beta_true", beta_true, 3), f("q_hat", q_hat, 4),
+    estimation_error_batch(f("q_true", qt, 4), f("beta_true", beta_true, 3), f("q_hat", q_hat, 4),
                        f("beta_hat", beta_hat, 3), out)
     return out.reshape((*shape, 6))
 
@@ -352,7 +350,7 @@ def nees(q_true: ArrayLike, beta_true: ArrayLike, q_hat: ArrayLike, beta_hat: Ar
 
     out = np.empty(n)
     out_att = np.empty(n)
-    nees_b(f("q_true", qt, (4,)), f("beta_true", beta_true, (3,)), f("q_hat", q_hat, (4,)),
+    nees_batch(f("q_true", qt, (4,)), f("beta_true", beta_true, (3,)), f("q_hat", q_hat, (4,)),
            f("beta_hat", beta_hat, (3,)), f("P", p, (6, 6)), out, out_att)
     return out.reshape(shape)[()], out_att.reshape(shape)[()]
 

@@ -40,7 +40,7 @@ __all__ = [
     "ComplementaryFilter",
     "complementary_correction_k",
     "complementary_step_k",
-    "complementary_step_b",
+    "complementary_step_batch",
 ]
 
 
@@ -99,7 +99,7 @@ def complementary_step_k(q, beta, omega_meas, dt, b, r, weights, q_meas, k_q, k_
 
 
 @njit(cache=True)
-def complementary_step_b(q, beta, omega_meas, dt, b, r, weights, q_meas, k_q, k_p, k_i,
+def complementary_step_batch(q, beta, omega_meas, dt, b, r, weights, q_meas, k_q, k_p, k_i,
                          omega_mes_out):
     """N filters: q (N,4), beta (N,3), omega_meas (N,3), dt (N,), b, r (N,m,3), weights
     (N,m), q_meas (N,4), k_q, k_p, k_i (N,), omega_mes_out (N,3)."""
@@ -166,7 +166,8 @@ class ComplementaryFilter:
         else:
             qm = unit_quats("q_meas", q_meas, n)
         out = np.empty((n, 3))
-        complementary_step_b(self.q_hat, self.beta_hat, batch("omega_meas", omega_meas, n, (3,)),
-                             batch_scalar("dt_s", dt_s, n), bb, rr, ww, qm, kq, self.k_p,
-                             self.k_i, out)
+        complementary_step_batch(self.q_hat, self.beta_hat,
+                                 batch("omega_meas", omega_meas, n, (3,)),
+                                 batch_scalar("dt_s", dt_s, n), bb, rr, ww, qm, kq, self.k_p,
+                                 self.k_i, out)
         return out

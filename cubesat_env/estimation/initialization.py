@@ -36,7 +36,7 @@ __all__ = [
     "INIT_METHODS",
     "triad_covariance_k",
     "attitude_init_k",
-    "attitude_init_b",
+    "attitude_init_batch",
     "initialize_from_vectors",
 ]
 
@@ -114,7 +114,7 @@ def attitude_init_k(b, r, sigma, method, beta0, sigma_beta0, q, beta, p):
 
 
 @njit(cache=True)
-def attitude_init_b(b, r, sigma, method, beta0, sigma_beta0, q, beta, p, status):
+def attitude_init_batch(b, r, sigma, method, beta0, sigma_beta0, q, beta, p, status):
     """N initialisations: b, r (N, m, 3), sigma (N, m), beta0, sigma_beta0 (N, 3)."""
     for n in range(q.shape[0]):
         status[n] = attitude_init_k(b[n], r[n], sigma[n], method, beta0[n], sigma_beta0[n],
@@ -174,7 +174,7 @@ def initialize_from_vectors(b: ArrayLike, r: ArrayLike, sigma: ArrayLike, method
     beta = np.empty((nn, 3))
     p = np.empty((nn, 6, 6))
     status = np.empty(nn, dtype=np.int64)
-    attitude_init_b(bb, rr, ss, INIT_METHODS[method], vec3("beta_hat", beta_hat), sb, q, beta,
+    attitude_init_batch(bb, rr, ss, INIT_METHODS[method], vec3("beta_hat", beta_hat), sb, q, beta,
                     p, status)
     bad = np.flatnonzero(status != STATUS_OK)
     if bad.size:

@@ -82,11 +82,11 @@ __all__ = [
     "mekf_phi_k",
     "mekf_process_noise_k",
     "mekf_propagate_k",
-    "mekf_propagate_b",
+    "mekf_propagate_batch",
     "mekf_update_vector_k",
-    "mekf_update_vector_b",
+    "mekf_update_vector_batch",
     "mekf_update_star_tracker_k",
-    "mekf_update_star_tracker_b",
+    "mekf_update_star_tracker_batch",
     "star_tracker_covariance_b",
 ]
 
@@ -277,7 +277,7 @@ def mekf_update_star_tracker_k(q, beta, p, q_meas, r_cov, gate, work):
 
 
 @njit(cache=True)
-def mekf_propagate_b(q, beta, p, omega_meas, dt, sigma_v, sigma_u, valid):
+def mekf_propagate_batch(q, beta, p, omega_meas, dt, sigma_v, sigma_u, valid):
     """N filters: q (N,4), beta (N,3), p (N,6,6), omega_meas (N,3), dt (N,), sigma_* (N,3)."""
     work = np.empty((WORK_ROWS, 6))
     for n in range(q.shape[0]):
@@ -287,7 +287,7 @@ def mekf_propagate_b(q, beta, p, omega_meas, dt, sigma_v, sigma_u, valid):
 
 
 @njit(cache=True)
-def mekf_update_vector_b(q, beta, p, b, r, sigma, gate, valid, nis):
+def mekf_update_vector_batch(q, beta, p, b, r, sigma, gate, valid, nis):
     """N vector updates: b, r, sigma (N,3), gate (N,), valid (N,); nis (N,) written (NaN
     where not valid)."""
     work = np.empty((WORK_ROWS, 6))
@@ -300,7 +300,7 @@ def mekf_update_vector_b(q, beta, p, b, r, sigma, gate, valid, nis):
 
 
 @njit(cache=True)
-def mekf_update_star_tracker_b(q, beta, p, q_meas, r_cov, gate, valid, nis):
+def mekf_update_star_tracker_batch(q, beta, p, q_meas, r_cov, gate, valid, nis):
     """N star-tracker updates: q_meas (N,4), r_cov (N,3,3), gate (N,), valid (N,); nis (N,)."""
     work = np.empty((WORK_ROWS, 6))
     for n in range(q.shape[0]):
@@ -312,7 +312,7 @@ def mekf_update_star_tracker_b(q, beta, p, q_meas, r_cov, gate, valid, nis):
 
 
 @njit(cache=True)
-def _phi_q_b(omega_hat, dt, sigma_v, sigma_u, phi, qd):
+def _phi_q_batch(omega_hat, dt, sigma_v, sigma_u, phi, qd):
     for n in range(omega_hat.shape[0]):
         mekf_phi_k(omega_hat[n], dt[n], phi[n])
         mekf_process_noise_k(dt[n], sigma_v[n], sigma_u[n], qd[n])
@@ -337,7 +337,7 @@ def mekf_phi(omega_hat: ArrayLike, dt_s: ArrayLike) -> NDArray[np.float64]:
     n = w.shape[0]
     dt = batch_scalar("dt_s", np.broadcast_to(np.asarray(dt_s, float), shape).reshape(-1), n)
     phi = np.empty((n, 6, 6))
-    _phi_q_b(batch("omega_hat", w, n, (3,)), dt, np.zeros((n, 3)), np.zeros((n, 3)), phi,
+    _phi_q_batch(batch("omega_hat", w, n, (3,)), dt, np.zeros((n, 3)), np.zeros((n, 3)), phi,
              np.empty((n, 6, 6)))
     return phi.reshape((*shape, 6, 6))
 
@@ -350,7 +350,7 @@ def mekf_process_noise(dt_s: float, sigma_v_rad_per_sqrt_s: ArrayLike,
     dt = batch_scalar("dt_s", dt_s, 1)
     phi = np.empty((1, 6, 6))
     qd = np.empty((1, 6, 6))
-    _phi_q_b(np.zeros((1, 3)), dt, sv, su, phi, qd)
+    _phi_q_batch(np.zeros((1, 3)), dt, sv, su, phi, qd)
     return qd[0]
 
 
@@ -378,7 +378,7 @@ class MEKF(AttitudeFilterBase):
     def propagate(self, omega_meas: ArrayLike, dt_s: ArrayLike,
                   valid: ArrayLike | None = None) -> None:
         """Propagate over dt_s [s] (scalar or (N,)) with the gyro samples (N, 3) [rad/s]."""
-        mekf_propagate_b(self.q_hat, self.beta_hat, self.P,
+        mekf_propagate_batch(self.q_hat, self.beta_hat, self.P,
                          batch("omega_meas", omega_meas, self.n, (3,)),
                          batch_scalar("dt_s", dt_s, self.n), self.sigma_v, self.sigma_u,
                          batch_valid(valid, self.n))
@@ -392,7 +392,7 @@ class MEKF(AttitudeFilterBase):
         if np.any(s <= 0):
             raise ValueError("sigma must be > 0")
         nis = np.empty(self.n)
-        mekf_update_vector_b(self.q_hat, self.beta_hat, self.P, batch("b", b, self.n, (3,)),
+        mekf_update_vector_batch(self.q_hat, self.beta_hat, self.P, batch("b", b, self.n, (3,)),
                              batch("r", r, self.n, (3,)), s,
                              batch_gate(gate, self.n), batch_valid(valid, self.n), nis)
         return nis
@@ -404,7 +404,7 @@ class MEKF(AttitudeFilterBase):
         (3,), (N, 3)) or r_cov (3, 3)/(N, 3, 3) [rad^2] (star_tracker_covariance_b)."""
         rc = noise_cov("sigma", sigma, r_cov, self.n)
         nis = np.empty(self.n)
-        mekf_update_star_tracker_b(self.q_hat, self.beta_hat, self.P,
+        mekf_update_star_tracker_batch(self.q_hat, self.beta_hat, self.P,
                                    unit_quats("q_meas", q_meas, self.n), rc,
                                    batch_gate(gate, self.n), batch_valid(valid, self.n), nis)
         return nis

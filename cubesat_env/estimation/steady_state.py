@@ -38,8 +38,8 @@ __all__ = [
     "attitude_steady_state",
     "steady_state_propagate_k",
     "steady_state_update_k",
-    "steady_state_propagate_b",
-    "steady_state_update_b",
+    "steady_state_propagate_batch",
+    "steady_state_update_batch",
 ]
 
 
@@ -155,7 +155,7 @@ def steady_state_update_k(q, beta, q_meas, gain):
 
 
 @njit(cache=True)
-def steady_state_propagate_b(q, beta, omega_meas, dt, valid):
+def steady_state_propagate_batch(q, beta, omega_meas, dt, valid):
     """N filters: q (N,4), beta (N,3), omega_meas (N,3), dt (N,), valid (N,)."""
     for n in range(q.shape[0]):
         if valid[n]:
@@ -163,7 +163,7 @@ def steady_state_propagate_b(q, beta, omega_meas, dt, valid):
 
 
 @njit(cache=True)
-def steady_state_update_b(q, beta, q_meas, gain, valid):
+def steady_state_update_batch(q, beta, q_meas, gain, valid):
     """N updates: q_meas (N,4), gain (N,6,3), valid (N,)."""
     for n in range(q.shape[0]):
         if valid[n]:
@@ -187,11 +187,11 @@ class SteadyStateFilter:
     def propagate(self, omega_meas: ArrayLike, dt_s: ArrayLike,
                   valid: ArrayLike | None = None) -> None:
         """Propagate with the gyro samples (N, 3) [rad/s] over dt_s [s]."""
-        steady_state_propagate_b(self.q_hat, self.beta_hat,
+        steady_state_propagate_batch(self.q_hat, self.beta_hat,
                                  batch("omega_meas", omega_meas, self.n, (3,)),
                                  batch_scalar("dt_s", dt_s, self.n), batch_valid(valid, self.n))
 
     def update_star_tracker(self, q_meas: ArrayLike, valid: ArrayLike | None = None) -> None:
         """Constant-gain update with the star-tracker quaternions (N, 4)."""
-        steady_state_update_b(self.q_hat, self.beta_hat, unit_quats("q_meas", q_meas, self.n),
+        steady_state_update_batch(self.q_hat, self.beta_hat, unit_quats("q_meas", q_meas, self.n),
                               self.gain, batch_valid(valid, self.n))

@@ -62,11 +62,11 @@ __all__ = [
     "grp_to_quat_k",
     "quat_to_grp_k",
     "usque_propagate_k",
-    "usque_propagate_b",
+    "usque_propagate_batch",
     "usque_update_vector_k",
-    "usque_update_vector_b",
+    "usque_update_vector_batch",
     "usque_update_star_tracker_k",
-    "usque_update_star_tracker_b",
+    "usque_update_star_tracker_batch",
 ]
 
 #: Rows of the (USQUE_WORK_ROWS, 6) work buffer of the USQUE kernels.
@@ -300,8 +300,8 @@ def usque_update_star_tracker_k(q, beta, p, q_meas, r_cov, a, f, gate, work):
 
 
 @njit(cache=True)
-def usque_propagate_b(q, beta, p, omega_meas, dt, sigma_v, sigma_u, lam, a, f, valid, ok):
-    """N filters (arrays as mekf_propagate_b); lam, a, f scalars; ok (N,) bool written."""
+def usque_propagate_batch(q, beta, p, omega_meas, dt, sigma_v, sigma_u, lam, a, f, valid, ok):
+    """N filters (arrays as mekf_propagate_batch); lam, a, f scalars; ok (N,) bool written."""
     work = np.empty((USQUE_WORK_ROWS, 6))
     for n in range(q.shape[0]):
         ok[n] = True
@@ -311,8 +311,8 @@ def usque_propagate_b(q, beta, p, omega_meas, dt, sigma_v, sigma_u, lam, a, f, v
 
 
 @njit(cache=True)
-def usque_update_vector_b(q, beta, p, b, r, sigma, lam, a, f, gate, valid, nis):
-    """N unscented vector updates (arrays as mekf_update_vector_b)."""
+def usque_update_vector_batch(q, beta, p, b, r, sigma, lam, a, f, gate, valid, nis):
+    """N unscented vector updates (arrays as mekf_update_vector_batch)."""
     work = np.empty((USQUE_WORK_ROWS, 6))
     for n in range(q.shape[0]):
         if valid[n]:
@@ -323,8 +323,8 @@ def usque_update_vector_b(q, beta, p, b, r, sigma, lam, a, f, gate, valid, nis):
 
 
 @njit(cache=True)
-def usque_update_star_tracker_b(q, beta, p, q_meas, r_cov, a, f, gate, valid, nis):
-    """N star-tracker updates (arrays as mekf_update_star_tracker_b)."""
+def usque_update_star_tracker_batch(q, beta, p, q_meas, r_cov, a, f, gate, valid, nis):
+    """N star-tracker updates (arrays as mekf_update_star_tracker_batch)."""
     work = np.empty((USQUE_WORK_ROWS, 6))
     for n in range(q.shape[0]):
         if valid[n]:
@@ -362,7 +362,7 @@ class USQUE(AttitudeFilterBase):
         """Propagate over dt_s [s] with the gyro samples (N, 3) [rad/s]; raises if a lane's P
         lost positive definiteness."""
         ok = np.empty(self.n, dtype=np.bool_)
-        usque_propagate_b(self.q_hat, self.beta_hat, self.P,
+        usque_propagate_batch(self.q_hat, self.beta_hat, self.P,
                           batch("omega_meas", omega_meas, self.n, (3,)),
                           batch_scalar("dt_s", dt_s, self.n), self.sigma_v, self.sigma_u,
                           self.lam, self.a, self.f, batch_valid(valid, self.n), ok)
@@ -377,7 +377,7 @@ class USQUE(AttitudeFilterBase):
         if np.any(s <= 0):
             raise ValueError("sigma must be > 0")
         nis = np.empty(self.n)
-        usque_update_vector_b(self.q_hat, self.beta_hat, self.P, batch("b", b, self.n, (3,)),
+        usque_update_vector_batch(self.q_hat, self.beta_hat, self.P, batch("b", b, self.n, (3,)),
                               batch("r", r, self.n, (3,)), s, self.lam, self.a, self.f,
                               batch_gate(gate, self.n), batch_valid(valid, self.n), nis)
         return nis
@@ -388,7 +388,7 @@ class USQUE(AttitudeFilterBase):
         """Star-tracker update (as :meth:`MEKF.update_star_tracker`); returns the NIS (N,)."""
         rc = noise_cov("sigma", sigma, r_cov, self.n)
         nis = np.empty(self.n)
-        usque_update_star_tracker_b(self.q_hat, self.beta_hat, self.P,
+        usque_update_star_tracker_batch(self.q_hat, self.beta_hat, self.P,
                                     unit_quats("q_meas", q_meas, self.n), rc, self.a, self.f,
                                     batch_gate(gate, self.n), batch_valid(valid, self.n), nis)
         return nis
