@@ -1,13 +1,16 @@
 """Benchmark agents (baselines and trained runs) on the same K seeded initial conditions.
 
-    python -m agents.benchmark --env CubeSat/Detumble-v0 --agents bdot runs/ppo_detumble \\
+    python -m agents.benchmark --env detumble --agents bdot runs/ppo_detumble \\
         --episodes 100 --seed 0 --out runs/benchmark/detumble
-    python -m agents.benchmark --env CubeSat/Pointing-v0 --agents pd --episodes 100
+    python -m agents.benchmark --env pointing --agents pd --episodes 100
+
+(``--env``: an env id of :mod:`cubesat_env.tasks` or its task's name.)
 
 Every agent runs one episode per lane of a fresh native vector env reset with seed S, so lane k
 (episode k) starts from the initial condition of a single env reset with seed S + k, identical
 for all agents. Metrics come from the true state (the vector env's info arrays and the core's
-state, read-only), never from the observation the agent sees. Definitions (docs/benchmark.md):
+state, read-only), never from the observation the agent sees. Definitions
+(docs/agents_benchmark.md):
 
 detumble
   success_rate             episodes ending in success (true rate < success_rate_deg_s held for
@@ -55,36 +58,27 @@ from typing import Any
 import numpy as np
 
 from cubesat_env.constants import MU_EARTH_M3_S2, WGS84_A_M
-from cubesat_env.envs import (
-    DetumbleEnv,
-    DetumbleVectorEnv,
-    MissionEnv,
-    MissionVectorEnv,
-    PointingEnv,
-    PointingVectorEnv,
-)
-from cubesat_env.envs.spec import EnvSpec
+from cubesat_env.envs.spec import TaskConfig
+from cubesat_env.tasks import ENV_IDS, TASKS, env_id_arg
 
 from . import baselines, metrics
 
 #: env id -> (task, vector env class, single env class)
+#: (the registry's front ends, cubesat_env.tasks)
 ENVS: dict[str, tuple[str, type, type]] = {
-    "CubeSat/Detumble-v0": ("detumble", DetumbleVectorEnv, DetumbleEnv),
-    "CubeSat/Pointing-v0": ("pointing", PointingVectorEnv, PointingEnv),
-    "CubeSat/Mission-v0": ("mission", MissionVectorEnv, MissionEnv),
-}
+    t.env_id: (t.name, t.front_end(vector=True), t.front_end()) for t in TASKS.values()}
 
-#: baseline name -> (class name in agents.baselines, tasks it acts on)
-BASELINES: dict[str, tuple[str, tuple[str, ...]]] = {
-    "bdot": ("BDotAgent", ("detumble",)),
-    "bdot_tuned": ("BDotAgent", ("detumble",)),  # parameters from configs/baselines/tuned.yaml
-    "pd": ("QuaternionPDAgent", ("pointing",)),
-    "pd_tuned": ("QuaternionPDAgent", ("pointing",)),
-    "mode": ("ModeManagerAgent", ("mission",)),
-}
+#: baseline name -> (class name in agents.baselines, tasks it acts on), from the tasks'
+#: declared baselines ("<family>_tuned": parameters from configs/baselines/tuned.yaml)
+BASELINES: dict[str, tuple[str, tuple[str, ...]]] = {}
+for _t in TASKS.values():
+    for _name, _path in _t.baselines.items():
+        _cls = _path.rpartition(":")[2]
+        BASELINES[_name] = (_cls, BASELINES.get(_name, (_cls, ()))[1] + (_t.name,))
+del _t, _name, _path, _cls
 
-#: the default agent of each task
-DEFAULT_AGENT = {"detumble": "bdot", "pointing": "pd", "mission": "mode"}
+#: the default agent of each task (its first declared baseline)
+DEFAULT_AGENT = {t.name: t.default_baseline for t in TASKS.values()}
 
 #: summary columns per task: (key, header in the Markdown table, format)
 COLUMNS: dict[str, list[tuple[str, str, str]]] = {
@@ -126,7 +120,7 @@ EPISODE_KEYS = {
 EPISODE_KEYS["mission"] = EPISODE_KEYS["pointing"]
 
 
-def orbit_period_s(spec: EnvSpec) -> float:
+def orbit_period_s(spec: TaskConfig) -> float:
     """Circular-orbit period at the configured altitude [s] (the unit of detumble orbits)."""
     a = WGS84_A_M + spec.orbit.alt_km * 1e3
     return float(2 * np.pi / np.sqrt(MU_EARTH_M3_S2 / a**3))
@@ -146,7 +140,7 @@ def baseline_names(env_id: str) -> list[str]:
             if task in tasks and hasattr(baselines, cls)]
 
 
-def make_agent(name_or_path: Any, env_id: str, spec: EnvSpec,
+def make_agent(name_or_path: Any, env_id: str, spec: TaskConfig,
                tuned: str | Path | None = None) -> tuple[str, Any]:
     """(display name, agent with SB3 predict) for a baseline name, a trained-run path or an
     object with ``predict`` (its ``name`` attribute, else its class name, is the label).
@@ -511,7 +505,7 @@ def write_outputs(out_dir: Path, env_id: str, rows: dict[str, dict], results: di
     md = [f"# Benchmark: {env_id}", "",
           f"{first['episodes']} episodes, seeds {first['seed']}.."
           f"{first['seed'] + first['episodes'] - 1}, env kwargs {json.dumps(env_kwargs or {})};"
-          " metric definitions in docs/benchmark.md.",
+          " metric definitions in docs/agents_benchmark.md.",
           "", format_table(rows, task), ""]
     if front is not None:
         md += [f"## Time-versus-energy Pareto front of the classical family (median "
@@ -637,11 +631,13 @@ def _parse_env_kwargs(text: str | None) -> dict:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__,  # prog: benchmark.py or cubesat-benchmark
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--env", default="CubeSat/Detumble-v0", choices=sorted(ENVS))
+    ap.add_argument("--env", default=ENV_IDS[0], type=env_id_arg, choices=sorted(ENVS),
+                    help="env id or task name (default %(default)s)")
     ap.add_argument("--agents", nargs="+", default=None, metavar="AGENT",
-                    help="baseline names (bdot, bdot_tuned: detumble; pd, pd_tuned: pointing; "
-                         "mode: mission) and/or paths to "
-                         "trained runs (default: the env's classical controller)")
+                    help="baseline names (" + "; ".join(
+                        f"{', '.join(t.baselines)}: {t.name}" for t in TASKS.values())
+                    + ") and/or paths to trained runs (default: the env's classical "
+                      "controller)")
     ap.add_argument("--episodes", type=int, default=100, help="K seeded episodes (default 100)")
     ap.add_argument("--seed", type=int, default=0, help="episode k uses seed S + k (default 0)")
     ap.add_argument("--env-kwargs", default=None, metavar="JSON",

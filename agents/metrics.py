@@ -1,4 +1,4 @@
-"""Episode metrics, one definition for every task (docs/benchmark.md#metrics).
+"""Episode metrics, one definition for every task (docs/agents_benchmark.md#metrics).
 
 All functions take one episode's samples as 1-D arrays: ``t`` (T+1,) [s] with row 0 the reset
 and row i the end of control period i, and a signal ``x`` (T+1,) sampled at the same times

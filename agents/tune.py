@@ -4,9 +4,9 @@
     python -m agents.tune --family bdot --full   # the full B-dot grid
     python -m agents.tune --family pd --episodes 16 --out /tmp/tuned.yaml
 
-B-dot (CubeSat/Detumble-v0): the gain (a multiple of the optimal gain of Avanzini & Giulietti
+B-dot (the detumble task): the gain (a multiple of the optimal gain of Avanzini & Giulietti
 2012) and the saturation form ("scale", "clip", "sign": agents.baselines.BDotAgent), for the
-minimum median detumble time. Quaternion PD (CubeSat/Pointing-v0, the env's default MEKF
+minimum median detumble time. Quaternion PD (the pointing task, the env's default MEKF
 "estimate" observation source unless --env-kwargs says otherwise): the bandwidth wn [rad/s],
 the damping zeta and the slew-rate limit [deg/s], one coordinate at a time (wn, then zeta at
 the best wn, then the rate limit), for the minimum median settle time.
@@ -33,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from cubesat_env.tasks import ENV_ID
+
 from . import baselines
 from .benchmark import ENVS, run_episodes
 
@@ -48,7 +50,7 @@ PD_WN = ((0.04, 0.06, 0.08, 0.11, 0.15, 0.2, 0.3),
 PD_ZETA = ((0.7, 0.9, 1.2), (0.5, 0.7, 0.8, 0.9, 1.0, 1.2, 1.5))
 PD_RATE = ((0.5, 0.8, 1.0, 1.3), (0.3, 0.5, 0.65, 0.8, 0.9, 1.0, 1.15, 1.3, 1.6))
 
-DETUMBLE, POINTING = "CubeSat/Detumble-v0", "CubeSat/Pointing-v0"
+DETUMBLE, POINTING = ENV_ID["detumble"], ENV_ID["pointing"]
 
 
 def check_disjoint(seed: int, episodes: int, eval_seed: int, eval_episodes: int) -> None:
@@ -175,7 +177,8 @@ def write_tuned(path: str | Path, results: dict[str, dict[str, Any]], meta: dict
     for fam, r in results.items():
         data[fam] = {"params": r["params"], "tuning": {**meta, "points": r["points"]}}
     path.parent.mkdir(parents=True, exist_ok=True)
-    head = ("# Tuned classical baselines, written by `python -m agents.tune` (docs/benchmark.md).\n"
+    head = ("# Tuned classical baselines, written by `python -m agents.tune` "
+            "(docs/agents_benchmark.md).\n"
             "# params: the agents bdot_tuned / pd_tuned of agents.benchmark; tuning.points:\n"
             "# the sweep on the tuning seeds (median/p95 time, median energy [J]).\n")
     path.write_text(head + yaml.safe_dump(json.loads(json.dumps(data)), sort_keys=False))

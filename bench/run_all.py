@@ -205,7 +205,7 @@ def main(argv=None) -> int:
             f"the ratios are measured side by side in one process).\n"
             f"Versions: Python {mach['python']}, numpy {mach['numpy']}, numba {mach['numba']}, "
             f"gymnasium {mach['gymnasium']}, bsk {mach.get('bsk', 'not installed')}.\n\n"
-            "Method: see docs/benchmarks.md.\n\n## Summary\n\n")
+            "Method: see docs/simulator_benchmarks.md.\n\n## Summary\n\n")
     body = [head, md, "\n\n## Throughput\n\n```\n", thr_txt.strip(),
             "\n```\n\n## Threads\n\n```\n", thd_txt.strip(), "\n```\n\n## Memory\n\n```\n",
             mem_txt.strip(), "\n```\n\n## Basilisk\n\n```\n",

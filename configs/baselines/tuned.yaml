@@ -1,4 +1,4 @@
-# Tuned classical baselines, written by `python -m agents.tune` (docs/benchmark.md).
+# Tuned classical baselines, written by `python -m agents.tune` (docs/agents_benchmark.md).
 # params: the agents bdot_tuned / pd_tuned of agents.benchmark; tuning.points:
 # the sweep on the tuning seeds (median/p95 time, median energy [J]).
 bdot:
