@@ -378,7 +378,8 @@ class BatchCore:
         st.t_s[k] = 0.0
         st.mass_kg[k] = spec.spacecraft.mass_kg
         self.task[k] = 0.0
-        if self.is_pointing:
+        start = spec.task_def.start  # the task's initial-state sampler (cubesat_env.tasks)
+        if spec.task_def.targets:
             kind = options.get("target", spec.targets[int(gen.integers(len(spec.targets)))])
             self.task[k, K.T_KIND] = TARGET_KINDS.index(kind)
             q_ri = quat_normalize(gen.normal(size=4))
@@ -388,9 +389,9 @@ class BatchCore:
             st.sun_i[k] = sun_position_i(st.epoch_jd_utc[k])
             K.update_targets(np.array([k]), st, self.task)
             q_ri = self.task[k, K.T_Q_REF:K.T_Q_REF + 4]
-            if self.is_mission:
+            if start == "tumbling":
                 q0, w0 = self._tumbling_start(k, gen)
-            else:
+            else:  # near_target
                 angle = np.radians(gen.uniform(0, p["initial_error_max_deg"]))
                 dq = prv_to_quat(_random_unit(gen) * angle)
                 q0 = quat_mul(q_ri, dq)

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..config import ConfigError
+from ..tasks import TASKS
 
 if TYPE_CHECKING:
     from .spec import SpacecraftSpec
@@ -105,8 +106,6 @@ def check_resolution(sc: SpacecraftSpec, task: str, failure_rate_rad_s: float, p
                      dt_s: float, turn_rad: float, sc_source: str, task_source: str) -> None:
     """ConfigError when the actuators or the wheel friction outrun the task's steps (module
     docstring)."""
-    from ..tasks import TASKS
-
     parts = TASKS[task].actuators
     alpha = max_angular_acceleration(sc, coils="magnetorquers" in parts,
                                      wheels="reaction_wheels" in parts)

@@ -15,6 +15,8 @@ from typing import Any
 
 #: sizes an observation field may take besides a fixed count: one column per wheel or coil
 PER_WHEEL, PER_COIL = "wheels", "coils"
+#: the initial-state samplers a task may declare (TaskDef.start)
+START_STATES = ("tumbling", "near_target")
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,12 @@ class TaskDef:
     ``baselines``: name -> "module:Class" of its classical agents (imported lazily: the first
     is the default); ``env_class`` / ``vector_env_class``: "module:Class" of its Gymnasium
     front ends; ``max_episode_steps``: the registered horizon, ceil(max_episode_s /
-    control_period_s) of the default task file (tests/test_specs.py checks it)."""
+    control_period_s) of the default task file (tests/test_specs.py checks it); ``start``: the
+    initial-state sampler (``BatchCore._init_lane``): "tumbling" (any attitude, a rate of
+    U(initial_rate_min_deg_s, initial_rate_max_deg_s) about a random axis) or "near_target"
+    (within initial_error_max_deg of the drawn target, rate up to initial_rate_max_deg_s);
+    ``end_on_success``: reaching success terminates the episode (else it only sets
+    ``info["success"]``)."""
 
     name: str
     env_id: str
@@ -84,6 +91,7 @@ class TaskDef:
     baselines: dict[str, str]
     env_class: str
     vector_env_class: str
+    start: str = "tumbling"
     end_on_success: bool = False
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -93,6 +101,10 @@ class TaskDef:
         names = [t.name for t in self.reward]
         if len(set(names)) != len(names):
             raise ValueError(f"task {self.name!r}: reward term names repeat: {names}")
+        if self.start not in START_STATES:
+            raise ValueError(f"task {self.name!r}: start {self.start!r} not in {START_STATES}")
+        if self.start == "near_target" and not self.targets:
+            raise ValueError(f"task {self.name!r}: a near_target start needs targets")
         for r in self.rules:
             if r.kind not in ("success", "failure", "truncation"):
                 raise ValueError(f"task {self.name!r}: rule {r.name!r}: kind {r.kind!r}")

@@ -54,5 +54,6 @@ TASK = TaskDef(
                "bdot_tuned": "agents.baselines:BDotAgent"},  # configs/baselines/tuned.yaml
     env_class="cubesat_env.envs.detumble:DetumbleEnv",
     vector_env_class="cubesat_env.envs.detumble:DetumbleVectorEnv",
+    start="tumbling",
     end_on_success=True,
 )

@@ -47,5 +47,6 @@ TASK = TaskDef(
     baselines={"mode": "agents.baselines:ModeManagerAgent"},
     env_class="cubesat_env.envs.mission:MissionEnv",
     vector_env_class="cubesat_env.envs.mission:MissionVectorEnv",
+    start="tumbling",
     end_on_success=True,
 )

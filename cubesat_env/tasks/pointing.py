@@ -72,4 +72,5 @@ TASK = TaskDef(
                "pd_tuned": "agents.baselines:QuaternionPDAgent"},  # configs/baselines/tuned.yaml
     env_class="cubesat_env.envs.pointing:PointingEnv",
     vector_env_class="cubesat_env.envs.pointing:PointingVectorEnv",
+    start="near_target",
 )
