@@ -49,7 +49,7 @@ from ..sensors import reset_lanes as reset_sensor_lanes
 from . import kernels as K
 from .options import check_orbit, check_reset_options
 from .records import STREAM_GYRO, DetumbleArrays, MissionArrays, PointingArrays, n_streams
-from .spec import TARGET_KINDS, EnvSpec
+from .spec import TARGET_KINDS, TaskConfig
 
 
 def _random_unit(gen: np.random.Generator, shape=()) -> np.ndarray:
@@ -84,11 +84,11 @@ SNAPSHOT_FORMAT = "cubesat_env.lane_state/1"
 
 
 class BatchCore:
-    """N lanes of one task (``spec.task`` is "detumble" or "pointing")."""
+    """N lanes of one task (``spec.task``: a name of :data:`cubesat_env.tasks.TASKS`)."""
 
     _reset_kernels_loaded = False  # set on the first reset (which loads or compiles them)
 
-    def __init__(self, spec: EnvSpec, n: int, parallel: bool | None = None):
+    def __init__(self, spec: TaskConfig, n: int, parallel: bool | None = None):
         if n < 1:
             raise ValueError(f"number of lanes must be >= 1, got {n}")
         self.spec, self.n = spec, n
@@ -311,10 +311,12 @@ class BatchCore:
             tp[K.TP_SUCCESS] = np.radians(p["success_rate_deg_s"])
         tp[K.TP_DWELL] = p["success_dwell_s"]
         tp[K.TP_FAIL_RATE] = np.radians(p["failure_rate_deg_s"])
-        tp[K.TP_EFFORT] = p["effort_weight"]
+        w = s.reward_weights  # the task's reward terms (cubesat_env.tasks): state, effort, terminal
+        tp[K.TP_W_STATE], tp[K.TP_EFFORT], tp[K.TP_W_TERMINAL] = (w["state"], w["effort"],
+                                                                  w["terminal"])
         tp[K.TP_RATE_SCALE] = np.radians(p["rate_scale_deg_s"])
         tp[K.TP_SAT_FAIL] = p.get("failure_wheel_saturated_s", np.inf)
-        tp[K.TP_END_ON_SUCCESS] = 1.0 if self.is_mission else 0.0
+        tp[K.TP_END_ON_SUCCESS] = 1.0 if s.task_def.end_on_success else 0.0
         tp[K.TP_SOURCE] = {"sensors": K.SRC_SENSORS, "truth": K.SRC_TRUTH,
                            "estimate": K.SRC_ESTIMATE}[s.observation_source]
         return tp
@@ -375,7 +377,8 @@ class BatchCore:
         st.t_s[k] = 0.0
         st.mass_kg[k] = spec.spacecraft.mass_kg
         self.task[k] = 0.0
-        if self.is_pointing:
+        start = spec.task_def.start  # the task's initial-state sampler (cubesat_env.tasks)
+        if spec.task_def.targets:
             kind = options.get("target", spec.targets[int(gen.integers(len(spec.targets)))])
             self.task[k, K.T_KIND] = TARGETS[kind]  # its control.targets code
             q_ri = quat_normalize(gen.normal(size=4))
@@ -385,9 +388,9 @@ class BatchCore:
             st.sun_i[k] = sun_position_i(st.epoch_jd_utc[k])
             K.update_targets(np.array([k]), st, self.task)
             q_ri = self.task[k, K.T_Q_REF:K.T_Q_REF + 4]
-            if self.is_mission:
+            if start == "tumbling":
                 q0, w0 = self._tumbling_start(k, gen)
-            else:
+            else:  # near_target
                 angle = np.radians(gen.uniform(0, p["initial_error_max_deg"]))
                 dq = prv_to_quat(_random_unit(gen) * angle)
                 q0 = quat_mul(q_ri, dq)
