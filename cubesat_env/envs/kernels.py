@@ -27,13 +27,11 @@ chunks of CHUNK_LANES lanes, so every scratch array has a fixed size and lives o
 (:mod:`cubesat_env._stack`); the lanes functions compile without numba's runtime
 (``_nrt=False``: no allocation, no reference counts) and the per-lane and per-substep helpers
 are inlined (``inline="always"``: a call that passes NamedTuples of arrays copies every field
-of every array). All of this was measured with ``perf`` (docs/benchmarks.md, "Where the time
-goes").
+of every array). All of this was measured with ``perf`` (docs/simulator_benchmarks.md, "Where
+the time goes").
 """
 
 from __future__ import annotations
-
-from typing import NamedTuple
 
 import numpy as np
 from numba import literally, njit, prange
@@ -43,13 +41,13 @@ from .._stack import stack_empty, stack_zeros
 from ..actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from ..actuators.wheels import reaction_wheel_k
 from ..constants import DAY_S
+from ..control.targets import SUN_AXIS_B, SUN_SECONDARY_B, pointing_target_i_k
 from ..coupled import HELD_ROWS, held_dipole_k, held_fill_k, hermite_k
 from ..estimation.mekf import (
     mekf_propagate_k,
     mekf_update_star_tracker_k,
     mekf_update_vector_k,
 )
-from ..frames import dcm_lvlh_i_k
 from ..magnetic import (
     GEO_ROWS,
     IGRF_LANES,
@@ -59,7 +57,6 @@ from ..magnetic import (
     igrf_synth_lanes_k,
 )
 from ..rotations import (
-    dcm_to_quat_k,
     quat_angle_k,
     quat_error_k,
     quat_propagate_exact_k,
@@ -76,13 +73,14 @@ from ..simulator import (
     environment_after_field,
     orbit_lane,
 )
+from .records import STREAM_FINE_SUN, STREAM_GYRO, STREAM_MAGNETOMETER, star_tracker_stream
 
 # task-state columns
 T_TIMER = 0  # time spent inside the success region [s]
 T_PREV_MAG = 1  # 1..3 previous measured field [T] (detumble)
 T_Q_OBS = 4  # 4..7 dead-reckoned measured attitude (pointing)
 T_Q_REF = 8  # 8..11 target attitude q_ri
-T_KIND = 12  # target kind (0 inertial, 1 nadir, 2 sun)
+T_KIND = 12  # target kind (a code of control.targets.TARGETS)
 T_W_REF = 13  # 13..15 target rate omega_ri, ECI axes [rad/s]
 T_DONE_OK = 16  # 1 once success was reached this episode
 T_SAT_TIMER = 17  # time a wheel has been speed-saturated without a break [s] (pointing)
@@ -96,12 +94,14 @@ TP_MAX_T = 3  # episode time limit [s]
 TP_SUCCESS = 4  # success threshold: rate [rad/s] (detumble) / error [rad] (pointing)
 TP_DWELL = 5  # dwell inside the success region [s]
 TP_FAIL_RATE = 6  # failure: |omega| above [rad/s]
-TP_EFFORT = 7  # effort weight
+TP_EFFORT = 7  # weight of the effort reward term (task key reward.effort)
 TP_RATE_SCALE = 8  # observation scale of rates [rad/s]
 TP_SOURCE = 9  # observation source: SRC_SENSORS, SRC_TRUTH or SRC_ESTIMATE
 TP_SAT_FAIL = 10  # failure: a wheel speed-saturated for this long [s] (pointing)
 TP_END_ON_SUCCESS = 11  # 1: success ends the episode (mission); 0: it only sets the flag
-TP_SIZE = 12
+TP_W_STATE = 12  # weight of the state reward term (task key reward.state)
+TP_W_TERMINAL = 13  # weight of the terminal reward term (task key reward.terminal)
+TP_SIZE = 14
 SRC_SENSORS, SRC_TRUTH, SRC_ESTIMATE = 0.0, 1.0, 2.0
 
 # per-lane info rows (N, info_size(task, W)): what ``info`` carries, written by the kernels
@@ -141,7 +141,6 @@ def info_size(task: str, n_wheels: int) -> int:
 
 
 MAG_SCALE_T = 5.0e-5  # observation scale of the field (LEO field magnitude)
-KIND_INERTIAL, KIND_NADIR, KIND_SUN = 0, 1, 2
 #: lanes per chunk (each chunk runs stage by stage; its per-lane scratch is on the stack)
 CHUNK_LANES = 32
 if CHUNK_LANES > IGRF_LANES:
@@ -178,48 +177,35 @@ def _common_info_lane(n, state, out, terms, task, power_w, inf):
 
 
 @njit(cache=True, inline="always")
-def _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out):
-    """Sample lane n's gyro (noise stream 0) at time t; returns valid."""
-    return gyro_sample_k(state.omega_bi_b[n], gyro_p.enabled[n], gyro_p.period_s[n],
-                         gyro_p.sigma_v_rad_per_sqrt_s[n], gyro_p.sigma_u_rad_per_s_sqrt_s[n],
-                         gyro_p.scale_factor[n], gyro_p.misalignment_rad[n], gyro_p.lsb_rad_s[n],
-                         gyro_p.max_rate_rad_s[n], gyro_s.clock[n], gyro_s.held[n],
-                         gyro_s.bias_rad_s[n], rng[n, 0], t, gyro_out[n])
+def _gyro_lane(n, a, t):
+    """Sample lane n's gyro (its "gyro" noise stream) at time t into a.gyro_out[n]; returns
+    valid (a: the task's arrays record)."""
+    return gyro_sample_k(a.gyro_p, a.gyro_s, n, a.state.omega_bi_b[n], a.rng[n, STREAM_GYRO], t,
+                         a.gyro_out[n])
 
 
 @njit(cache=True, inline="always")
-def _magnetometer_lane(n, mag_b, dipole_b, mtm_p, mtm_s, rng, t, mtm_out):
-    """Sample lane n's magnetometer (noise stream 1) at time t; returns valid."""
-    return magnetometer_sample_k(mag_b, dipole_b, mtm_p.enabled[n], mtm_p.period_s[n],
-                                 mtm_p.noise_std_t[n], mtm_p.bias_t[n], mtm_p.scale_factor[n],
-                                 mtm_p.misalignment_rad[n], mtm_p.coupling_t_per_am2[n],
-                                 mtm_s.clock[n], mtm_s.held[n], rng[n, 1], t, mtm_out[n])
+def _magnetometer_lane(n, a, dipole_b, t):
+    """Sample lane n's magnetometer ("magnetometer" stream; dipole_b (3,) the coils' dipole it
+    couples to) at time t into a.mtm_out[n] and a.mtm_valid[n]."""
+    a.mtm_valid[n] = magnetometer_sample_k(a.mtm_p, a.mtm_s, n, a.out.mag_b[n], dipole_b,
+                                           a.rng[n, STREAM_MAGNETOMETER], t, a.mtm_out[n])
 
 
 @njit(cache=True, inline="always")
-def _star_tracker_lane(n, h, state, st_p, st_s, rng, t, st_out):
-    """Sample head h of lane n's star trackers (row n H + h of the head arrays; noise stream 2
-    for head 0, 3 + h for the others) at time t; returns valid."""
-    n_heads = st_out.shape[0] // state.q_bi.shape[0]
-    r = n * n_heads + h
-    stream = 2 if h == 0 else 3 + h
-    return star_tracker_sample_k(
-        state.q_bi[n], state.omega_bi_b[n], state.r_i[n], state.sun_i[n], state.moon_i[n],
-        st_p.enabled[r], st_p.period_s[r], st_p.dcm_sb[r], st_p.sigma_cross_rad[r],
-        st_p.sigma_roll_rad[r], st_p.misalignment_rad[r], st_p.max_rate_rad_s[r],
-        st_p.cos_sun_cone[r], st_p.cos_moon_cone[r], st_p.cos_earth_cone[r],
-        st_p.sin_earth_cone[r], st_s.clock[r], st_s.held[r], rng[n, stream], t, st_out[r])
-
-
-@njit(cache=True, inline="always")
-def _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid):
-    """Sample every head of lane n; returns the first head with a fix (-1: none)."""
-    n_heads = st_out.shape[0] // state.q_bi.shape[0]
+def _star_trackers_lane(n, a, t):
+    """Sample every star-tracker head of lane n (row n H + h of the head arrays, stream
+    :func:`~.records.star_tracker_stream` (h)) at time t; returns the first head with a fix
+    (-1: none)."""
+    state = a.state
+    n_heads = a.st_out.shape[0] // state.q_bi.shape[0]
     first = -1
     for h in range(n_heads):
         r = n * n_heads + h
-        st_valid[r] = _star_tracker_lane(n, h, state, st_p, st_s, rng, t, st_out)
-        if st_valid[r] and first < 0:
+        a.st_valid[r] = star_tracker_sample_k(
+            a.st_p, a.st_s, r, state.q_bi[n], state.omega_bi_b[n], state.r_i[n],
+            state.sun_i[n], state.moon_i[n], a.rng[n, star_tracker_stream(h)], t, a.st_out[r])
+        if a.st_valid[r] and first < 0:
             first = h
     return first
 
@@ -276,19 +262,22 @@ def _start_mekf_lane(n, q0, gyro_p, q_hat, beta_hat, p_hat):
 
 
 @njit(cache=True)
-def detumble_first_samples(lanes, state, out, gyro_p, gyro_s, mtm_p, mtm_s, rng, gyro_out,
-                           gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, q_start,
-                           dipole_b, terms, power_w, task, tp, obs, inf):
+def detumble_first_samples(lanes, a):
     """First sensor readings, estimator start and observation of freshly reset lanes (no
-    previous field yet: the field finite difference starts at zero). The MEKF starts at
-    q_start (N, 4): the attitude handed over at separation (the deployer's, 1 deg off)."""
+    previous field yet: the field finite difference starts at zero); a: DetumbleArrays. The
+    MEKF starts at a.q_start (N, 4): the attitude handed over at separation (the deployer's,
+    1 deg off)."""
+    (state, out, gyro_p, gyro_out, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, dipole_b, terms,
+     power_w, task, tp, obs, inf) = (a.state, a.out, a.gyro_p, a.gyro_out, a.mtm_out,
+                                     a.mtm_valid, a.q_hat, a.beta_hat, a.p_hat, a.dipole_b,
+                                     a.terms, a.power_w, a.task, a.tp, a.obs, a.inf)
     zero = stack_zeros(3)
     for k in range(lanes.shape[0]):
         n = lanes[k]
         t = state.t_s[n]
-        gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-        mtm_valid[n] = _magnetometer_lane(n, out.mag_b[n], zero, mtm_p, mtm_s, rng, t, mtm_out)
-        _start_mekf_lane(n, q_start[n], gyro_p, q_hat, beta_hat, p_hat)
+        a.gyro_valid[n] = _gyro_lane(n, a, t)
+        _magnetometer_lane(n, a, zero, t)
+        _start_mekf_lane(n, a.q_start[n], gyro_p, q_hat, beta_hat, p_hat)
         for j in range(3):
             b = out.mag_b[n, j] if tp[TP_SOURCE] == SRC_TRUTH else mtm_out[n, j]
             task[n, T_PREV_MAG + j] = b
@@ -397,10 +386,14 @@ def _detumble_lanes(lo, hi, action, table, layout):
     """Lanes lo..hi-1 (at most CHUNK_LANES) of one control period, stage by stage (each
     stage's code stays hot in the instruction cache across the lanes); the arrays come packed
     in table (:func:`detumble_step`). Returns the number of non-finite lanes."""
+    a = unpack(table, literally(layout))  # DetumbleArrays
     (state, params, models, out, mtq, m_coil, dipole_b, torque_b, current_a, power_w, gyro_p,
-     gyro_s, mtm_p, mtm_s, rng, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat,
-     est_work, task, tp, obs, reward, terminated, truncated, terms, ok, stats,
-     inf) = unpack(table, literally(layout))
+     mtm_p, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task,
+     tp, obs, reward, terminated, truncated, terms, ok, stats,
+     inf) = (a.state, a.params, a.models, a.out, a.mtq, a.m_coil, a.dipole_b, a.torque_b,
+             a.current_a, a.power_w, a.gyro_p, a.mtm_p, a.gyro_out, a.gyro_valid, a.mtm_out,
+             a.mtm_valid, a.q_hat, a.beta_hat, a.p_hat, a.est_work, a.task, a.tp, a.obs,
+             a.reward, a.terminated, a.truncated, a.terms, a.ok, a.stats, a.inf)
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
@@ -444,9 +437,8 @@ def _detumble_lanes(lo, hi, action, table, layout):
     # 4. sensors
     for n in range(lo, hi):
         t = state.t_s[n]
-        gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-        mtm_valid[n] = _magnetometer_lane(n, out.mag_b[n], dipole_b[n], mtm_p, mtm_s, rng, t,
-                                          mtm_out)
+        gyro_valid[n] = _gyro_lane(n, a, t)
+        _magnetometer_lane(n, a, dipole_b[n], t)
     # 5. MEKF at the control rate: propagate with the gyro, update with the magnetometer
     # against the onboard field model (the simulator's); the coils' own field is in the
     # reading as measurement error, as in flight without duty cycling
@@ -467,7 +459,7 @@ def _detumble_lanes(lo, hi, action, table, layout):
         bad += 0 if good else 1
         _detumble_obs_lane(n, state, out, mtm_out, gyro_out, beta_hat, task, tp, obs)
         w = _norm3(state.omega_bi_b[n])
-        terms[n, 0] = -w / tp[TP_RATE_SCALE] * period / 100.0
+        terms[n, 0] = -tp[TP_W_STATE] * w / tp[TP_RATE_SCALE] * period / 100.0
         terms[n, 1] = -tp[TP_EFFORT] * effort[i] * period / 100.0
         terms[n, 2] = 0.0
         if w < tp[TP_SUCCESS]:
@@ -478,14 +470,14 @@ def _detumble_lanes(lo, hi, action, table, layout):
         if not good:  # non-finite physics: a failure; the state term is undefined
             terminated[n] = True
             terms[n, 0] = 0.0
-            terms[n, 2] = -1.0
+            terms[n, 2] = -tp[TP_W_TERMINAL]
         elif task[n, T_TIMER] >= tp[TP_DWELL] - 1e-9:
             terminated[n] = True
             task[n, T_DONE_OK] = 1.0
-            terms[n, 2] = 1.0
+            terms[n, 2] = tp[TP_W_TERMINAL]
         elif w > tp[TP_FAIL_RATE]:
             terminated[n] = True
-            terms[n, 2] = -1.0
+            terms[n, 2] = -tp[TP_W_TERMINAL]
         truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
         reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
         stats[n, 0] += reward[n]
@@ -543,49 +535,24 @@ def detumble_step_parallel(action, table, layout):
 
 
 @njit(cache=True, inline="always")
-def _update_target_lane(n, state, task, dcm):
-    kind = int(task[n, T_KIND])
-    r, v = state.r_i[n], state.v_i[n]
-    if kind == KIND_NADIR:
-        dcm_lvlh_i_k(r, v, dcm)
-        dcm_to_quat_k(dcm, task[n, T_Q_REF:T_Q_REF + 4])
-        r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
-        # LVLH rotates about the orbit normal at h / r^2
-        task[n, T_W_REF] = (r[1] * v[2] - r[2] * v[1]) / r2
-        task[n, T_W_REF + 1] = (r[2] * v[0] - r[0] * v[2]) / r2
-        task[n, T_W_REF + 2] = (r[0] * v[1] - r[1] * v[0]) / r2
-    elif kind == KIND_SUN:
-        z = stack_empty(3)
-        for j in range(3):
-            z[j] = state.sun_i[n, j] - r[j]
-        s_norm = _norm3(z)
-        for j in range(3):
-            z[j] /= s_norm
-        # x perpendicular to z and ECI z (ECI x if z is along ECI z)
-        x = stack_empty(3)
-        x[0], x[1], x[2] = -z[1], z[0], 0.0
-        if _norm3(x) < 1e-6:
-            x[0], x[1], x[2] = 1.0, 0.0, 0.0
-        x_norm = _norm3(x)
-        for j in range(3):
-            x[j] /= x_norm
-        y = stack_empty(3)
-        y[0] = z[1] * x[2] - z[2] * x[1]
-        y[1] = z[2] * x[0] - z[0] * x[2]
-        y[2] = z[0] * x[1] - z[1] * x[0]
-        for j in range(3):
-            dcm[0, j], dcm[1, j], dcm[2, j] = x[j], y[j], z[j]
-        dcm_to_quat_k(dcm, task[n, T_Q_REF:T_Q_REF + 4])
-        for j in range(3):
-            task[n, T_W_REF + j] = 0.0
+def _update_target_lane(n, state, task):
+    """Lane n's target (kind task[n, T_KIND], a ``control.targets`` code) at its current
+    orbit: q_ri into task[n, T_Q_REF:], its rate in ECI axes into task[n, T_W_REF:]
+    (:func:`cubesat_env.control.targets.pointing_target_i_k`; inertial targets keep their
+    q_ri; sun: body SUN_AXIS_B on the Sun, SUN_SECONDARY_B towards the orbit normal)."""
+    s_rel = stack_empty(3)
+    for j in range(3):
+        s_rel[j] = state.sun_i[n, j] - state.r_i[n, j]
+    q_ri = task[n, T_Q_REF:T_Q_REF + 4]
+    pointing_target_i_k(int(task[n, T_KIND]), q_ri, state.r_i[n], state.v_i[n], s_rel,
+                        SUN_AXIS_B, SUN_SECONDARY_B, q_ri, task[n, T_W_REF:T_W_REF + 3])
 
 
 @njit(cache=True)
 def update_targets(lanes, state, task):
-    """Refresh moving targets (nadir: LVLH; sun: +z to the Sun) of the given lanes."""
-    dcm = stack_empty((3, 3))
+    """Refresh the moving targets (nadir: LVLH; sun: +z to the Sun) of the given lanes."""
     for k in range(lanes.shape[0]):
-        _update_target_lane(lanes[k], state, task, dcm)
+        _update_target_lane(lanes[k], state, task)
 
 
 @njit(cache=True, inline="always")
@@ -656,7 +623,7 @@ def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat
 
 
 @njit(cache=True, inline="always")
-def _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, first):
+def _mission_obs_lane(n, state, out, mtm_out, task, tp, q_hat, obs, first):
     """Mission observation columns after the pointing ones (10 + W ...): measured field
     / 5e-5 T (3), its finite difference / (5e-5 T x rate scale) (3), unit Sun vector in the
     body axes of the observed attitude (3), illuminated fraction of the Sun (1)."""
@@ -665,7 +632,7 @@ def _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, first):
     scale = tp[TP_RATE_SCALE]
     src = tp[TP_SOURCE]
     for j in range(3):
-        b = out.mag_b[n, j] if src == SRC_TRUTH else vec.mtm_out[n, j]
+        b = out.mag_b[n, j] if src == SRC_TRUTH else mtm_out[n, j]
         if first:
             task[n, T_PREV_MAG + j] = b
         obs[n, base + j] = b / MAG_SCALE_T
@@ -689,25 +656,28 @@ def _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, first):
 
 
 @njit(cache=True)
-def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
-                           gyro_valid, st_out, st_valid, vec, q_hat, beta_hat, p_hat, q_start,
-                           rw, tsat, ssat, dipole_b, terms, power_w, task, tp, obs, err_rad,
-                           inf):
-    """First sensor readings, estimator start and observation of freshly reset lanes.
+def pointing_first_samples(lanes, a):
+    """First sensor readings, estimator start and observation of freshly reset lanes
+    (a: PointingArrays or MissionArrays).
 
     The first attitude is the first tracker fix; with every head blinded at t = 0, the flight
-    software is handed q_start (N, 4), a ground-supplied attitude 1 deg off the truth. The
+    software is handed a.q_start (N, 4), a ground-supplied attitude 1 deg off the truth. The
     MEKF starts there (:func:`_start_mekf_lane`)."""
+    (state, out, gyro_p, gyro_out, st_out, st_valid, q_hat, beta_hat, p_hat, rw, tsat, ssat,
+     dipole_b, terms, power_w, task, tp, obs, err_rad,
+     inf) = (a.state, a.out, a.gyro_p, a.gyro_out, a.st_out, a.st_valid, a.q_hat, a.beta_hat,
+             a.p_hat, a.rw, a.tsat, a.ssat, a.dipole_b, a.terms, a.power_w, a.task, a.tp, a.obs,
+             a.err_rad, a.inf)
     n_heads = st_out.shape[0] // state.q_bi.shape[0]
     for k in range(lanes.shape[0]):
         n = lanes[k]
         t = state.t_s[n]
-        gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-        h = _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
+        a.gyro_valid[n] = _gyro_lane(n, a, t)
+        h = _star_trackers_lane(n, a, t)
         for j in range(3):
             dipole_b[n, j] = 0.0
-        _vector_sensors_lane(n, state, out, vec, rng, t, dipole_b[n])
-        q0 = st_out[n * n_heads + h] if h >= 0 else q_start[n]
+        _vector_sensors_lane(n, a, t, dipole_b[n])
+        q0 = st_out[n * n_heads + h] if h >= 0 else a.q_start[n]
         task[n, T_Q_OBS:T_Q_OBS + 4] = q0
         _start_mekf_lane(n, q0, gyro_p, q_hat, beta_hat, p_hat)
         for j in range(3):
@@ -719,66 +689,34 @@ def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, g
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
         if obs.shape[1] > 10 + tsat.shape[1]:
-            _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, True)
+            _mission_obs_lane(n, state, out, a.mtm_out, task, tp, q_hat, obs, True)
         _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
                             beta_hat, p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf)
 
 
-class VectorSensors(NamedTuple):
-    """Magnetometer and fine sun sensor of the pointing task's MEKF: a flat tuple of arrays
-    (batch axis first; numba's parallel loops take no nested tuples)."""
-
-    mtm_enabled: np.ndarray
-    mtm_period_s: np.ndarray
-    mtm_noise_std_t: np.ndarray
-    mtm_bias_t: np.ndarray
-    mtm_scale_factor: np.ndarray
-    mtm_misalignment_rad: np.ndarray
-    mtm_coupling_t_per_am2: np.ndarray
-    mtm_clock: np.ndarray
-    mtm_held: np.ndarray
-    mtm_out: np.ndarray  # (N, 3) [T]
-    mtm_valid: np.ndarray  # (N,)
-    fs_enabled: np.ndarray
-    fs_period_s: np.ndarray
-    fs_dcm_sb: np.ndarray
-    fs_fov_half_angle_rad: np.ndarray
-    fs_noise_std_rad: np.ndarray
-    fs_bias_rad: np.ndarray
-    fs_min_sun_fraction: np.ndarray
-    fs_clock: np.ndarray
-    fs_held: np.ndarray
-    fs_out: np.ndarray  # (N, 5) [alpha, beta, u_b]
-    fs_valid: np.ndarray  # (N,)
-
-
 @njit(cache=True, inline="always")
-def _vector_sensors_lane(n, state, out, vec, rng, t, dipole_b):
-    """Sample lane n's magnetometer (stream 1; dipole_b (3,) the coils' dipole it couples to)
-    and fine sun sensor (stream 3) at time t."""
-    v = vec
-    v.mtm_valid[n] = magnetometer_sample_k(out.mag_b[n], dipole_b, v.mtm_enabled[n],
-                                           v.mtm_period_s[n], v.mtm_noise_std_t[n],
-                                           v.mtm_bias_t[n], v.mtm_scale_factor[n],
-                                           v.mtm_misalignment_rad[n],
-                                           v.mtm_coupling_t_per_am2[n], v.mtm_clock[n],
-                                           v.mtm_held[n], rng[n, 1], t, v.mtm_out[n])
-    v.fs_valid[n] = fine_sun_sample_k(out.sun_hat_b[n], out.nu[n], v.fs_enabled[n],
-                                      v.fs_period_s[n], v.fs_dcm_sb[n],
-                                      v.fs_fov_half_angle_rad[n], v.fs_noise_std_rad[n],
-                                      v.fs_bias_rad[n], v.fs_min_sun_fraction[n],
-                                      v.fs_clock[n], v.fs_held[n], rng[n, 3], t, v.fs_out[n])
+def _vector_sensors_lane(n, a, t, dipole_b):
+    """Sample lane n's magnetometer (dipole_b (3,) the coils' dipole it couples to) and fine
+    sun sensor ("fine_sun" stream) at time t."""
+    _magnetometer_lane(n, a, dipole_b, t)
+    a.fs_valid[n] = fine_sun_sample_k(a.fs_p, a.fs_s, n, a.out.sun_hat_b[n], a.out.nu[n],
+                                      a.rng[n, STREAM_FINE_SUN], t, a.fs_out[n])
 
 
 @njit(cache=True, _nrt=False)
 def _pointing_lanes(lo, hi, action, table, layout):
     """Lanes lo..hi-1 (at most CHUNK_LANES) of one control period, stage by stage; the arrays
     come packed in table (:func:`pointing_step`). Returns the number of non-finite lanes."""
+    a = unpack(table, literally(layout))  # PointingArrays or MissionArrays
     (state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat, ssat, power_w, mtq,
-     m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
-     gyro_valid, st_out, st_valid, q_hat, beta_hat, p_hat, est_work, st_cov, vec, task, tp, obs,
-     reward, terminated, truncated, terms, err_rad, ok, stats,
-     inf) = unpack(table, literally(layout))
+     m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_out, gyro_valid, st_out, st_valid,
+     q_hat, beta_hat, p_hat, est_work, st_cov, task, tp, obs, reward, terminated, truncated,
+     terms, err_rad, ok, stats,
+     inf) = (a.state, a.params, a.models, a.out, a.rw, a.wheel_u_net, a.wheel_u_motor, a.tsat,
+             a.ssat, a.power_w, a.mtq, a.m_coil, a.dipole_b, a.torque_b, a.current_a, a.gyro_p,
+             a.gyro_out, a.gyro_valid, a.st_out, a.st_valid, a.q_hat, a.beta_hat, a.p_hat,
+             a.est_work, a.st_cov, a.task, a.tp, a.obs, a.reward, a.terminated, a.truncated,
+             a.terms, a.err_rad, a.ok, a.stats, a.inf)
     n_sub = int(tp[TP_NSUB])
     dt = tp[TP_DT]
     period = tp[TP_PERIOD]
@@ -799,7 +737,6 @@ def _pointing_lanes(lo, hi, action, table, layout):
     q_tmp = stack_empty(4)
     s_i = stack_empty(3)
     sig = stack_empty(3)
-    dcm = stack_empty((3, 3))
     _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
     # 2. wheels (and coils) and attitude in substeps; action = [wheels (W), coils (K)]
     for n in range(lo, hi):
@@ -843,8 +780,8 @@ def _pointing_lanes(lo, hi, action, table, layout):
     # head with a fix, else the last one dead-reckoned with the gyro
     for n in range(lo, hi):
         t = state.t_s[n]
-        gyro_valid[n] = _gyro_lane(n, state, gyro_p, gyro_s, rng, t, gyro_out)
-        first = _star_trackers_lane(n, state, st_p, st_s, rng, t, st_out, st_valid)
+        gyro_valid[n] = _gyro_lane(n, a, t)
+        first = _star_trackers_lane(n, a, t)
         if first >= 0:
             for j in range(4):
                 task[n, T_Q_OBS + j] = st_out[n * n_heads + first, j]
@@ -860,7 +797,7 @@ def _pointing_lanes(lo, hi, action, table, layout):
     if estimate or k_coils > 0:
         for n in range(lo, hi):
             t = state.t_s[n]
-            _vector_sensors_lane(n, state, out, vec, rng, t, dipole_b[n])
+            _vector_sensors_lane(n, a, t, dipole_b[n])
             if not estimate:
                 continue
             w = est_work[n]
@@ -872,17 +809,17 @@ def _pointing_lanes(lo, hi, action, table, layout):
                 if st_valid[r]:
                     mekf_update_star_tracker_k(q_hat[n], beta_hat[n], p_hat[n], st_out[r],
                                                st_cov[r], np.inf, w)
-            if vec.mtm_valid[n]:
-                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], vec.mtm_out[n],
-                                     out.mag_i[n], vec.mtm_noise_std_t[n], np.inf, w)
-            if vec.fs_valid[n]:
+            if a.mtm_valid[n]:
+                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], a.mtm_out[n],
+                                     out.mag_i[n], a.mtm_p.noise_std_t[n], np.inf, w)
+            if a.fs_valid[n]:
                 for j in range(3):
                     s_i[j] = state.sun_i[n, j] - state.r_i[n, j]
                 s_norm = _norm3(s_i)
                 for j in range(3):
                     s_i[j] /= s_norm
-                sig[:] = max(vec.fs_noise_std_rad[n, 0], vec.fs_noise_std_rad[n, 1])
-                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], vec.fs_out[n, 2:5], s_i,
+                sig[:] = max(a.fs_p.noise_std_rad[n, 0], a.fs_p.noise_std_rad[n, 1])
+                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], a.fs_out[n, 2:5], s_i,
                                      sig, np.inf, w)
     # 6. target, observation, reward, episode end, info
     bad = 0
@@ -890,13 +827,13 @@ def _pointing_lanes(lo, hi, action, table, layout):
         i = n - lo
         good = ok[n]
         bad += 0 if good else 1
-        _update_target_lane(n, state, task, dcm)
+        _update_target_lane(n, state, task)
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
         if k_coils > 0:
-            _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, False)
+            _mission_obs_lane(n, state, out, a.mtm_out, task, tp, q_hat, obs, False)
         w = _norm3(state.omega_bi_b[n])
-        terms[n, 0] = -err_rad[n] / np.pi * period / 10.0
+        terms[n, 0] = -tp[TP_W_STATE] * err_rad[n] / np.pi * period / 10.0
         terms[n, 1] = -tp[TP_EFFORT] * effort[i] * period / 10.0
         terms[n, 2] = 0.0
         if err_rad[n] < tp[TP_SUCCESS]:
@@ -918,12 +855,12 @@ def _pointing_lanes(lo, hi, action, table, layout):
         terminated[n] = False
         if w > tp[TP_FAIL_RATE] or not good or task[n, T_SAT_TIMER] >= tp[TP_SAT_FAIL] - 1e-9:
             terminated[n] = True
-            terms[n, 2] = -1.0
+            terms[n, 2] = -tp[TP_W_TERMINAL]
             if not good:  # non-finite physics: the state term is undefined
                 terms[n, 0] = 0.0
         elif reached and tp[TP_END_ON_SUCCESS] > 0.5:
             terminated[n] = True
-            terms[n, 2] = 1.0
+            terms[n, 2] = tp[TP_W_TERMINAL]
         truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
         reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
         stats[n, 0] += reward[n]

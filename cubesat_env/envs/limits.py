@@ -27,6 +27,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..config import ConfigError
+from ..tasks import TASKS
+from ..tasks import pointing as _pointing
 
 if TYPE_CHECKING:
     from .spec import SpacecraftSpec
@@ -56,17 +58,9 @@ RANGES: dict[str, tuple[float, float, str]] = {
 }
 
 
-#: Task keys of the pointing tasks' error-shaping terms (:mod:`.error_terms`): key ->
-#: (lo, hi), both ends inclusive. The weight is bounded so the term (at most ``weight x
-#: |log10(floor_deg)| x period / 10`` per step) stays of the order of the other terms; the
-#: floor keeps it finite at zero error; the gains amplify errors of ~1e-5 (q_v of a star
-#: tracker's arcseconds) to ~1e-3 (a fraction of a degree) into the clip range.
-ERROR_TERM_RANGES: dict[str, tuple[float, float]] = {
-    "reward_log_error_weight": (0.0, 10.0),
-    "reward_log_error_floor_deg": (1e-6, 10.0),
-    "obs_attitude_error_gain": (1.0, 1e5),
-    "obs_rate_error_gain_s_deg": (1e-3, 1e4),
-}
+#: Task keys of the pointing tasks' error-shaping terms (:mod:`.error_terms`): key -> (lo, hi),
+#: both ends inclusive (declared with the task, cubesat_env/tasks/pointing.py).
+ERROR_TERM_RANGES: dict[str, tuple[float, float]] = _pointing.ERROR_TERM_RANGES
 
 
 def _in_range(source: str, key: str, values: np.ndarray, what: str = "") -> None:
@@ -118,8 +112,9 @@ def check_resolution(sc: SpacecraftSpec, task: str, failure_rate_rad_s: float, p
                      dt_s: float, turn_rad: float, sc_source: str, task_source: str) -> None:
     """ConfigError when the actuators or the wheel friction outrun the task's steps (module
     docstring)."""
-    alpha = max_angular_acceleration(sc, coils=task in ("detumble", "mission"),
-                                     wheels=task in ("pointing", "mission"))
+    parts = TASKS[task].actuators
+    alpha = max_angular_acceleration(sc, coils="magnetorquers" in parts,
+                                     wheels="reaction_wheels" in parts)
     room = turn_rad / dt_s - failure_rate_rad_s
     if alpha * period_s > room:
         raise ConfigError(
@@ -132,7 +127,7 @@ def check_resolution(sc: SpacecraftSpec, task: str, failure_rate_rad_s: float, p
             f"({turn_rad / dt_s:.3g} rad/s): allowed authority x control period <= "
             f"{room:.3g} rad/s (smaller actuators, a larger inertia or shorter steps)")
     w = sc.wheels
-    if w is not None and task != "detumble":  # the detumble task locks the wheels
+    if w is not None and "reaction_wheels" in parts:  # a task without them locks them
         ratio = np.asarray(w.viscous_nms) * dt_s / np.asarray(w.inertia_kgm2)
         bad = np.flatnonzero(ratio > 1.0)
         if bad.size:
