@@ -141,6 +141,11 @@ def test_declared_obs_layout_matches_the_kernel(name):
         expect["omega_br_b"] = w / scale  # an inertial target does not turn
         expect["omega_ri_b"] = np.zeros(3)
         expect["wheel_rate"] = opts["wheel_rate_rad_s"] / sc.wheels.max_speed_rad_s
+    if "q_br_v_amplified" in lay:  # the error features (envs/error_terms.py)
+        expect["q_br_v_amplified"] = np.clip(p["obs_attitude_error_gain"] * expect["q_br"][1:],
+                                             -1, 1)
+        expect["omega_br_b_amplified"] = np.clip(
+            p["obs_rate_error_gain_s_deg"] * np.degrees(w), -1, 1)
     if "sun_hat_b" in lay:
         expect["sun_hat_b"] = info["sun_hat_b"]
         expect["sun_fraction"] = [info["sun_fraction"]]
