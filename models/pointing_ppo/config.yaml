@@ -1,6 +1,6 @@
 env_id: CubeSat/Pointing-v0
 algo: ppo
-seed: 0
+seed: 1
 hyperparams:
   eval_freq_steps: 0
   eval_episodes: 100
