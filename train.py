@@ -5,12 +5,9 @@
     python train.py --help
 """
 
-import os
 import sys
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before numba's OpenMP starts
-
-from agents.train import cli  # noqa: E402
+from agents.train import cli
 
 if __name__ == "__main__":
     sys.exit(cli())

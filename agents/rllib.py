@@ -27,25 +27,24 @@ reload with Algorithm.from_checkpoint). Ray starts embedded on this machine unle
 
 from __future__ import annotations
 
-import os
+import argparse
+import csv
+import datetime as _dt
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before numba's OpenMP starts
+import numpy as np
+import yaml
 
-import argparse  # noqa: E402
-import csv  # noqa: E402
-import datetime as _dt  # noqa: E402
-import math  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
-
-import numpy as np  # noqa: E402
-import yaml  # noqa: E402
-
+# cubesat_env first: it sets OMP_WAIT_POLICY=PASSIVE before torch or numba load OpenMP
+import cubesat_env  # noqa: F401
+from agents._cli import run_cli
 from agents._ray import init_ray, warm_kernels
-from agents.rl import ConfigError, parse_overrides, resolve_hyperparams  # noqa: E402
-from agents.train import EVAL_KEYS, TASK_SHORT  # noqa: E402
+from agents.rl import ConfigError, parse_overrides, resolve_hyperparams
+from agents.train import EVAL_KEYS, TASK_SHORT
 
 
 def ppo_config(env_id: str, hp: dict, *, env_runners: int = 2, envs_per_runner: int | None = None,
@@ -299,12 +298,9 @@ def main(argv: list[str] | None = None) -> Path:
 
 
 def cli(argv: list[str] | None = None) -> int:
-    try:
-        main(argv)
-    except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    return 0
+    """Console entry point (:func:`agents._cli.run_cli`): 1 with the message on a
+    configuration error, 130 after Ctrl-C."""
+    return run_cli(main, argv)
 
 
 if __name__ == "__main__":

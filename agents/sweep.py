@@ -30,27 +30,26 @@ grace_period_steps, reduction_factor}), cpus_per_trial, max_concurrent_trials.
 
 from __future__ import annotations
 
-import os
+import argparse
+import copy
+import csv
+import json
+import math
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before numba's OpenMP starts
+import yaml
 
-import argparse  # noqa: E402
-import copy  # noqa: E402
-import csv  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import shutil  # noqa: E402
-import sys  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
-
-import yaml  # noqa: E402
-
-from agents.rl import ConfigError, resolve_hyperparams  # noqa: E402
-from agents.train import EVAL_KEYS, TASK_SHORT  # noqa: E402
-from cubesat_env._layout import config_dir  # noqa: E402
+# cubesat_env first: it sets OMP_WAIT_POLICY=PASSIVE before torch or numba load OpenMP
+import cubesat_env  # noqa: F401
+from agents._cli import run_cli
+from agents.rl import ConfigError, resolve_hyperparams
+from agents.train import EVAL_KEYS, TASK_SHORT
+from cubesat_env._layout import config_dir
 
 #: the shipped sweep files (the checkout's configs/sweeps, or the installed package data)
 SWEEPS_DIR = config_dir() / "sweeps"
@@ -544,13 +543,9 @@ def main(argv: list[str] | None = None) -> Path:
 
 
 def cli(argv: list[str] | None = None) -> int:
-    """Console entry point: 1 with the message on a configuration error."""
-    try:
-        main(argv)
-    except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    return 0
+    """Console entry point (:func:`agents._cli.run_cli`): 1 with the message on a
+    configuration error, 130 after Ctrl-C."""
+    return run_cli(main, argv)
 
 
 if __name__ == "__main__":

@@ -36,28 +36,25 @@ unless --total-steps asks for more.
 
 from __future__ import annotations
 
-import os
-
-# numba's OpenMP workers spin after each parallel step and starve torch on a few cores (PPO
-# measured 9x slower on 2 cores); passive waiting must be set before OpenMP starts.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
-import argparse  # noqa: E402
-import csv  # noqa: E402
-import datetime as _dt  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import re  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-import zipfile  # noqa: E402
+import argparse
+import csv
+import datetime as _dt
+import json
+import math
+import re
+import sys
+import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
-import numpy as np  # noqa: E402
-import yaml  # noqa: E402
+import numpy as np
+import yaml
 
-from agents.rl import (  # noqa: E402
+# cubesat_env first: it sets OMP_WAIT_POLICY=PASSIVE before torch or numba load OpenMP
+import cubesat_env  # noqa: F401
+from agents._cli import run_cli
+from agents.rl import (
     PROJECT_SCHEMA,
     ConfigError,
     check_entry,
@@ -563,16 +560,9 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
 
 
 def cli(argv: list[str] | None = None) -> int:
-    """Console entry point: exit status 130 after Ctrl-C (a checkpoint saved), 1 with the
-    message on a configuration error."""
-    try:
-        main(argv)
-    except KeyboardInterrupt:
-        return 130
-    except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    return 0
+    """Console entry point (:func:`agents._cli.run_cli`): 130 after Ctrl-C (a checkpoint
+    saved), 1 with the message on a configuration error."""
+    return run_cli(main, argv)
 
 
 if __name__ == "__main__":

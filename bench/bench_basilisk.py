@@ -53,8 +53,8 @@ Skips with a message and exit status 0 when Basilisk (``pip install bsk``) is no
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import os
 import sys
 import time
 
@@ -82,6 +82,9 @@ from cubesat_env.constants import MU_EARTH_M3_S2, WGS84_A_M
 from cubesat_env.envs.spec import resolve
 from cubesat_env.orbit import elements_to_state, orbital_period
 from cubesat_env.rotations import quat_to_dcm
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _timing import add_json_option, emit, progress_printer  # noqa: E402  (bench/ helper)
 
 DT_S = 0.1
 RECORD_S = 1.0
@@ -444,7 +447,7 @@ def run(quick: bool = False, convention_checks: bool = False, progress: bool = T
         return {"skipped": f"Basilisk not importable ({BSK_ERROR!r}); pip install bsk"}
     import Basilisk
 
-    say = (lambda m: print(m, file=sys.stderr, flush=True)) if progress else (lambda m: None)
+    say = progress_printer(progress)
     conv = check_attitude_convention()
     if conv > 1e-12:
         raise RuntimeError(f"MRP/quaternion convention mismatch: |[BN] - dcm_bi| = {conv:.2e}")
@@ -543,17 +546,13 @@ def report(res: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="0.1 orbit and shorter timings")
-    ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
+    add_json_option(ap)
     ap.add_argument("--convention-checks", action="store_true",
                     help="also run (a) with the hub inertia minus the wheels' Js g g^T, and (b)\n"
                          "with the wheel effector ahead of the spacecraft in the tick")
     args = ap.parse_args(argv)
     res = run(args.quick, args.convention_checks)
-    print(report(res))
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(res, f, indent=1)
-    return 0
+    return emit(res, report, args.json)
 
 
 if __name__ == "__main__":

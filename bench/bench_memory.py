@@ -15,10 +15,12 @@ the bare interpreter and over the imports are reported too.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _timing import add_json_option, emit, progress_printer  # noqa: E402  (bench/ helper)
 
 IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0")
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -56,7 +58,7 @@ def peak_kib(code: str) -> int:
 
 def run(lanes=(1, 8192), ids=IDS, progress: bool = True) -> dict:
     """Peak RSS [MiB] per case, with increments over the bare interpreter and the imports."""
-    say = (lambda m: print(m, file=sys.stderr, flush=True)) if progress else (lambda m: None)
+    say = progress_printer(progress)
     say("[memory] warm-up (fills the numba cache) ...")
     for env_id in ids:  # the serial and the threaded (N >= PARALLEL_MIN_LANES) kernels
         peak_kib(_IMPORTS + _ENV.format(env_id=env_id, n=2))
@@ -95,16 +97,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--lanes", type=int, nargs="+", default=[1, 8192], help="lane counts")
     ap.add_argument("--ids", nargs="+", default=list(IDS), choices=IDS, help="env ids")
-    ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
+    add_json_option(ap)
     args = ap.parse_args(argv)
     if any(n < 1 for n in args.lanes):
         ap.error("--lanes must be >= 1")
     res = run(sorted(args.lanes), args.ids)
-    print(report(res))
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(res, f, indent=1)
-    return 0
+    return emit(res, report, args.json)
 
 
 if __name__ == "__main__":

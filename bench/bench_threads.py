@@ -28,6 +28,9 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _timing import add_json_option, emit, progress_printer  # noqa: E402  (bench/ helper)
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0")
@@ -110,9 +113,9 @@ def run(configs=tuple(CONFIGS), lanes: int = 1024, seconds: float = 3.0,
     """Figures of every configuration, each measured in a fresh subprocess."""
     out = {"lanes": lanes, "seconds_per_figure": seconds, "cores": os.cpu_count(),
            "load_1_5_15_start": [round(x, 2) for x in os.getloadavg()], "configs": {}}
+    say = progress_printer(progress)
     for name in configs:
-        if progress:
-            print(f"[threads] {name} ...", file=sys.stderr, flush=True)
+        say(f"[threads] {name} ...")
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(
             filter(None, [ROOT, os.environ.get("PYTHONPATH")])))
         env.pop("OMP_WAIT_POLICY", None)  # each configuration sets its own
@@ -155,7 +158,7 @@ def main(argv=None) -> int:
     ap.add_argument("--lanes", type=int, default=1024, help="lanes N (default 1024)")
     ap.add_argument("--configs", nargs="+", choices=sorted(CONFIGS), help="subset to run")
     ap.add_argument("--ids", nargs="+", choices=IDS, default=list(IDS), help="tasks to run")
-    ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
+    add_json_option(ap)
     ap.add_argument("--child", choices=sorted(CONFIGS), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     sec = args.seconds if args.seconds is not None else (1.0 if args.quick else 3.0)
@@ -167,11 +170,7 @@ def main(argv=None) -> int:
         print(json.dumps(_child(args.child, args.lanes, sec, tuple(args.ids))))
         return 0
     res = run(args.configs or tuple(CONFIGS), args.lanes, sec, ids=tuple(args.ids))
-    print(report(res))
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(res, f, indent=1)
-    return 0
+    return emit(res, report, args.json)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -32,7 +31,7 @@ from cubesat_env.envs import DetumbleVectorEnv, PointingVectorEnv
 from cubesat_env.envs.core import BatchCore
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import seconds_per_call, with_resets  # noqa: E402  (bench/ helper)
+from _timing import add_json_option, emit, progress_printer, seconds_per_call, with_resets  # noqa: E402  (bench/ helper)
 
 IDS = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv}
 LANES = (1, 64, 1024, 8192)
@@ -124,7 +123,7 @@ def lane_reset_s(env_id: str, n: int = 256) -> float:
 def run(quick: bool = False, seconds: float | None = None, progress: bool = True) -> dict:
     """All figures as a nested dict (rates in steps per wall second)."""
     sec = seconds if seconds is not None else (0.3 if quick else 1.0)
-    say = (lambda m: print(m, file=sys.stderr, flush=True)) if progress else (lambda m: None)
+    say = progress_printer(progress)
     res: dict = {"seconds_per_figure": sec, "cartpole_steps_s": single_env_rate("CartPole-v1", sec),
                  "ids": {}}
     for env_id in IDS:
@@ -172,16 +171,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="0.3 s per figure instead of 1 s")
     ap.add_argument("--seconds", type=float, help="timing budget per figure [s]")
-    ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
+    add_json_option(ap)
     args = ap.parse_args(argv)
     if args.seconds is not None and not args.seconds > 0:
         ap.error("--seconds must be > 0")
     res = run(args.quick, args.seconds)
-    print(report(res))
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(res, f, indent=1)
-    return 0
+    return emit(res, report, args.json)
 
 
 if __name__ == "__main__":

@@ -23,3 +23,7 @@ if _worker and "NUMBA_CACHE_DIR" not in os.environ:
         shutil.copytree(_main, _own)
         _seeded.touch()
     os.environ["NUMBA_CACHE_DIR"] = str(_own)
+
+# cubesat_env sets OMP_WAIT_POLICY=PASSIVE (unless set) on import: imported here, before any
+# test module loads torch or numba's OpenMP, so every test runs with the policy users get
+import cubesat_env  # noqa: E402, F401

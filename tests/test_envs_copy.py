@@ -13,21 +13,10 @@ import numpy as np
 import pytest
 
 import cubesat_env  # noqa: F401  (registers the ids)
-from cubesat_env.envs import (
-    DetumbleEnv,
-    DetumbleVectorEnv,
-    MissionEnv,
-    MissionVectorEnv,
-    PointingEnv,
-    PointingVectorEnv,
-)
+from cubesat_env.envs import DetumbleEnv, DetumbleVectorEnv, PointingEnv, PointingVectorEnv
 from cubesat_env.envs.core import OBS_BOUND
+from tests.test_envs import IDS, SINGLE, VECTOR  # the ids and their front ends, spelled once
 
-IDS = ["CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0"]
-SINGLE = {"CubeSat/Detumble-v0": DetumbleEnv, "CubeSat/Pointing-v0": PointingEnv,
-          "CubeSat/Mission-v0": MissionEnv}
-VECTOR = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv,
-          "CubeSat/Mission-v0": MissionVectorEnv}
 SHORT = {"task": {"max_episode_s": 6.0}}  # 6 (detumble) or 12 (pointing, mission) steps
 
 

@@ -4,13 +4,10 @@ hyperparameter validation. Tiny runs (a few thousand steps, small nets, 300-s ep
 from __future__ import annotations
 
 import csv
-import os
 import pickle
 import subprocess
 import sys
 from pathlib import Path
-
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as train.py (see there)
 
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
