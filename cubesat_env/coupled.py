@@ -37,14 +37,18 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from ._stack import stack_empty
 from .atmosphere import air_velocity_rel_i_k
 from .disturbances import DIST_AERO, DIST_GRAVITY_GRADIENT, DIST_RESIDUAL_DIPOLE, DIST_SRP
-from .dynamics import EULER, RK4_EXACT_QUAT, _attitude_deriv_minv_k, _effective_inertia_inverse_k
-from .rotations import quat_propagate_exact_k
+from .dynamics import (
+    EULER,
+    _attitude_deriv_minv_k,
+    _effective_inertia_inverse_k,
+    rk4_finish_k,
+    rk4_stage_state_k,
+)
 
 __all__ = [
     "HELD_ROWS",
@@ -115,7 +119,9 @@ def stage_torque_k(q, h, flags, inertia, area, normal, cop, cd, rho_s, rho_d, ou
         uz = d20 * v[0] + d21 * v[1] + d22 * v[2]
         wx, wy, wz = 0.0, 0.0, 0.0
         for f in range(n_f):
-            c = max(normal[f, 0] * ux + normal[f, 1] * uy + normal[f, 2] * uz, 0.0)
+            c = normal[f, 0] * ux + normal[f, 1] * uy + normal[f, 2] * uz
+            if not c > 0.0:
+                continue  # facing away: its max(c, 0) = 0 adds exact zeros (skipped)
             w = cd[f] * area[f] * c
             wx += w * cop[f, 0]
             wy += w * cop[f, 1]
@@ -132,7 +138,9 @@ def stage_torque_k(q, h, flags, inertia, area, normal, cop, cd, rho_s, rho_d, ou
         ax, ay, az = 0.0, 0.0, 0.0
         for f in range(n_f):
             nx, ny, nz = normal[f, 0], normal[f, 1], normal[f, 2]
-            c = max(nx * ux + ny * uy + nz * uz, 0.0)
+            c = nx * ux + ny * uy + nz * uz
+            if not c > 0.0:
+                continue  # in its own shadow: exact zeros (skipped)
             a = -p * area[f] * c
             k_s = a * (1.0 - rho_s[f])
             k_n = a * 2.0 * (rho_s[f] * c + rho_d[f] / 3.0)
@@ -156,42 +164,22 @@ def coupled_step_k(x, inertia, inertia_rate, axes, js, held, flags, area, normal
     the torque of each stage from that stage's attitude (:func:`stage_torque_k`, inputs
     held[0] at the step start, held[1] at its middle, held[2] at its end); wheel_torque (W,)
     held over the step; method a ``dynamics`` code (RK4, RK4_EXACT_QUAT, EULER); work
-    (5, 7 + W) scratch. The order of ``dynamics._step_one`` (which takes one constant
-    torque)."""
-    n = x.shape[0]
-    k1, k2, k3, k4, xt = work[0], work[1], work[2], work[3], work[4]
+    (5, 7 + W) scratch. The RK4 of ``dynamics._step_one`` (its stage states and its end,
+    :func:`dynamics.rk4_stage_state_k`, :func:`dynamics.rk4_finish_k`), the torque evaluated
+    per stage; the stages run in a loop so that one copy of the torque model is compiled."""
     tau = stack_empty(3)
     minv = _effective_inertia_inverse_k(inertia, axes, js)  # shared by the stages
     stage_torque_k(x, held[0], flags, inertia, area, normal, cop, cd, rho_s, rho_d, tau)
-    _attitude_deriv_minv_k(x, inertia, inertia_rate, axes, js, tau, wheel_torque, minv, k1)
-    if method == EULER:
-        for j in range(n):
-            out[j] = x[j] + dt * k1[j]
-    else:
-        for j in range(n):
-            xt[j] = x[j] + 0.5 * dt * k1[j]
-        stage_torque_k(xt, held[1], flags, inertia, area, normal, cop, cd, rho_s, rho_d, tau)
-        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, tau, wheel_torque, minv,
-                               k2)
-        for j in range(n):
-            xt[j] = x[j] + 0.5 * dt * k2[j]
-        stage_torque_k(xt, held[1], flags, inertia, area, normal, cop, cd, rho_s, rho_d, tau)
-        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, tau, wheel_torque, minv,
-                               k3)
-        for j in range(n):
-            xt[j] = x[j] + dt * k3[j]
-        stage_torque_k(xt, held[2], flags, inertia, area, normal, cop, cd, rho_s, rho_d, tau)
-        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, tau, wheel_torque, minv,
-                               k4)
-        for j in range(n):
-            out[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-        if method == RK4_EXACT_QUAT:
-            for j in range(3):
-                xt[j] = 0.5 * (x[4 + j] + out[4 + j])
-            quat_propagate_exact_k(x[:4], xt[:3], dt, out[:4])
-    qn = np.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
-    for j in range(4):
-        out[j] /= qn
+    _attitude_deriv_minv_k(x, inertia, inertia_rate, axes, js, tau, wheel_torque, minv, work[0])
+    if method != EULER:
+        for st in range(1, 4):
+            rk4_stage_state_k(x, work, st, dt)
+            xt = work[4]
+            stage_torque_k(xt, held[1 if st < 3 else 2], flags, inertia, area, normal, cop, cd,
+                           rho_s, rho_d, tau)
+            _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, tau, wheel_torque, minv,
+                                   work[st])
+    rk4_finish_k(x, work, dt, method, out)
 
 
 @njit(cache=True, inline="always")

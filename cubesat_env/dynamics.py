@@ -169,28 +169,27 @@ def attitude_deriv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, d
 
 
 @njit(cache=True, inline="always")
-def _step_one(x, inertia, inertia_rate, axes, js, torque, wheel_torque, dt, method, work, out):
-    """Advance one spacecraft's packed state x by dt into out; work is (5, len(x)) scratch."""
+def rk4_stage_state_k(x, work, st, dt):
+    """The state of RK4 stage st (1, 2, 3) into work[4]: x + c dt k_st, c = 1/2, 1/2, 1, from
+    the previous stage's derivative work[st - 1] (work (5, len(x)): rows k1..k4, stage state).
+    Shared by :func:`_step_one` and ``coupled.coupled_step_k`` (one RK4)."""
+    h = 0.5 * dt if st < 3 else dt
+    kp, xt = work[st - 1], work[4]
+    for j in range(x.shape[0]):
+        xt[j] = x[j] + h * kp[j]
+
+
+@njit(cache=True, inline="always")
+def rk4_finish_k(x, work, dt, method, out):
+    """The end of one step from the stage derivatives in work (rows k1..k4; only k1 for
+    EULER) into out: Euler, classical RK4, or RK4 with the exact Omega-bar quaternion
+    propagator at the step's mean rate (RK4_EXACT_QUAT); then the quaternion renormalised."""
     n = x.shape[0]
     k1, k2, k3, k4, xt = work[0], work[1], work[2], work[3], work[4]
-    minv = _effective_inertia_inverse_k(inertia, axes, js)  # shared by the stages
-    _attitude_deriv_minv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, minv, k1)
     if method == EULER:
         for j in range(n):
             out[j] = x[j] + dt * k1[j]
     else:
-        for j in range(n):
-            xt[j] = x[j] + 0.5 * dt * k1[j]
-        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, torque, wheel_torque, minv,
-                               k2)
-        for j in range(n):
-            xt[j] = x[j] + 0.5 * dt * k2[j]
-        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, torque, wheel_torque, minv,
-                               k3)
-        for j in range(n):
-            xt[j] = x[j] + dt * k3[j]
-        _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, torque, wheel_torque, minv,
-                               k4)
         for j in range(n):
             out[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         if method == RK4_EXACT_QUAT:
@@ -203,6 +202,20 @@ def _step_one(x, inertia, inertia_rate, axes, js, torque, wheel_torque, dt, meth
     qn = np.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
     for j in range(4):
         out[j] /= qn
+
+
+@njit(cache=True, inline="always")
+def _step_one(x, inertia, inertia_rate, axes, js, torque, wheel_torque, dt, method, work, out):
+    """Advance one spacecraft's packed state x by dt into out; work is (5, len(x)) scratch."""
+    minv = _effective_inertia_inverse_k(inertia, axes, js)  # shared by the stages
+    _attitude_deriv_minv_k(x, inertia, inertia_rate, axes, js, torque, wheel_torque, minv,
+                           work[0])
+    if method != EULER:
+        for st in range(1, 4):
+            rk4_stage_state_k(x, work, st, dt)
+            _attitude_deriv_minv_k(work[4], inertia, inertia_rate, axes, js, torque,
+                                   wheel_torque, minv, work[st])
+    rk4_finish_k(x, work, dt, method, out)
 
 
 @njit(cache=True)
