@@ -21,7 +21,7 @@ from cubesat_env.control import (
     quaternion_pd_gains,
     sun_acquisition_torque,
 )
-from cubesat_env.envs.kernels import MAG_SCALE_T
+from cubesat_env.envs.kernels import ALPHA_TIME_S, MAG_SCALE_T
 from cubesat_env.envs.spec import EnvSpec
 
 
@@ -107,6 +107,11 @@ class QuaternionPDAgent:
     def predict(self, obs, state=None, episode_start=None, deterministic=True
                 ) -> tuple[np.ndarray, Any]:
         obs = np.asarray(obs, dtype=np.float64)
+        return self._command(obs, 0.0).astype(np.float32), state
+
+    def _command(self, obs: np.ndarray, tau_ff: np.ndarray | float) -> np.ndarray:
+        """Wheel commands (..., W) of the PD on the pointing observation obs (..., 10 + W)
+        with the extra body feed-forward torque tau_ff (..., 3) [N m] added."""
         wheel = obs[..., 10:] * self.w_max
         friction = self.coulomb * np.tanh(wheel / np.maximum(self.eps, 1e-12)) + (
             self.viscous * wheel)
@@ -124,8 +129,35 @@ class QuaternionPDAgent:
         omega = w_err + w_ref
         h = (self.inertia @ omega[..., None])[..., 0] + (wheel * self.js) @ self.axes
         tau = tau + np.cross(omega, h) - (self.inertia @ np.cross(w_err, w_ref)[..., None])[..., 0]
-        u = wheel_torque_from_body_torque(tau, self.axes) + friction
-        return _fraction_of_limit(u, self.u_max).astype(np.float32), state
+        u = wheel_torque_from_body_torque(tau + tau_ff, self.axes) + friction
+        return _fraction_of_limit(u, self.u_max)
+
+
+class GroundTrackPD(QuaternionPDAgent):
+    """Ground-target tracking on CubeSat/GroundTarget-v0: the QuaternionPDAgent law (slew-rate
+    limit, gyroscopic feed-forward omega x (J omega + h_w) with the wheels' momentum, the
+    tracking term -J (omega_err x omega_ref), friction compensation) on the pointing part of
+    the observation, plus the reference acceleration fed forward, J alpha_ref_b (the
+    observation's alpha_ri in body axes): together the tracking feed-forward
+    J (alpha_ref_b - omega_err x omega_ref_b) of ``cubesat_env.control.pd`` (PD_FF_TRACKING),
+    so the loop follows the pass's rate (up to ~0.9 deg/s) and acceleration without lag.
+    The default gains are QuaternionPDAgent's."""
+
+    def __init__(self, spec: EnvSpec, wn_rad_s: float = 0.08, zeta: float = 0.9,
+                 max_rate_deg_s: float = 0.8):
+        if spec.task != "ground_target":
+            raise ValueError(f"GroundTrackPD acts on the ground_target task, not {spec.task!r}")
+        super().__init__(spec, wn_rad_s, zeta, max_rate_deg_s)
+        self.n_w = self.axes.shape[0]
+        self.alpha_scale = self.rate_scale / ALPHA_TIME_S
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True
+                ) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(obs, dtype=np.float64)
+        base = 10 + self.n_w
+        alpha_b = obs[..., base:base + 3] * self.alpha_scale
+        tau_ff = (self.inertia @ alpha_b[..., None])[..., 0]
+        return self._command(obs[..., :base], tau_ff).astype(np.float32), state
 
 
 class ModeManagerAgent:

@@ -1,7 +1,7 @@
 """cubesat-env: CubeSat attitude-control environments on a batched, compiled simulator.
 
 Importing the package registers ``CubeSat/Detumble-v0``, ``CubeSat/Pointing-v0`` and
-``CubeSat/Mission-v0`` with
+``CubeSat/Mission-v0`` and ``CubeSat/GroundTarget-v0`` with
 Gymnasium (single and native vector entry points); the simulator is imported on first use.
 Compiled kernels are cached in ``.numba_cache/main`` of a source checkout, in a per-user folder
 for an installed package (:mod:`cubesat_env._layout`); ``python -m cubesat_env.compile``
@@ -33,6 +33,7 @@ MAX_EPISODE_STEPS = {
     "CubeSat/Detumble-v0": 17000,  # 17,000 s at 1 s
     "CubeSat/Pointing-v0": 1200,  # 600 s at 0.5 s
     "CubeSat/Mission-v0": 34000,  # 17,000 s at 0.5 s
+    "CubeSat/GroundTarget-v0": 1600,  # 800 s at 0.5 s
 }
 
 for _name in ("Detumble", "Pointing", "Mission"):
@@ -45,3 +46,11 @@ for _name in ("Detumble", "Pointing", "Mission"):
             max_episode_steps=MAX_EPISODE_STEPS[_id],
             disable_env_checker=False,
         )
+if "CubeSat/GroundTarget-v0" not in _gym.registry:
+    _gym.register(
+        id="CubeSat/GroundTarget-v0",
+        entry_point="cubesat_env.envs.ground_target:GroundTargetEnv",
+        vector_entry_point="cubesat_env.envs.ground_target:GroundTargetVectorEnv",
+        max_episode_steps=MAX_EPISODE_STEPS["CubeSat/GroundTarget-v0"],
+        disable_env_checker=False,
+    )

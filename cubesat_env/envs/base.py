@@ -51,7 +51,7 @@ def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
 
 #: gymnasium id of each task (the frames' titles and the registry look-ups)
 TASK_IDS = {"detumble": "CubeSat/Detumble-v0", "pointing": "CubeSat/Pointing-v0",
-            "mission": "CubeSat/Mission-v0"}
+            "mission": "CubeSat/Mission-v0", "ground_target": "CubeSat/GroundTarget-v0"}
 _WARNED: set[tuple[str, int]] = set()
 
 

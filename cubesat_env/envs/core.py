@@ -23,6 +23,7 @@ from .._jit_notice import compile_notice
 from .._packed import pack
 from ..actuators.magnetorquers import MagnetorquerParams
 from ..constants import WGS84_A_M
+from ..control.targets import ground_site_k, sample_ground_target
 from ..ephemeris import sun_position_i
 from ..estimation._common import WORK_ROWS
 from ..estimation.mekf import star_tracker_covariance_b
@@ -47,7 +48,7 @@ from ..sensors import (
 from ..sensors import reset_lanes as reset_sensor_lanes
 from . import kernels as K
 from .options import check_orbit, check_reset_options
-from .spec import TARGET_KINDS, EnvSpec
+from .spec import TARGET_KIND_CODES, EnvSpec
 
 #: per-lane noise streams: gyro, magnetometer, star tracker head 0, fine sun sensor, then one
 #: per further star-tracker head
@@ -70,8 +71,8 @@ OBS_BOUND = 1.0e4
 #: flags, the models and task parameters shared by every lane, the nominal noise copies, the
 #: compiled entry point and its packed table, and views rebuilt from other arrays.
 _NOT_LANE_STATE = frozenset({
-    "spec", "n", "parallel", "is_mission", "is_pointing", "n_wheels", "n_heads", "act_dim",
-    "obs_dim", "models", "tp", "np_random", "n_failed", "_noise0", "_info", "_entry", "_args",
+    "spec", "n", "parallel", "is_mission", "is_pointing", "is_ground", "n_wheels", "n_heads", "act_dim",
+    "obs_dim", "models", "tp", "np_random", "n_failed", "_noise0", "_info", "_ground_cols", "_entry", "_args",
     "_packed_args", "episode_return", "episode_steps", "_reset_kernels_loaded"})
 #: Per-lane state with one row per star-tracker head (row k H + h: head h of lane k).
 _HEAD_MAJOR = frozenset({"st_p", "st_s", "st_out", "st_valid", "st_cov"})
@@ -97,7 +98,9 @@ class BatchCore:
         sc = spec.spacecraft
         # the mission task is the pointing task with magnetorquers and a tumbling start
         self.is_mission = spec.task == "mission"
-        self.is_pointing = spec.task in ("pointing", "mission")
+        self.is_pointing = spec.task in ("pointing", "mission", "ground_target")
+        # the ground target is the pointing task tracking a site (kernels.KIND_GROUND)
+        self.is_ground = spec.task == "ground_target"
         wheels = sc.wheels
         n_w = wheels.axes_b.shape[0] if wheels is not None else 0
         self.n_wheels = n_w
@@ -144,7 +147,11 @@ class BatchCore:
             self.m_coil, self.current_a = z((n, k)), z((n, k))
             self.dipole_b, self.torque_b = z((n, 3)), z((n, 3))
             self.act_dim = n_w + k
-            self.obs_dim = 10 + n_w + (10 if self.is_mission else 0)
+            self.obs_dim = 10 + n_w + (10 if self.is_mission else 0) + (
+                K.GROUND_OBS if self.is_ground else 0)
+            # ground target: the site's geodetic latitude, longitude [rad] and height [m]
+            if self.is_ground:
+                self.site_lla = z((n, 3))
             self.vec = K.VectorSensors(
                 *magnetometer_params(sc.sensors.get("magnetometer",
                                                     MagnetometerConfig(enabled=False)), n),
@@ -316,6 +323,10 @@ class BatchCore:
         tp[K.TP_RATE_SCALE] = np.radians(p["rate_scale_deg_s"])
         tp[K.TP_SAT_FAIL] = p.get("failure_wheel_saturated_s", np.inf)
         tp[K.TP_END_ON_SUCCESS] = 1.0 if self.is_mission else 0.0
+        if self.is_ground:
+            tp[K.TP_GROUND] = 1.0
+            tp[K.TP_MIN_ELEV] = np.radians(p["min_elevation_deg"])
+            tp[K.TP_HIDDEN_W] = p["hidden_error_weight"]
         tp[K.TP_SOURCE] = {"sensors": K.SRC_SENSORS, "truth": K.SRC_TRUTH,
                            "estimate": K.SRC_ESTIMATE}[s.observation_source]
         return tp
@@ -378,9 +389,11 @@ class BatchCore:
         self.task[k] = 0.0
         if self.is_pointing:
             kind = options.get("target", spec.targets[int(gen.integers(len(spec.targets)))])
-            self.task[k, K.T_KIND] = TARGET_KINDS.index(kind)
+            self.task[k, K.T_KIND] = TARGET_KIND_CODES.index(kind)
             q_ri = quat_normalize(gen.normal(size=4))
             self.task[k, K.T_Q_REF:K.T_Q_REF + 4] = options.get("q_ri", q_ri)
+            if self.is_ground:
+                self._draw_site(k, gen, st.r_i[k], st.v_i[k], st.epoch_jd_utc[k], options)
             # the sun target needs this episode's Sun (the environment, evaluated after the
             # attitude is drawn, computes the same value at t = 0)
             st.sun_i[k] = sun_position_i(st.epoch_jd_utc[k])
@@ -407,6 +420,24 @@ class BatchCore:
         st.wheel_rate[k] = options.get("wheel_rate_rad_s", wheel0)
         self.stats[k] = 0.0
         self.ok[k] = True
+
+    def _draw_site(self, k: int, gen: np.random.Generator, r_i: np.ndarray, v_i: np.ndarray,
+                   epoch_jd: float, options: dict[str, Any]) -> None:
+        """Lane k's ground site: drawn under the ground track so that a pass peaks at
+        t ~ U(pass_time_min_s, pass_time_max_s) (``control.targets.sample_ground_target``),
+        or the ``site_lla`` option; its ECEF position, up and the body axes into the task
+        state."""
+        p = self.spec.params
+        lat, lon, alt, _, _ = sample_ground_target(
+            gen, r_i, v_i, epoch_jd, (p["pass_time_min_s"], p["pass_time_max_s"]),
+            (p["peak_elevation_min_deg"], p["peak_elevation_max_deg"]), p["site_alt_m"])
+        if "site_lla" in options:
+            lat, lon, alt = options["site_lla"]
+        self.site_lla[k] = lat, lon, alt
+        ground_site_k(lat, lon, alt, self.task[k, K.T_SITE_E:K.T_SITE_E + 3],
+                      self.task[k, K.T_SITE_UP:K.T_SITE_UP + 3])
+        self.task[k, K.T_AXIS_B:K.T_AXIS_B + 3] = p["instrument_axis_b"]
+        self.task[k, K.T_SECONDARY_B:K.T_SECONDARY_B + 3] = p["secondary_axis_b"]
 
     def _tumbling_start(self, k: int, gen: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """(q_bi, omega_bi_b) after separation: any attitude, a rate of magnitude
@@ -574,6 +605,9 @@ class BatchCore:
         else:
             vectors = (("wheel_rate_rad_s", sl(K.I_D_WHEEL, K.I_D_WHEEL + nw)),
                        ("dipole_b_am2", sl(K.I_DIPOLE, K.I_DIPOLE + 3)))
+        if self.is_ground:
+            g0 = w0 + 3 * nw
+            self._ground_cols = (g0, g0 + 1, g0 + 2, g0 + 3)
         task_cols = ((K.I_ATT_ERR, K.I_ST_VALID, K.I_EST_ERR) if self.is_pointing
                      else (K.I_MTM_VALID, K.I_EST_RATE_ERR, -1))
         return (sl(K.I_Q, K.I_Q + 4), sl(K.I_W, K.I_W + 3), sl(K.I_R, K.I_R + 3),
@@ -603,9 +637,18 @@ class BatchCore:
         }
         for name, s in vectors:
             d[name] = row[s]
+        if self.is_ground:
+            i_el, i_vis, i_rng, i_tca = self._ground_cols
+            d["elevation_deg"] = v[i_el]
+            d["target_visible"] = v[i_vis] > 0.5
+            d["range_m"] = v[i_rng]
+            d["t_closest_s"] = v[i_tca]
+            lla = self.site_lla[k]
+            d["site_lat_lon_deg_alt_m"] = np.array([np.degrees(lla[0]), np.degrees(lla[1]),
+                                                    lla[2]])
         if self.is_pointing:
             d["att_err_deg"] = v[i_a]  # I_ATT_ERR, I_ST_VALID, I_EST_ERR
-            d["target"] = TARGET_KINDS[int(self.task[k, K.T_KIND])]
+            d["target"] = TARGET_KIND_CODES[int(self.task[k, K.T_KIND])]
             d["wheel_torque_saturated"] = self.tsat[k].copy()  # = the row's flags, as bool
             d["wheel_speed_saturated"] = self.ssat[k].copy()
             n_fix = int(v[i_b])
@@ -646,9 +689,18 @@ class BatchCore:
         }
         for name, s in vectors:
             d[name] = rows[:, s]
+        if self.is_ground:
+            i_el, i_vis, i_rng, i_tca = self._ground_cols
+            d["elevation_deg"] = rows[:, i_el]
+            d["target_visible"] = rows[:, i_vis] > 0.5
+            d["range_m"] = rows[:, i_rng]
+            d["t_closest_s"] = rows[:, i_tca]
+            lla = self.site_lla
+            d["site_lat_lon_deg_alt_m"] = np.column_stack([np.degrees(lla[:, 0]),
+                                                           np.degrees(lla[:, 1]), lla[:, 2]])
         if self.is_pointing:
             d["att_err_deg"] = rows[:, i_a]
-            d["target"] = np.array(TARGET_KINDS, dtype=object)[
+            d["target"] = np.array(TARGET_KIND_CODES, dtype=object)[
                 self.task[:, K.T_KIND].astype(np.int64)]
             d["wheel_torque_saturated"] = self.tsat.copy()
             d["wheel_speed_saturated"] = self.ssat.copy()

@@ -42,7 +42,8 @@ from .._packed import unpack
 from .._stack import stack_empty, stack_zeros
 from ..actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from ..actuators.wheels import reaction_wheel_k
-from ..constants import DAY_S
+from ..constants import DAY_S, MU_EARTH_M3_S2
+from ..control.targets import TARGET_GROUND, ground_target_i_k
 from ..coupled import HELD_ROWS, held_dipole_k, held_fill_k, hermite_k
 from ..estimation.mekf import (
     mekf_propagate_k,
@@ -86,7 +87,14 @@ T_KIND = 12  # target kind (0 inertial, 1 nadir, 2 sun)
 T_W_REF = 13  # 13..15 target rate omega_ri, ECI axes [rad/s]
 T_DONE_OK = 16  # 1 once success was reached this episode
 T_SAT_TIMER = 17  # time a wheel has been speed-saturated without a break [s] (pointing)
-TASK_SIZE = 18
+# ground target (KIND_GROUND): the site and the tracking geometry of the last target update
+T_SITE_E = 18  # 18..20 site position, ECEF [m]
+T_SITE_UP = 21  # 21..23 site's unit geodetic up, ECEF
+T_AXIS_B = 24  # 24..26 instrument axis (body, unit)
+T_SECONDARY_B = 27  # 27..29 secondary body axis (unit, not parallel to the instrument axis)
+T_A_REF = 30  # 30..32 target acceleration alpha_ri, ECI axes [rad/s^2]
+T_GEO = 33  # 33..35 elevation seen from the site [rad], range [m], time to closest approach [s]
+TASK_SIZE = 36
 
 # task parameters
 TP_DT = 0  # physics step [s]
@@ -101,7 +109,10 @@ TP_RATE_SCALE = 8  # observation scale of rates [rad/s]
 TP_SOURCE = 9  # observation source: SRC_SENSORS, SRC_TRUTH or SRC_ESTIMATE
 TP_SAT_FAIL = 10  # failure: a wheel speed-saturated for this long [s] (pointing)
 TP_END_ON_SUCCESS = 11  # 1: success ends the episode (mission); 0: it only sets the flag
-TP_SIZE = 12
+TP_GROUND = 12  # 1: ground-target task (visibility-gated reward and success, its obs and info)
+TP_MIN_ELEV = 13  # ground target: visible at elevations >= this [rad]
+TP_HIDDEN_W = 14  # ground target: weight of the error term while the site is not visible
+TP_SIZE = 15
 SRC_SENSORS, SRC_TRUTH, SRC_ESTIMATE = 0.0, 1.0, 2.0
 
 # per-lane info rows (N, info_size(task, W)): what ``info`` carries, written by the kernels
@@ -131,17 +142,25 @@ I_EST_3SIG = 31  # 31..33 MEKF 3-sigma attitude bounds per body axis [deg]
 I_EST_BIAS = 34  # 34..36 estimated gyro bias [rad/s]
 I_P_WHEEL = 37  # wheel rates (W) [rad/s], then torque-saturated (W), speed-saturated (W)
 # mission: then the period-mean dipole (3) [A m^2]
+# ground target: then [elevation [deg], visible, range [m], time to closest approach [s]]
+GROUND_INFO = 4
 
 
 def info_size(task: str, n_wheels: int) -> int:
     """Columns of the info rows of a task with n_wheels wheels."""
     if task == "detumble":
         return I_D_WHEEL + n_wheels
-    return I_P_WHEEL + 3 * n_wheels + (3 if task == "mission" else 0)
+    extra = {"mission": 3, "ground_target": GROUND_INFO}.get(task, 0)
+    return I_P_WHEEL + 3 * n_wheels + extra
 
 
 MAG_SCALE_T = 5.0e-5  # observation scale of the field (LEO field magnitude)
-KIND_INERTIAL, KIND_NADIR, KIND_SUN = 0, 1, 2
+KIND_INERTIAL, KIND_NADIR, KIND_SUN, KIND_GROUND = 0, 1, 2, TARGET_GROUND
+#: ground-target observation scales: alpha_ri by rate scale / ALPHA_TIME_S, the time to
+#: closest approach by T_CLOSEST_SCALE_S
+ALPHA_TIME_S = 100.0
+T_CLOSEST_SCALE_S = 600.0
+GROUND_OBS = 6  # ground target's observation columns after the pointing ones
 #: lanes per chunk (each chunk runs stage by stage; its per-lane scratch is on the stack)
 CHUNK_LANES = 32
 if CHUNK_LANES > IGRF_LANES:
@@ -578,11 +597,19 @@ def _update_target_lane(n, state, task, dcm):
         dcm_to_quat_k(dcm, task[n, T_Q_REF:T_Q_REF + 4])
         for j in range(3):
             task[n, T_W_REF + j] = 0.0
+    elif kind == KIND_GROUND:
+        ground_target_i_k(task[n, T_SITE_E:T_SITE_E + 3], task[n, T_SITE_UP:T_SITE_UP + 3],
+                          state.epoch_jd_utc[n] + state.t_s[n] / DAY_S, r, v, MU_EARTH_M3_S2,
+                          task[n, T_AXIS_B:T_AXIS_B + 3],
+                          task[n, T_SECONDARY_B:T_SECONDARY_B + 3],
+                          task[n, T_Q_REF:T_Q_REF + 4], task[n, T_W_REF:T_W_REF + 3],
+                          task[n, T_A_REF:T_A_REF + 3], task[n, T_GEO:T_GEO + 3])
 
 
 @njit(cache=True)
 def update_targets(lanes, state, task):
-    """Refresh moving targets (nadir: LVLH; sun: +z to the Sun) of the given lanes."""
+    """Refresh moving targets (nadir: LVLH; sun: +z to the Sun; ground: the site's line of
+    sight, :func:`cubesat_env.control.targets.ground_target_i_k`) of the given lanes."""
     dcm = stack_empty((3, 3))
     for k in range(lanes.shape[0]):
         _update_target_lane(lanes[k], state, task, dcm)
@@ -650,7 +677,13 @@ def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat
         row[I_P_WHEEL + j] = state.wheel_rate[n, j]
         row[I_P_WHEEL + nw + j] = 1.0 if tsat[n, j] else 0.0
         row[I_P_WHEEL + 2 * nw + j] = 1.0 if ssat[n, j] else 0.0
-    if inf.shape[1] > I_P_WHEEL + 3 * nw:  # mission
+    if tp[TP_GROUND] > 0.5:
+        el = task[n, T_GEO]
+        row[I_P_WHEEL + 3 * nw] = np.degrees(el)
+        row[I_P_WHEEL + 3 * nw + 1] = 1.0 if el >= tp[TP_MIN_ELEV] else 0.0
+        row[I_P_WHEEL + 3 * nw + 2] = task[n, T_GEO + 1]
+        row[I_P_WHEEL + 3 * nw + 3] = task[n, T_GEO + 2]
+    elif inf.shape[1] > I_P_WHEEL + 3 * nw:  # mission
         for j in range(3):
             row[I_P_WHEEL + 3 * nw + j] = dipole_b[n, j]
 
@@ -688,6 +721,31 @@ def _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, first):
     obs[n, base + 9] = out.nu[n]
 
 
+@njit(cache=True, inline="always")
+def _ground_obs_lane(n, state, task, tp, q_hat, obs):
+    """Ground-target observation columns after the pointing ones (10 + W ...): the target's
+    acceleration alpha_ri in body axes of the observed attitude / (rate scale / ALPHA_TIME_S)
+    (3), visible (1: elevation >= min), sin(elevation) (1), time to closest approach /
+    T_CLOSEST_SCALE_S (1)."""
+    base = obs.shape[1] - GROUND_OBS
+    src = tp[TP_SOURCE]
+    if src == SRC_TRUTH:
+        q_obs = state.q_bi[n]
+    elif src == SRC_ESTIMATE:
+        q_obs = q_hat[n]
+    else:
+        q_obs = task[n, T_Q_OBS:T_Q_OBS + 4]
+    a_b = stack_empty(3)
+    quat_rotate_k(q_obs, task[n, T_A_REF:T_A_REF + 3], a_b)
+    scale = tp[TP_RATE_SCALE] / ALPHA_TIME_S
+    for j in range(3):
+        obs[n, base + j] = a_b[j] / scale
+    el = task[n, T_GEO]
+    obs[n, base + 3] = 1.0 if el >= tp[TP_MIN_ELEV] else 0.0
+    obs[n, base + 4] = np.sin(el)
+    obs[n, base + 5] = task[n, T_GEO + 2] / T_CLOSEST_SCALE_S
+
+
 @njit(cache=True)
 def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, gyro_out,
                            gyro_valid, st_out, st_valid, vec, q_hat, beta_hat, p_hat, q_start,
@@ -718,7 +776,9 @@ def pointing_first_samples(lanes, state, out, gyro_p, gyro_s, st_p, st_s, rng, g
             ssat[n, j] = False
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
-        if obs.shape[1] > 10 + tsat.shape[1]:
+        if tp[TP_GROUND] > 0.5:
+            _ground_obs_lane(n, state, task, tp, q_hat, obs)
+        elif obs.shape[1] > 10 + tsat.shape[1]:
             _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, True)
         _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
                             beta_hat, p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf)
@@ -895,11 +955,17 @@ def _pointing_lanes(lo, hi, action, table, layout):
                            obs, err_rad)
         if k_coils > 0:
             _mission_obs_lane(n, state, out, vec, task, tp, q_hat, obs, False)
+        in_view = True  # ground target: reward and success count while the site sees us
+        if tp[TP_GROUND] > 0.5:
+            _ground_obs_lane(n, state, task, tp, q_hat, obs)
+            in_view = task[n, T_GEO] >= tp[TP_MIN_ELEV]
         w = _norm3(state.omega_bi_b[n])
         terms[n, 0] = -err_rad[n] / np.pi * period / 10.0
+        if not in_view:
+            terms[n, 0] *= tp[TP_HIDDEN_W]
         terms[n, 1] = -tp[TP_EFFORT] * effort[i] * period / 10.0
         terms[n, 2] = 0.0
-        if err_rad[n] < tp[TP_SUCCESS]:
+        if err_rad[n] < tp[TP_SUCCESS] and in_view:
             task[n, T_TIMER] += period
         else:
             task[n, T_TIMER] = 0.0

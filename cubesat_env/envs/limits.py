@@ -106,7 +106,7 @@ def check_resolution(sc: SpacecraftSpec, task: str, failure_rate_rad_s: float, p
     """ConfigError when the actuators or the wheel friction outrun the task's steps (module
     docstring)."""
     alpha = max_angular_acceleration(sc, coils=task in ("detumble", "mission"),
-                                     wheels=task in ("pointing", "mission"))
+                                     wheels=task in ("pointing", "mission", "ground_target"))
     room = turn_rad / dt_s - failure_rate_rad_s
     if alpha * period_s > room:
         raise ConfigError(

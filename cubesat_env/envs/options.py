@@ -17,7 +17,10 @@ Rules (docs/environment.md, "Reset options"):
   the models' common validity ``[SIM_JD_UTC_MIN, SIM_JD_UTC_MAX)`` (2000-01-01 .. 2030-01-01
   UTC: IGRF-14's, inside the ephemerides' 1800-2050), the same rule as the orbit config's.
 * ``target``: one of ``TARGET_KINDS``; ``q_ri`` only for the inertial target (the nadir and sun
-  targets follow the geometry). Both only in the pointing and mission tasks.
+  targets follow the geometry). Both only in the pointing and mission tasks; the ground-target
+  task takes ``target="ground"`` only.
+* ``site_lla`` (ground target only): the site's geodetic latitude [rad] in [-pi/2, pi/2],
+  longitude [rad] and height [m] in [-500, 9000] (instead of the drawn one).
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ MAX_RADIUS_M = 1.0e8
 #: The keys every task accepts, and those only the pointing and mission tasks accept.
 COMMON_KEYS = ("q_bi", "omega_bi_b", "wheel_rate_rad_s", "r_i", "v_i", "epoch_jd_utc")
 POINTING_KEYS = ("target", "q_ri")
+GROUND_KEYS = ("target", "site_lla")
 
 
 def _numbers(key: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
@@ -104,7 +108,8 @@ def check_reset_options(spec: EnvSpec, options: Any) -> dict[str, Any]:
     if not isinstance(options, dict):
         raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
     pointing = spec.task in ("pointing", "mission")
-    allowed = COMMON_KEYS + (POINTING_KEYS if pointing else ())
+    ground = spec.task == "ground_target"
+    allowed = COMMON_KEYS + (POINTING_KEYS if pointing else GROUND_KEYS if ground else ())
     unknown = sorted(set(map(str, options)) - set(allowed))
     if unknown:
         extra = "" if pointing else f" ({list(POINTING_KEYS)}: pointing and mission only)"
@@ -157,9 +162,16 @@ def check_reset_options(spec: EnvSpec, options: Any) -> dict[str, Any]:
         out["epoch_jd_utc"] = jd
     if "target" in options:
         kind = options["target"]
-        if not isinstance(kind, str) or kind not in TARGET_KINDS:
-            raise ValueError(f"reset options: target {kind!r} not one of {TARGET_KINDS}")
+        kinds = ("ground",) if ground else TARGET_KINDS
+        if not isinstance(kind, str) or kind not in kinds:
+            raise ValueError(f"reset options: target {kind!r} not one of {kinds}")
         out["target"] = kind
+    if "site_lla" in options:
+        lla = _numbers("site_lla", options["site_lla"], (3,))
+        if abs(lla[0]) > math.pi / 2 or not -500.0 <= lla[2] <= 9000.0:
+            raise ValueError(f"reset options: site_lla = {lla.tolist()}: latitude [rad] must "
+                             "be in [-pi/2, pi/2] and height [m] in [-500, 9000]")
+        out["site_lla"] = lla
     if "q_ri" in options:
         out["q_ri"] = _quaternion("q_ri", options["q_ri"])
         kind = out.get("target", spec.targets[0] if len(set(spec.targets)) == 1 else None)

@@ -24,7 +24,9 @@ from . import limits
 from .kernels import MAX_COILS, MAX_WHEELS
 
 OBSERVATION_SOURCES = ("estimate", "sensors", "truth")
-TARGET_KINDS = ("inertial", "nadir", "sun")
+TARGET_KINDS = ("inertial", "nadir", "sun")  # the pointing and mission tasks' targets
+#: Every target kind by code (kernels.KIND_*): "ground" is the ground-target task's site.
+TARGET_KIND_CODES = TARGET_KINDS + ("ground",)
 #: The models' common validity [UTC Julian date]: 2000-01-01 .. 2030-01-01 (IGRF-14 ends in
 #: 2030, its predictive secular variation starting in 2025; the Sun and Moon ephemerides hold
 #: over 1800-2050 and are verified over 2000-2050). Every episode lies inside it.
@@ -206,6 +208,22 @@ TASK_NUMBERS: dict[str, dict[str, tuple[float, float, float]]] = {
         "randomize_sensor_noise_fraction": (0.0, 0.0, 0.9),
     },
 }
+# the ground target: pointing's numbers (success while the site is visible) and the pass
+TASK_NUMBERS["ground_target"] = {
+    **TASK_NUMBERS["pointing"],
+    "initial_error_max_deg": (30.0, 0.0, 180.0),
+    "success_error_deg": (0.2, 1e-4, 90.0),
+    "success_dwell_s": (60.0, 0.0, 1e5),
+    "min_elevation_deg": (10.0, 0.0, 89.0),
+    "pass_time_min_s": (300.0, 0.0, 1e7),
+    "pass_time_max_s": (500.0, 0.0, 1e7),
+    "peak_elevation_min_deg": (30.0, 0.0, 90.0),
+    "peak_elevation_max_deg": (90.0, 0.0, 90.0),
+    "site_alt_m": (0.0, -500.0, 9000.0),
+    "hidden_error_weight": (0.1, 0.0, 1.0),
+}
+#: vector keys of the ground-target task: (default, unit body axes)
+GROUND_AXES = {"instrument_axis_b": (0.0, 0.0, 1.0), "secondary_axis_b": (0.0, 1.0, 0.0)}
 # the mission: pointing's numbers from detumble's tumbling start, failing above 60 deg/s
 TASK_NUMBERS["mission"] = {
     **{k: v for k, v in TASK_NUMBERS["pointing"].items()
@@ -249,6 +267,39 @@ def _check_consistency(t: Section, task: str, p: dict[str, float], dt: float, ma
                           " days from this epoch_utc")
 
 
+def _ground_keys(t: Section, p: dict[str, float], max_s: float) -> dict[str, Any]:
+    """The ground-target task's cross-key rules and its body axes (unit, not parallel)."""
+    if p["pass_time_min_s"] > p["pass_time_max_s"]:
+        raise t.error("pass_time_min_s", f"= {p['pass_time_min_s']:g} must be <= "
+                                         f"pass_time_max_s = {p['pass_time_max_s']:g}")
+    if p["pass_time_max_s"] > max_s:
+        raise t.error("pass_time_max_s", f"= {p['pass_time_max_s']:g} must be <= "
+                                         f"max_episode_s = {max_s:g} (the pass inside the "
+                                         "episode)")
+    if p["peak_elevation_min_deg"] > p["peak_elevation_max_deg"]:
+        raise t.error("peak_elevation_min_deg", f"= {p['peak_elevation_min_deg']:g} must be "
+                                                "<= peak_elevation_max_deg = "
+                                                f"{p['peak_elevation_max_deg']:g}")
+    if p["peak_elevation_min_deg"] < p["min_elevation_deg"]:
+        raise t.error("peak_elevation_min_deg", f"= {p['peak_elevation_min_deg']:g} must be "
+                                                f">= min_elevation_deg = "
+                                                f"{p['min_elevation_deg']:g} (a pass that is "
+                                                "never visible)")
+    axes: dict[str, Any] = {}
+    for key, default in GROUND_AXES.items():
+        a = t.vector(key, 3, default)
+        norm = float(np.linalg.norm(a))
+        if norm == 0.0:
+            raise t.error(key, "must be a non-zero vector (it is normalised)")
+        axes[key] = tuple((a / norm).tolist())
+    sin = float(np.linalg.norm(np.cross(axes["instrument_axis_b"], axes["secondary_axis_b"])))
+    if sin < 1e-3:
+        raise t.error("secondary_axis_b", f"= {list(axes['secondary_axis_b'])} is parallel to "
+                                          f"instrument_axis_b = {list(axes['instrument_axis_b'])}"
+                                          " (it must fix the roll about it)")
+    return axes
+
+
 def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_config: Any = None,
             overrides: dict | None = None, observation_source: str | None = None) -> EnvSpec:
     """Build an EnvSpec. spacecraft / orbit / task_config: name, path or dict; overrides: a
@@ -281,6 +332,10 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
     t.used.add("observation_source")
     numbers = {k: t.number(k, d, lo=lo, hi=hi) for k, (d, lo, hi) in TASK_NUMBERS[task].items()}
     targets: tuple[str, ...] = ("inertial",)
+    if task in ("pointing", "mission", "ground_target"):
+        if sc_spec.wheels is None:
+            raise ConfigError(f"{sc_src}: spacecraft.reaction_wheels: the {task} task needs "
+                              "reaction wheels")
     if task in ("pointing", "mission"):
         raw = t.raw("targets", ["inertial"])
         targets = tuple([raw] if isinstance(raw, str) else raw) if isinstance(
@@ -289,9 +344,6 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
         if bad or not targets:
             raise t.error("targets", f"= {raw!r}: expected a non-empty list of names of "
                                      f"{list(TARGET_KINDS)}")
-        if sc_spec.wheels is None:
-            raise ConfigError(f"{sc_src}: spacecraft.reaction_wheels: the {task} task needs "
-                              "reaction wheels")
     if sc_spec.wheels is not None and sc_spec.wheels.axes_b.shape[0] > MAX_WHEELS:
         raise ConfigError(f"{sc_src}: spacecraft.reaction_wheels.axes_b: "
                           f"{sc_spec.wheels.axes_b.shape[0]} wheels; the task kernels take 1 to "
@@ -305,6 +357,9 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
                               f" coils; the task kernels take 1 to {MAX_COILS}")
         if numbers["initial_rate_min_deg_s"] > numbers["initial_rate_max_deg_s"]:
             raise t.error("initial_rate_min_deg_s", "must be <= initial_rate_max_deg_s")
+    if task == "ground_target":
+        numbers.update(_ground_keys(t, numbers, max_s))
+        targets = ("ground",)
     _check_consistency(t, task, numbers, dt, max_s, orbit_spec, orb_src)
     limits.check_resolution(sc_spec, task, math.radians(numbers["failure_rate_deg_s"]), period,
                             dt, MAX_TURN_PER_STEP_RAD, sc_src, tk_src)
@@ -318,6 +373,7 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
     t.finish()
     needed = {"sensors": {"detumble": ["gyro", "magnetometer"],
                           "pointing": ["gyro", "star_tracker"],
+                          "ground_target": ["gyro", "star_tracker"],
                           "mission": ["gyro", "star_tracker", "magnetometer"]}[task]}
     if src != "truth":
         missing = [x for x in needed["sensors"] if x not in sc_spec.sensors]
