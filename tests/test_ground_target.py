@@ -14,7 +14,7 @@ import pytest
 import cubesat_env  # noqa: F401  (registers the ids)
 from cubesat_env import orbit
 from cubesat_env.config import ConfigError
-from cubesat_env.constants import DAY_S, MU_EARTH_M3_S2, WGS84_A_M, WGS84_F
+from cubesat_env.constants import DAY_S, WGS84_A_M, WGS84_F
 from cubesat_env.control import targets as T
 from cubesat_env.frames import eci_to_ecef
 from cubesat_env.rotations import quat_angle, quat_error, quat_to_dcm

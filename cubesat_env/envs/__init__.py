@@ -1,5 +1,7 @@
-"""Gymnasium environments: CubeSat/Detumble-v0, Pointing-v0, Mission-v0 and GroundTarget-v0
-(single and vector)."""
+"""The Gymnasium front ends of the tasks of :mod:`cubesat_env.tasks` (single and vector envs).
+
+"Env" here is the Gym env; the space environment (field, Sun, atmosphere, disturbances) is
+:mod:`cubesat_env.simulator`'s, configured by a task file's ``environment:`` section."""
 
 from .._jit_notice import compile_notice
 
@@ -11,8 +13,8 @@ with compile_notice("the simulator's array functions"):
     from .ground_target import GroundTargetEnv, GroundTargetVectorEnv
     from .mission import MissionEnv, MissionVectorEnv
     from .pointing import PointingEnv, PointingVectorEnv
-    from .spec import EnvSpec, resolve
+    from .spec import TaskConfig, resolve
 
 __all__ = ["BatchCore", "CubeSatEnv", "CubeSatVectorEnv", "DetumbleEnv", "DetumbleVectorEnv",
-           "EnvSpec", "GroundTargetEnv", "GroundTargetVectorEnv", "MissionEnv", "MissionVectorEnv", "PointingEnv", "PointingVectorEnv",
-           "resolve"]
+           "GroundTargetEnv", "GroundTargetVectorEnv", "MissionEnv", "MissionVectorEnv",
+           "PointingEnv", "PointingVectorEnv", "TaskConfig", "resolve"]
