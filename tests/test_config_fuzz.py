@@ -20,11 +20,16 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from cubesat_env.config import ConfigError  # noqa: E402
-from cubesat_env.envs import DetumbleVectorEnv, MissionVectorEnv, PointingVectorEnv  # noqa: E402
+from cubesat_env.envs import (  # noqa: E402
+    DetumbleVectorEnv,
+    GroundTargetVectorEnv,
+    MissionVectorEnv,
+    PointingVectorEnv,
+)
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 VECTOR = {"detumble": DetumbleVectorEnv, "pointing": PointingVectorEnv,
-          "mission": MissionVectorEnv}
+          "mission": MissionVectorEnv, "ground_target": GroundTargetVectorEnv}
 
 
 def _load(folder: str) -> dict[str, dict]:

@@ -121,7 +121,8 @@ def test_declared_obs_layout_matches_the_kernel(name):
     opts = {"q_bi": q_bi, "omega_bi_b": w}
     if n_w:
         opts["wheel_rate_rad_s"] = np.linspace(-0.5, 0.6, n_w) * sc.wheels.max_speed_rad_s
-    if t.targets:
+    ground = t.extra.get("target") == "ground"  # the site's line of sight, not a fixed q_ri
+    if t.targets and not ground:
         opts.update(target="inertial", q_ri=_unit([0.9, 0.1, -0.2, 0.3]))
     obs, info = env.reset(seed=3, options=opts)
     p = env.task_spec.params
@@ -134,12 +135,29 @@ def test_declared_obs_layout_matches_the_kernel(name):
         expect["mag_rate_b"] = np.zeros(3)  # no previous reading at reset
     if name == "detumble":
         expect["omega_bi_b"] = w / scale
+    if ground:  # the reference from the geometry at the lane's state
+        from cubesat_env.control.targets import ground_target
+
+        st = env.core.state
+        lat, lon = np.radians(info["site_lat_lon_deg_alt_m"][:2])
+        g = ground_target(lat, lon, info["site_lat_lon_deg_alt_m"][2],
+                          st.epoch_jd_utc[0] + st.t_s[0] / 86400.0, st.r_i[0], st.v_i[0])
+        opts["q_ri"] = g["q_ri"]
+        w_ref_b = _dcm(q_bi) @ g["omega_ri_i"]
+        el = float(g["elevation_rad"])
+        expect["alpha_ri_b"] = _dcm(q_bi) @ g["alpha_ri_i"] / (scale / 100.0)
+        expect["visible"] = [1.0 if el >= np.radians(p["min_elevation_deg"]) else 0.0]
+        expect["sin_elevation"] = [np.sin(el)]
+        expect["t_closest"] = [float(g["t_closest_s"]) / 600.0]
     if t.targets:
         q_ri = opts["q_ri"]
         q_br = _hamilton(q_ri * [1, -1, -1, -1], q_bi)
         expect["q_br"] = q_br if q_br[0] >= 0 else -q_br
         expect["omega_br_b"] = w / scale  # an inertial target does not turn
         expect["omega_ri_b"] = np.zeros(3)
+        if ground:
+            expect["omega_br_b"] = (w - w_ref_b) / scale
+            expect["omega_ri_b"] = w_ref_b / scale
         expect["wheel_rate"] = opts["wheel_rate_rad_s"] / sc.wheels.max_speed_rad_s
     if "sun_hat_b" in lay:
         expect["sun_hat_b"] = info["sun_hat_b"]
