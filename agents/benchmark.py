@@ -110,6 +110,8 @@ COLUMNS: dict[str, list[tuple[str, str, str]]] = {
 
 #: per-episode metrics summarised with median / p95 (and mean / max where listed)
 COLUMNS["mission"] = COLUMNS["pointing"]  # the mission ends at the pointing success
+# the ground target's own metrics (visibility, acquisition): agents.ground_benchmark
+COLUMNS["ground_target"] = COLUMNS["pointing"]
 
 EPISODE_KEYS = {
     "detumble": ["detumble_s", "detumble_orbits", "dipole_effort", "mtq_energy_j"],
@@ -118,6 +120,7 @@ EPISODE_KEYS = {
                  "torque_effort", "torque_impulse_nms", "wheel_energy_j"],
 }
 EPISODE_KEYS["mission"] = EPISODE_KEYS["pointing"]
+EPISODE_KEYS["ground_target"] = EPISODE_KEYS["pointing"]
 
 
 def orbit_period_s(spec: TaskConfig) -> float:
@@ -225,7 +228,7 @@ def run_episodes(env_id: str, agent: Any, episodes: int, seed: int = 0,
     if isinstance(agent, str):
         agent = make_agent(agent, env_id, spec)[1]
     n, period = int(episodes), spec.control_period_s
-    pointing = task in ("pointing", "mission")
+    pointing = task in ("pointing", "mission", "ground_target")
     if pointing:
         w = spec.spacecraft.wheels
         axes = np.asarray(w.axes_b, dtype=np.float64)  # (W, 3)
@@ -273,9 +276,10 @@ def run_episodes(env_id: str, agent: Any, episodes: int, seed: int = 0,
         alive = ~done
         steps[alive] += 1
         ended = (term | trunc) & alive
-        # failure: terminated without success (pointing terminates only on failure; detumble
-        # and the mission also terminate on success)
-        failed[ended] = term[ended] & ((task == "pointing") | ~info["success"][ended])
+        # failure: terminated without success (pointing and the ground target terminate only
+        # on failure; detumble and the mission also terminate on success)
+        ends_on_failure_only = task in ("pointing", "ground_target")
+        failed[ended] = term[ended] & (ends_on_failure_only | ~info["success"][ended])
         done |= ended
         if bar is not None:
             bar.update(1)

@@ -16,6 +16,7 @@ from cubesat_env import orbit
 from cubesat_env.config import ConfigError
 from cubesat_env.constants import DAY_S, WGS84_A_M, WGS84_F
 from cubesat_env.control import targets as T
+from cubesat_env.envs import kernels as K
 from cubesat_env.frames import eci_to_ecef
 from cubesat_env.rotations import quat_angle, quat_error, quat_to_dcm
 from cubesat_env.timescale import gmst_rate_rad_s
@@ -269,7 +270,7 @@ def test_env_geometry_and_reward_follow_the_site():
                         core.state.r_i[0], core.state.v_i[0])
     assert abs(info["elevation_deg"] - np.degrees(g["elevation_rad"])) <= 1e-9
     assert abs(info["range_m"] - g["range_m"]) <= 1e-6
-    q_ri = core.task[0, 8:12]
+    q_ri = core.task[0, K.T_Q_REF:K.T_Q_REF + 4]
     assert quat_angle(quat_error(q_ri, g["q_ri"])) <= 1e-12
     err = np.radians(info["att_err_deg"])
     w = 1.0 if info["target_visible"] else env.task_spec.params["hidden_error_weight"]
