@@ -21,12 +21,15 @@ success_error_deg: 0.2        # success: error below this, while visible, for su
 success_dwell_s: 60.0
 failure_rate_deg_s: 10.0
 failure_wheel_saturated_s: 10.0
-effort_weight: 0.01
-hidden_error_weight: 0.1      # weight of the error term while the site is below min elevation
+hidden_error_weight: 0.1      # factor of the state term while the site is below min elevation
 rate_scale_deg_s: 1.0
 randomize_inertia_fraction: 0.0
 randomize_sensor_noise_fraction: 0.0
-environment:
+reward:                      # weight of each reward term (docs/configuration.md, "Reward")
+  state: 1.0
+  effort: 0.01
+  terminal: 1.0
+environment:      # the space environment's models (not the Gym env)
   gravity: j2
   magnetic: igrf
   shadow: conical
