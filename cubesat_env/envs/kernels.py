@@ -742,10 +742,10 @@ def _pointing_lanes(lo, hi, action, table, layout):
     for n in range(lo, hi):
         i = n - lo
         e = 0.0
-        for j in range(nw):
-            a = min(1.0, max(-1.0, action[n, j]))
-            u_cmd[j] = a * rw.max_torque_nm[n, j]
-            e += a * a
+        for j in range(nw):  # (not "a": that name holds the arrays record)
+            u_a = min(1.0, max(-1.0, action[n, j]))
+            u_cmd[j] = u_a * rw.max_torque_nm[n, j]
+            e += u_a * u_a
         for j in range(k_coils):
             cmd[j] = min(1.0, max(-1.0, action[n, nw + j]))
             e += cmd[j] * cmd[j]
