@@ -13,18 +13,11 @@ import numpy as np
 import pytest
 
 import cubesat_env  # noqa: F401  (registers the ids)
-from cubesat_env.envs import (
-    DetumbleEnv,
-    DetumbleVectorEnv,
-    PointingEnv,
-    PointingVectorEnv,
-)
+from cubesat_env.envs import DetumbleEnv, DetumbleVectorEnv, PointingEnv, PointingVectorEnv
 from cubesat_env.envs.core import OBS_BOUND
-from cubesat_env.tasks import ENV_ID, ENV_IDS, TASKS
+from cubesat_env.tasks import ENV_ID
+from tests.test_envs import IDS, SINGLE, VECTOR  # the ids and their front ends, spelled once
 
-IDS = list(ENV_IDS)  # every registered task (cubesat_env.tasks)
-SINGLE = {t.env_id: t.front_end() for t in TASKS.values()}
-VECTOR = {t.env_id: t.front_end(vector=True) for t in TASKS.values()}
 SHORT = {"task": {"max_episode_s": 6.0}}  # 6 (detumble) or 12 (pointing, mission) steps
 
 

@@ -10,10 +10,11 @@ with compile_notice("the simulator's array functions"):
     from .base import CubeSatEnv, CubeSatVectorEnv
     from .core import BatchCore
     from .detumble import DetumbleEnv, DetumbleVectorEnv
+    from .ground_target import GroundTargetEnv, GroundTargetVectorEnv
     from .mission import MissionEnv, MissionVectorEnv
     from .pointing import PointingEnv, PointingVectorEnv
     from .spec import TaskConfig, resolve
 
 __all__ = ["BatchCore", "CubeSatEnv", "CubeSatVectorEnv", "DetumbleEnv", "DetumbleVectorEnv",
-           "MissionEnv", "MissionVectorEnv", "PointingEnv", "PointingVectorEnv", "TaskConfig",
-           "resolve"]
+           "GroundTargetEnv", "GroundTargetVectorEnv", "MissionEnv", "MissionVectorEnv",
+           "PointingEnv", "PointingVectorEnv", "TaskConfig", "resolve"]

@@ -19,7 +19,7 @@ from ..atmosphere import ATMOSPHERE_MODELS
 from ..config import SENSOR_CONFIGS, ConfigError, Section, component, deep_merge, inertia_matrix
 from ..config import load_section as _load
 from ..constants import WGS84_A_M
-from ..control.targets import TARGETS
+from ..control.targets import TARGET_GROUND, TARGETS
 from ..disturbances import DISTURBANCE_FLAGS, Facets, box_facets
 from ..eclipse import SHADOW_MODELS
 from ..gravity import GRAVITY_MODELS
@@ -36,6 +36,13 @@ OBSERVATION_SOURCES = ("estimate", "sensors", "truth")
 TARGET_KINDS = tuple(sorted(TARGETS, key=TARGETS.__getitem__))
 if [TARGETS[k] for k in TARGET_KINDS] != list(range(len(TARGETS))):
     raise ImportError(f"control.targets.TARGETS codes must be 0..{len(TARGETS) - 1}: {TARGETS}")
+#: every target kind, indexed by code: TARGET_KINDS (drawn by the pointing and mission tasks)
+#: and "ground" (control.targets.TARGET_GROUND: the ground-target task's site)
+TARGET_KIND_CODES = TARGET_KINDS + ("ground",)
+if TARGET_KIND_CODES.index("ground") != TARGET_GROUND:
+    raise ImportError("control.targets.TARGET_GROUND must follow the TARGETS codes")
+#: vector keys of the ground-target task: name -> default (a body axis, normalised)
+GROUND_AXES = {"instrument_axis_b": (0.0, 0.0, 1.0), "secondary_axis_b": (0.0, 1.0, 0.0)}
 #: The models' common validity [UTC Julian date]: 2000-01-01 .. 2030-01-01 (IGRF-14 ends in
 #: 2030, its predictive secular variation starting in 2025; the Sun and Moon ephemerides hold
 #: over 1800-2050 and are verified over 2000-2050). Every episode lies inside it.
@@ -279,6 +286,39 @@ def _check_consistency(t: Section, task: str, p: dict[str, float], dt: float, ma
                           " days from this epoch_utc")
 
 
+def _ground_keys(t: Section, p: dict[str, float], max_s: float) -> dict[str, Any]:
+    """The ground-target task's cross-key rules and its body axes (unit, not parallel)."""
+    if p["pass_time_min_s"] > p["pass_time_max_s"]:
+        raise t.error("pass_time_min_s", f"= {p['pass_time_min_s']:g} must be <= "
+                                         f"pass_time_max_s = {p['pass_time_max_s']:g}")
+    if p["pass_time_max_s"] > max_s:
+        raise t.error("pass_time_max_s", f"= {p['pass_time_max_s']:g} must be <= "
+                                         f"max_episode_s = {max_s:g} (the pass inside the "
+                                         "episode)")
+    if p["peak_elevation_min_deg"] > p["peak_elevation_max_deg"]:
+        raise t.error("peak_elevation_min_deg", f"= {p['peak_elevation_min_deg']:g} must be "
+                                                "<= peak_elevation_max_deg = "
+                                                f"{p['peak_elevation_max_deg']:g}")
+    if p["peak_elevation_min_deg"] < p["min_elevation_deg"]:
+        raise t.error("peak_elevation_min_deg", f"= {p['peak_elevation_min_deg']:g} must be "
+                                                f">= min_elevation_deg = "
+                                                f"{p['min_elevation_deg']:g} (a pass that is "
+                                                "never visible)")
+    axes: dict[str, Any] = {}
+    for key, default in GROUND_AXES.items():
+        a = t.vector(key, 3, default)
+        norm = float(np.linalg.norm(a))
+        if norm == 0.0:
+            raise t.error(key, "must be a non-zero vector (it is normalised)")
+        axes[key] = tuple((a / norm).tolist())
+    sin = float(np.linalg.norm(np.cross(axes["instrument_axis_b"], axes["secondary_axis_b"])))
+    if sin < 1e-3:
+        raise t.error("secondary_axis_b", f"= {list(axes['secondary_axis_b'])} is parallel to "
+                                          f"instrument_axis_b = {list(axes['instrument_axis_b'])}"
+                                          " (it must fix the roll about it)")
+    return axes
+
+
 def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_config: Any = None,
             overrides: dict | None = None, observation_source: str | None = None) -> TaskConfig:
     """Build a TaskConfig. spacecraft / orbit / task_config: name, path or dict; overrides: a
@@ -317,7 +357,10 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
     numbers.update({k: t.flag(k, d) for k, d in TASK_FLAGS.get(task, {}).items()})
     weights = _reward_weights(t, tdef)
     targets: tuple[str, ...] = ("inertial",)
-    if tdef.targets:
+    if tdef.extra.get("target") == "ground":  # the ground-target task: one site per episode
+        numbers.update(_ground_keys(t, numbers, max_s))
+        targets = ("ground",)
+    elif tdef.targets:
         raw = t.raw("targets", ["inertial"])
         targets = tuple([raw] if isinstance(raw, str) else raw) if isinstance(
             raw, (str, list)) else ()
