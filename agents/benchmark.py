@@ -420,6 +420,24 @@ def pareto(env_id: str, rows: dict[str, dict[str, Any]], episodes: int, seed: in
     return front_of(points, rows, task)
 
 
+def load_front_points(path: str | Path, env_id: str, episodes: int, seed: int,
+                      env_kwargs: dict | None) -> list[dict[str, Any]]:
+    """The family points of an earlier ``--front`` run (its OUT/front.json or OUT), refused
+    unless that run had the same env id, episodes, seed and env kwargs."""
+    path = Path(path)
+    path = path / "front.json" if path.is_dir() else path
+    if not path.exists():
+        raise ValueError(f"--front-from: no {path} (written by a benchmark run with --front)")
+    doc = json.loads(path.read_text())
+    want = {"env_id": env_id, "episodes": int(episodes), "seed": int(seed),
+            "env_kwargs": env_kwargs or {}}
+    diff = [f"{k} {doc.get(k)!r} (this run: {v!r})" for k, v in want.items()
+            if doc.get(k) != v]
+    if diff:
+        raise ValueError(f"--front-from {path}: another benchmark's front: " + "; ".join(diff))
+    return doc["points"]
+
+
 def front_of(points: list[dict[str, Any]], rows: dict[str, dict[str, Any]], task: str,
              success_tol: float = 0.05) -> dict[str, Any]:
     """The Pareto front of family points ({label, success_rate, time, energy, ...}) and the
@@ -519,6 +537,10 @@ def write_outputs(out_dir: Path, env_id: str, rows: dict[str, dict], results: di
                format_front(front), ""]
         paths["front"] = plots.plot_front(front, out_dir / "front.png",
                                           title=f"{env_id}: {first['episodes']} seeded episodes")
+        paths["front_json"] = out_dir / "front.json"
+        paths["front_json"].write_text(json.dumps(
+            {"env_id": env_id, "episodes": first["episodes"], "seed": first["seed"],
+             "env_kwargs": env_kwargs or {}, "points": front["points"]}, indent=1) + "\n")
     paths["md"].write_text("\n".join(md))
     plot_task = "pointing" if task == "mission" else task  # the mission ends in pointing
     paths["distributions"] = plots.plot_distributions(results, plot_task,
@@ -580,16 +602,17 @@ def benchmark(env_id: str, agents: Sequence[Any] | None = None, episodes: int = 
               seed: int = 0, env_kwargs: dict | None = None, out_dir: str | Path | None = None,
               examples: int = 1, rerun: str | None = None, spawn: bool = False,
               progress: bool = True, tuned: str | Path | None = None,
-              front: bool = False) -> dict[str, Any]:
+              front: bool = False, front_from: str | Path | None = None) -> dict[str, Any]:
     """Evaluate every agent on the same ``episodes`` seeded initial conditions.
 
     agents: baseline names, trained-run paths or objects with SB3 ``predict`` (default: the
     task's classical controller); tuned: the tuned YAML of the "*_tuned" baselines and the
     front (default configs/baselines/tuned.yaml); front: also run the classical family over
-    its swept parameters on the same seeds (:func:`pareto`). Returns {"rows": {agent: summary
-    row}, "results": {agent: per-episode arrays of :func:`run_episodes`}, "table": Markdown
-    table, "front": :func:`pareto`'s result or None, "paths": written files (when out_dir is
-    given)}.
+    its swept parameters on the same seeds (:func:`pareto`); front_from: instead, the family
+    points of an earlier front run on the same seeds (its OUT or OUT/front.json). Returns
+    {"rows": {agent: summary row}, "results": {agent: per-episode arrays of
+    :func:`run_episodes`}, "table": Markdown table, "front": :func:`pareto`'s result or None,
+    "paths": written files (when out_dir is given)}.
     """
     task = task_of(env_id)
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
@@ -609,7 +632,11 @@ def benchmark(env_id: str, agents: Sequence[Any] | None = None, episodes: int = 
         results[name] = run_episodes(env_id, agent, episodes, seed, env_kwargs,
                                      progress=progress, desc=name, venv=v)
         rows[name] = summarize(results[name])
-    fr = pareto(env_id, rows, episodes, seed, env_kwargs, tuned, progress) if front else None
+    if front_from is not None:
+        fr = front_of(load_front_points(front_from, env_id, episodes, seed, env_kwargs), rows,
+                      task)
+    else:
+        fr = pareto(env_id, rows, episodes, seed, env_kwargs, tuned, progress) if front else None
     out: dict[str, Any] = {"rows": rows, "results": results, "table": format_table(rows, task),
                            "front": fr, "paths": {}}
     if out_dir is not None:
@@ -660,6 +687,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--front", action="store_true",
                     help="also run the classical family over its tuned sweep on the same seeds "
                          "and report its time-versus-energy Pareto front (front.png)")
+    ap.add_argument("--front-from", default=None, metavar="DIR",
+                    help="place the agents on the front of an earlier --front run on the same "
+                         "seeds (its output folder or front.json) instead of rerunning the "
+                         "family")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
     task = task_of(args.env)
@@ -668,7 +699,7 @@ def main(argv: list[str] | None = None) -> None:
         env_kwargs = _parse_env_kwargs(args.env_kwargs)
         res = benchmark(args.env, args.agents, args.episodes, args.seed, env_kwargs, out_dir,
                         args.examples, args.rerun, args.spawn, progress=not args.no_progress,
-                        tuned=args.tuned, front=args.front)
+                        tuned=args.tuned, front=args.front, front_from=args.front_from)
     except (ValueError, RuntimeError, OSError) as e:
         sys.exit(f"error: {e}")
     first = next(iter(res["results"].values()))

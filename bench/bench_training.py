@@ -199,8 +199,8 @@ def summary(rows: list[dict], names: list[str]) -> str:
                    f"{fmt([x['steps_per_s'] for x in r], '{:.0f}')} | "
                    f"{fmt([x['env_share'] for x in r], '{:.1%}')} | "
                    f"{fmt([x['train_share'] for x in r], '{:.1%}')} |")
-    base = names[0]
-    for name in names[1:]:
+    base = "v1" if "v1" in names else names[0]
+    for name in [n for n in names if n != base]:
         a = [w for w in walls[base] if not math.isnan(w)]
         b = [w for w in walls[name] if not math.isnan(w)]
         if a and b:
@@ -244,15 +244,15 @@ def main(argv: list[str] | None = None) -> None:
                                args.eval_episodes, int(args.max_steps), name)
             r["load_start"], r["load_end"] = la, loadavg()
             rows.append(r)
+            if args.json:  # after every run: an interrupted benchmark keeps what it measured
+                Path(args.json).write_text(json.dumps({"target_orbits": target, "runs": rows},
+                                                      indent=1, default=float) + "\n")
             print(f"{name} seed {seed}: " + (
                 f"solved at {r['steps_to_solve']} steps, {r['wall_to_solve_s']:.0f} s"
                 if r["solved"] else f"not solved in {r['steps']} steps, {r['wall_s']:.0f} s")
                 + f"; {r['steps_per_s']:.0f} env-steps/s, env {r['env_share']:.1%}, updates "
                 f"{r['train_share']:.1%}; load {la:.1f} -> {r['load_end']:.1f}", flush=True)
     print(summary(rows, args.configs))
-    if args.json:
-        Path(args.json).write_text(json.dumps({"target_orbits": target, "runs": rows},
-                                              indent=1, default=float) + "\n")
 
 
 if __name__ == "__main__":

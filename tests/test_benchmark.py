@@ -244,3 +244,32 @@ def test_rerun_without_the_viz_module_says_what_is_missing(tmp_path, monkeypatch
     with pytest.raises(RuntimeError, match="--rerun needs"):
         B.benchmark(DET, ["bdot"], 1, env_kwargs={"overrides": {"task": {"max_episode_s": 5.0}}},
                     rerun=str(tmp_path / "x.rrd"), progress=False)
+
+
+def test_front_from_reuses_an_earlier_front(tmp_path):
+    """--front-from places agents on the family points of an earlier --front run (front.json)
+    exactly as rerunning the family would, and refuses a front of other seeds."""
+    import yaml
+
+    from agents.benchmark import benchmark
+
+    tuned = tmp_path / "tuned.yaml"
+    tuned.write_text(yaml.safe_dump({"bdot": {"params": {"gain_scale": 2.0,
+                                                         "saturation": "scale"},
+                                              "tuning": {"points": [
+                                                  {"gain_scale": 2.0, "saturation": "scale"}]}}}))
+    kw = {"overrides": {"task": {"max_episode_s": 900.0, "initial_rate_min_deg_s": 1.2,
+                                 "initial_rate_max_deg_s": 1.5}}}
+    full = benchmark("CubeSat/Detumble-v0", ["bdot"], 2, 7, kw, tmp_path / "a", examples=0,
+                     progress=False, tuned=tuned, front=True)
+    assert (tmp_path / "a" / "front.json").exists()
+    again = benchmark("CubeSat/Detumble-v0", ["bdot"], 2, 7, kw, None, progress=False,
+                      front_from=tmp_path / "a")
+    assert [p["label"] for p in again["front"]["points"]] == ["bdot x1 scale", "bdot x2 scale"]
+    assert again["front"]["front"].tolist() == full["front"]["front"].tolist() != []
+    for key in ("time", "energy", "dominated"):
+        a, b = full["front"]["agents"]["bdot"][key], again["front"]["agents"]["bdot"][key]
+        assert a == b or (np.isnan(a) and np.isnan(b)), key
+    with pytest.raises(ValueError, match="seed 7 .this run: 8"):
+        benchmark("CubeSat/Detumble-v0", ["bdot"], 2, 8, kw, None, progress=False,
+                  front_from=tmp_path / "a" / "front.json")
