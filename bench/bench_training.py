@@ -77,6 +77,62 @@ def median_inf(x) -> float:
     return float(np.median(x))
 
 
+def capped_eval_env(target: float, episodes: int, env_kwargs: dict):
+    """The evaluation vector env: its episodes end (truncated, counted as failed) once past
+    the target time plus the dwell, so the criterion "median <= target" is unchanged and an
+    early policy that never detumbles does not cost 17,000 steps per evaluation."""
+    from agents.benchmark import orbit_period_s
+    from cubesat_env.envs import DetumbleVectorEnv
+
+    spec = DetumbleVectorEnv(num_envs=1, **copy.deepcopy(env_kwargs)).core.spec
+    cap_s = math.ceil(target * orbit_period_s(spec) + spec.params["success_dwell_s"]) + 10.0
+    ekw = copy.deepcopy(env_kwargs)
+    ekw.setdefault("overrides", {}).setdefault("task", {})["max_episode_s"] = cap_s
+    return DetumbleVectorEnv(num_envs=episodes, **ekw)
+
+
+def checkpoints_to_solve(run_dir: str, target: float, eval_seed: int,
+                         eval_episodes: int) -> dict:
+    """A finished train.py run (eval_freq 0): its checkpoints in step order, evaluated with the
+    same criterion until one solves; the training wall time at that step from metrics.csv
+    (linear between its rows; the first row's wall includes the process's start-up and any
+    kernel compile, so the wall is counted from the first row, plus that row's steps at the
+    rate of the next interval)."""
+    import csv
+    import re
+
+    import numpy as np
+
+    from agents.benchmark import run_episodes
+    from agents.rl import load_agent
+
+    run = Path(run_dir)
+    rows = list(csv.DictReader(open(run / "metrics.csv", newline="")))
+    steps = np.array([float(r["timesteps"]) for r in rows])
+    wall = np.array([float(r["wall_s"]) for r in rows])
+    rate = (steps[1] - steps[0]) / (wall[1] - wall[0])
+    wall = wall - wall[0] + steps[0] / rate  # start-up and compile out
+    ck = sorted((int(m.group(1)), p) for p in (run / "checkpoints").glob("ckpt_*.zip")
+                if (m := re.match(r"ckpt_(\d+)\.zip$", p.name)))
+    evals, solved = [], None
+    env = capped_eval_env(target, eval_episodes, {})
+    for n, path in ck:
+        res = run_episodes(ENV_ID, load_agent(path), eval_episodes, eval_seed, venv=env)
+        med = median_inf(res["detumble_orbits"])
+        w = float(np.interp(n, steps, wall))
+        evals.append({"steps": n, "wall_s": w, "median_orbits": med,
+                      "success_rate": float(np.mean(res["success"]))})
+        print(f"  [{run.name}] {n:>9} steps {w:7.1f} s: median {med:.3f} orbits", flush=True)
+        if med <= target:
+            solved = evals[-1]
+            break
+    return {"run": run.name, "solved": solved is not None,
+            "steps_to_solve": solved["steps"] if solved else math.nan,
+            "wall_to_solve_s": solved["wall_s"] if solved else math.nan,
+            "steps_per_s": float((steps[-1] - steps[0]) / (wall[-1] - wall[0])),
+            "evals": evals}
+
+
 def train_to_solve(overrides: dict, seed: int, target: float, eval_every: int,
                    eval_seed: int, eval_episodes: int, max_steps: int,
                    label: str) -> dict:
@@ -86,10 +142,9 @@ def train_to_solve(overrides: dict, seed: int, target: float, eval_every: int,
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from agents.benchmark import orbit_period_s, run_episodes
+    from agents.benchmark import run_episodes
     from agents.rl import RLAgent, resolve_hyperparams, sb3_kwargs
     from agents.train import _make_env
-    from cubesat_env.envs import DetumbleVectorEnv
     from cubesat_env.envs.sb3 import CubeSatSB3VecEnv
 
     hp, _ = resolve_hyperparams("ppo", ENV_ID, dict(overrides))
@@ -113,15 +168,7 @@ def train_to_solve(overrides: dict, seed: int, target: float, eval_every: int,
 
     inner.step_wait = timed(inner.step_wait, "env")
     model.train = timed(model.train, "train")
-    # evaluation episodes end (truncated, counted as failed) once past the target time plus
-    # the dwell: the criterion "median <= target" is unchanged, and an early policy that
-    # never detumbles does not cost 17,000 steps per evaluation
-    probe = DetumbleVectorEnv(num_envs=1, **dict(hp.get("env_kwargs", {})))
-    spec = probe.core.spec
-    cap_s = math.ceil(target * orbit_period_s(spec) + spec.params["success_dwell_s"]) + 10.0
-    ekw = copy.deepcopy(hp.get("env_kwargs", {}))
-    ekw.setdefault("overrides", {}).setdefault("task", {})["max_episode_s"] = cap_s
-    eval_env = DetumbleVectorEnv(num_envs=eval_episodes, **ekw)
+    eval_env = capped_eval_env(target, eval_episodes, hp.get("env_kwargs", {}))
     evals: list[dict] = []
 
     class Solve(BaseCallback):
@@ -187,6 +234,7 @@ def summary(rows: list[dict], names: list[str]) -> str:
             return "-"
         return f"{f.format(statistics.median(xs))} ({f.format(min(xs))}-{f.format(max(xs))})"
 
+    names = list(dict.fromkeys(names))  # a name repeated in --configs: one row
     out = ["| config | solved | steps to solve | wall to solve [s] | env-steps/s | env share "
            "| update share |", "|---|---|---|---|---|---|---|"]
     walls = {}
@@ -225,7 +273,24 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--eval-episodes", type=int, default=32)
     ap.add_argument("--max-steps", type=float, default=4e6)
     ap.add_argument("--json", default=None, metavar="PATH", help="write every figure here")
+    ap.add_argument("--checkpoints", nargs="+", default=None, metavar="RUN_DIR",
+                    help="instead of training: evaluate finished train.py runs' checkpoints "
+                         "with the same criterion (steps and wall time to solve)")
     args = ap.parse_args(argv)
+    if args.checkpoints:
+        target = (args.target_orbits if args.target_orbits is not None
+                  else tuned_median_orbits())
+        out = [checkpoints_to_solve(r, target, args.eval_seed, args.eval_episodes)
+               for r in args.checkpoints]
+        for r in out:
+            print(f"{r['run']}: " + (f"solved at {r['steps_to_solve']} steps, "
+                                     f"{r['wall_to_solve_s']:.0f} s" if r["solved"] else
+                                     "not solved by its last checkpoint")
+                  + f"; {r['steps_per_s']:.0f} env-steps/s (load {loadavg():.1f})")
+        if args.json:
+            Path(args.json).write_text(json.dumps({"target_orbits": target, "runs": out},
+                                                  indent=1, default=float) + "\n")
+        return
     extra = dict(parse_config(c) for c in args.config)
     known = {"v1": V1, "file": {}, **extra}
     for n in args.configs:
