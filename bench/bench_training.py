@@ -15,7 +15,8 @@ spent in the env (``CubeSatSB3VecEnv.step_wait``) and in PPO's gradient updates
 Configurations run interleaved (seed 0 of each, then seed 1 of each, ...) in one process, so
 they share the machine's load; the ratio of the wall-time medians is the figure.
 Configurations: ``v1`` is the Detumble default before this benchmark (explicit settings);
-``file`` is configs/hyperparams/ppo.yaml's entry as shipped; ``--config NAME:k=v,k=v`` adds one
+``file`` is configs/hyperparams/ppo.yaml's entry as shipped (the same as v1 until the default
+changes); ``--config NAME:k=v,k=v`` adds one
 (train.py --hyperparams keys over the file's entry).
 
     python bench/bench_training.py                       # v1 against file, seeds 0 1 2

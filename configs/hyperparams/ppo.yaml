@@ -25,8 +25,9 @@ default: &default
   vf_coef: 0.5
   max_grad_norm: 0.5
 
-# Default budget: 3M steps, a few minutes on 2 cores; beats B-dot's median detumble time
-# (measured figures in docs/training.md).
+# Default budget: 3M steps, a few minutes on a quiet 2-core machine; beats the energy-optimal
+# B-dot's median detumble time, reaches the tuned B-dot's (0.321 orbits on seeds 0-31) only at
+# about 3M steps and stays above its energy (docs/training.md, bench/bench_training.py).
 CubeSat/Detumble-v0:
   <<: *default
   n_envs: 128             # lanes of the batched core
