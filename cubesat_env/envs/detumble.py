@@ -33,9 +33,10 @@ _DOC = """Detumble a CubeSat with three magnetorquers.
     substep's attitude (the ECI field is held over the period).
 
     ## Rewards
-    Per step: ``-|omega| / rate_scale x period / 100`` (rate term) ``- effort_weight x mean(a^2)
-    x period / 100`` (effort term), +1 on success, -1 on failure; the terms are in
-    ``info["reward_terms"]``.
+    Per step, each term times its weight (task key ``reward: {state, effort, terminal}``,
+    defaults 1, 0.01, 1; docs/configuration.md): ``-|omega| / rate_scale x period / 100``
+    (state), ``-mean(a^2) x period / 100`` (effort), +1 on success, -1 on failure (terminal);
+    the weighted terms are in ``info["reward_terms"]``.
 
     ## Starting State
     Random attitude; body rate of magnitude U(initial_rate_min_deg_s, initial_rate_max_deg_s)

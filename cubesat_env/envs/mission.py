@@ -34,8 +34,8 @@ _DOC = """Take a tumbling CubeSat from separation to the mission pointing.
     sensor).
 
     ## Rewards
-    PointingEnv's per-step terms (true pointing error, effort over wheels and coils), +1 on
-    success, -1 on failure; terms in ``info["reward_terms"]``.
+    PointingEnv's weighted per-step terms (state: the true pointing error; effort over wheels
+    and coils), +1 on success, -1 on failure (terminal); terms in ``info["reward_terms"]``.
 
     ## Starting State
     Random attitude, body rate of magnitude U(initial_rate_min_deg_s, initial_rate_max_deg_s)

@@ -35,8 +35,10 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
     bias with ``"estimate"``, and the number of heads with a fix.
 
     ## Rewards
-    Per step: ``-err / pi x period / 10`` (true pointing error term) ``- effort_weight x
-    mean(a^2) x period / 10`` (effort term), -1 on failure; terms in ``info["reward_terms"]``.
+    Per step, each term times its weight (task key ``reward: {state, effort, terminal}``,
+    defaults 1, 0.01, 1; docs/configuration.md): ``-err / pi x period / 10`` (state: the true
+    pointing error), ``-mean(a^2) x period / 10`` (effort), -1 on failure (terminal); the
+    weighted terms are in ``info["reward_terms"]``.
 
     ## Starting State
     Target drawn per episode from ``targets`` (inertial: a random fixed attitude; nadir: body +z
