@@ -21,7 +21,7 @@ def _run_static(omega, p, st, states, dt, n_steps, hist, bias_hist):
     t = np.empty(n)
     for k in range(n_steps):
         t[:] = k * dt
-        S.gyro_sample_b(p, st, states, t, omega, out, valid)
+        S.gyro_sample_batch(p, st, states, t, omega, out, valid)
         hist[:, :, k] = out
         bias_hist[:, :, k] = st.bias_rad_s
 

@@ -75,7 +75,7 @@ __all__ = [
     "gyro_reset_lanes",
     "gyro_sample",
     "gyro_sample_k",
-    "gyro_sample_b",
+    "gyro_sample_batch",
 ]
 
 
@@ -153,7 +153,7 @@ def gyro_params(configs: GyroConfig | list[GyroConfig], n: int | None = None) ->
 
 
 @njit(cache=True)
-def _draw_turn_on_bias_b(bias_mean, bias_std, rng_states, out):
+def _draw_turn_on_bias_batch(bias_mean, bias_std, rng_states, out):
     for n in range(out.shape[0]):
         for j in range(3):
             out[n, j] = bias_mean[n, j] + bias_std[n, j] * normal_k(rng_states[n])
@@ -166,7 +166,7 @@ def gyro_state(params: GyroParams, rng_states: NDArray[np.uint64],
     n = batch_size(params)
     check_rng(rng_states, n)
     bias = np.empty((n, 3))
-    _draw_turn_on_bias_b(params.bias_rad_s, params.bias_std_rad_s, rng_states, bias)
+    _draw_turn_on_bias_batch(params.bias_rad_s, params.bias_std_rad_s, rng_states, bias)
     return GyroState(new_clock(n, first_sample_t_s), np.zeros((n, 3)), bias)
 
 
@@ -181,7 +181,7 @@ def gyro_reset_lanes(params: GyroParams, state: GyroState, rng_states: NDArray[n
     idx = reset_lanes(state, lanes, first_sample_t_s)
     bias = np.empty((idx.size, 3))
     sub = np.ascontiguousarray(rng_states[idx])
-    _draw_turn_on_bias_b(np.ascontiguousarray(params.bias_rad_s[idx]),
+    _draw_turn_on_bias_batch(np.ascontiguousarray(params.bias_rad_s[idx]),
                          np.ascontiguousarray(params.bias_std_rad_s[idx]), sub, bias)
     rng_states[idx] = sub
     state.bias_rad_s[idx] = bias
@@ -229,7 +229,7 @@ def _gyro_sample_k(omega_bi_b, enabled, period_s, sigma_v, sigma_u, scale_factor
 
 
 @njit(cache=True)
-def gyro_sample_b(p, s, rng_states, t_s, omega_bi_b, out, valid):
+def gyro_sample_batch(p, s, rng_states, t_s, omega_bi_b, out, valid):
     """N gyros: :func:`gyro_sample_k` of every row of p (GyroParams) and s (GyroState);
     rng_states (N, 4), t_s (N,), omega_bi_b (N, 3); out (N, 3), valid (N,) written."""
     for n in range(omega_bi_b.shape[0]):
@@ -254,5 +254,5 @@ def gyro_sample(
     w = check_input("omega_bi_b", omega_bi_b, n, (3,))
     out = np.empty((n, 3))
     valid = np.empty(n, dtype=np.bool_)
-    gyro_sample_b(params, state, rng_states, check_time(t_s, n), w, out, valid)
+    gyro_sample_batch(params, state, rng_states, check_time(t_s, n), w, out, valid)
     return out, valid

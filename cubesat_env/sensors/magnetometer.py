@@ -57,7 +57,7 @@ __all__ = [
     "magnetometer_state",
     "magnetometer_sample",
     "magnetometer_sample_k",
-    "magnetometer_sample_b",
+    "magnetometer_sample_batch",
     "mtm_duty_phase",
     "mtm_duty_phase_k",
 ]
@@ -150,7 +150,7 @@ def _magnetometer_sample_k(mag_b_t, dipole_b_am2, enabled, period_s, noise_std_t
 
 
 @njit(cache=True)
-def magnetometer_sample_b(p, s, rng_states, t_s, mag_b_t, dipole_b_am2, out, valid):
+def magnetometer_sample_batch(p, s, rng_states, t_s, mag_b_t, dipole_b_am2, out, valid):
     """N magnetometers: :func:`magnetometer_sample_k` of every row of p and s; t_s (N,),
     mag_b_t, dipole_b_am2 (N, 3); out (N, 3), valid (N,) bool written."""
     for n in range(mag_b_t.shape[0]):
@@ -179,7 +179,7 @@ def magnetometer_sample(
         "dipole_b_am2", dipole_b_am2, n, (3,))
     out = np.empty((n, 3))
     valid = np.empty(n, dtype=np.bool_)
-    magnetometer_sample_b(params, state, rng_states, check_time(t_s, n), mag, dip, out, valid)
+    magnetometer_sample_batch(params, state, rng_states, check_time(t_s, n), mag, dip, out, valid)
     return out, valid
 
 
@@ -208,11 +208,11 @@ def mtm_duty_phase(t_s: ArrayLike, period_s: float, measure_fraction: float) -> 
         raise ValueError("t_s must be finite")
     flat = np.ascontiguousarray(t.reshape(-1))
     out = np.empty(flat.shape[0], dtype=np.bool_)
-    _mtm_duty_phase_b(flat, p, f, out)
+    _mtm_duty_phase_batch(flat, p, f, out)
     return out.reshape(t.shape)[()]
 
 
 @njit(cache=True)
-def _mtm_duty_phase_b(t_s, period_s, measure_fraction, out):
+def _mtm_duty_phase_batch(t_s, period_s, measure_fraction, out):
     for n in range(t_s.shape[0]):
         out[n] = mtm_duty_phase_k(t_s[n], period_s, measure_fraction)

@@ -61,17 +61,17 @@ __all__ = [
     "direction_sensor_state",
     "horizon_sample",
     "horizon_sample_k",
-    "horizon_sample_b",
+    "horizon_sample_batch",
     "moon_sensor_sample",
     "moon_sensor_sample_k",
-    "moon_sensor_sample_b",
+    "moon_sensor_sample_batch",
     "GpsConfig",
     "GpsParams",
     "gps_params",
     "gps_state",
     "gps_sample",
     "gps_sample_k",
-    "gps_sample_b",
+    "gps_sample_batch",
 ]
 
 
@@ -193,14 +193,14 @@ def _moon_sensor_sample_k(q_bi, r_i, moon_i, enabled, period_s, dcm_sb, fov_half
 
 
 @njit(cache=True)
-def horizon_sample_b(p, s, rng_states, t_s, q_bi, r_i, out, valid):
+def horizon_sample_batch(p, s, rng_states, t_s, q_bi, r_i, out, valid):
     """N horizon sensors: :func:`horizon_sample_k` of every row; out (N, 3)."""
     for n in range(q_bi.shape[0]):
         valid[n] = horizon_sample_k(p, s, n, q_bi[n], r_i[n], rng_states[n], t_s[n], out[n])
 
 
 @njit(cache=True)
-def moon_sensor_sample_b(p, s, rng_states, t_s, q_bi, r_i, moon_i, out, valid):
+def moon_sensor_sample_batch(p, s, rng_states, t_s, q_bi, r_i, moon_i, out, valid):
     """N Moon sensors: :func:`moon_sensor_sample_k` of every row; out (N, 3)."""
     for n in range(q_bi.shape[0]):
         valid[n] = moon_sensor_sample_k(p, s, n, q_bi[n], r_i[n], moon_i[n], rng_states[n],
@@ -232,7 +232,7 @@ def horizon_sample(
     n, q, r = _prep_direction(params, state, rng_states, q_bi, r_i)
     out = np.empty((n, 3))
     valid = np.empty(n, dtype=np.bool_)
-    horizon_sample_b(params, state, rng_states, check_time(t_s, n), q, r, out, valid)
+    horizon_sample_batch(params, state, rng_states, check_time(t_s, n), q, r, out, valid)
     return out, valid
 
 
@@ -250,7 +250,7 @@ def moon_sensor_sample(
     m = check_input("moon_i", moon_i, n, (3,))
     out = np.empty((n, 3))
     valid = np.empty(n, dtype=np.bool_)
-    moon_sensor_sample_b(params, state, rng_states, check_time(t_s, n), q, r, m, out, valid)
+    moon_sensor_sample_batch(params, state, rng_states, check_time(t_s, n), q, r, m, out, valid)
     return out, valid
 
 
@@ -325,7 +325,7 @@ def _gps_sample_k(r_i, v_i, enabled, period_s, pos_noise_std_m, vel_noise_std_m_
 
 
 @njit(cache=True)
-def gps_sample_b(p, s, rng_states, t_s, r_i, v_i, out, valid):
+def gps_sample_batch(p, s, rng_states, t_s, r_i, v_i, out, valid):
     """N GPS receivers: :func:`gps_sample_k` of every row; out (N, 6)."""
     for n in range(r_i.shape[0]):
         valid[n] = gps_sample_k(p, s, n, r_i[n], v_i[n], rng_states[n], t_s[n], out[n])
@@ -347,5 +347,5 @@ def gps_sample(
     v = check_input("v_i", v_i, n, (3,))
     out = np.empty((n, 6))
     valid = np.empty(n, dtype=np.bool_)
-    gps_sample_b(params, state, rng_states, check_time(t_s, n), r, v, out, valid)
+    gps_sample_batch(params, state, rng_states, check_time(t_s, n), r, v, out, valid)
     return out, valid

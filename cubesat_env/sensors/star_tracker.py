@@ -77,7 +77,7 @@ __all__ = [
     "star_tracker_state",
     "star_tracker_sample",
     "star_tracker_sample_k",
-    "star_tracker_sample_b",
+    "star_tracker_sample_batch",
     "star_tracker_blinded_k",
 ]
 
@@ -259,7 +259,7 @@ def _star_tracker_sample_k(q_bi, omega_bi_b, r_i, sun_i, moon_i, enabled, period
 
 
 @njit(cache=True)
-def star_tracker_sample_b(p, s, rng_states, t_s, q_bi, omega_bi_b, r_i, sun_i, moon_i, out,
+def star_tracker_sample_batch(p, s, rng_states, t_s, q_bi, omega_bi_b, r_i, sun_i, moon_i, out,
                           valid):
     """N star trackers: :func:`star_tracker_sample_k` of every row of p and s; out (N, 4)."""
     for n in range(q_bi.shape[0]):
@@ -297,6 +297,6 @@ def star_tracker_sample(
     m = check_input("moon_i", moon_i, n, (3,))
     out = np.empty((n, 4))
     valid = np.empty(n, dtype=np.bool_)
-    star_tracker_sample_b(params, state, rng_states, check_time(t_s, n), q, w, r, s, m, out,
+    star_tracker_sample_batch(params, state, rng_states, check_time(t_s, n), q, w, r, s, m, out,
                           valid)
     return out, valid

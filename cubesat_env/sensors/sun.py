@@ -76,7 +76,7 @@ __all__ = [
     "coarse_sun_state",
     "coarse_sun_sample",
     "coarse_sun_sample_k",
-    "coarse_sun_sample_b",
+    "coarse_sun_sample_batch",
     "coarse_sun_vector",
     "coarse_sun_vector_k",
     "FineSunConfig",
@@ -85,7 +85,7 @@ __all__ = [
     "fine_sun_state",
     "fine_sun_sample",
     "fine_sun_sample_k",
-    "fine_sun_sample_b",
+    "fine_sun_sample_batch",
     "FINE_SUN_SIZE",
 ]
 
@@ -195,7 +195,7 @@ def _coarse_sun_sample_k(sun_b, nu, enabled, period_s, normals_b, fov_half_angle
 
 
 @njit(cache=True)
-def coarse_sun_sample_b(p, s, rng_states, t_s, sun_b, nu, out, valid):
+def coarse_sun_sample_batch(p, s, rng_states, t_s, sun_b, nu, out, valid):
     """N sets of coarse sensors: :func:`coarse_sun_sample_k` of every row; sun_b (N, 3),
     nu (N,), t_s (N,); out (N, K), valid (N,)."""
     for n in range(sun_b.shape[0]):
@@ -222,7 +222,7 @@ def coarse_sun_sample(
     nu_a = _check_nu(nu, n)
     out = np.empty((n, k))
     valid = np.empty(n, dtype=np.bool_)
-    coarse_sun_sample_b(params, state, rng_states, check_time(t_s, n), s, nu_a, out, valid)
+    coarse_sun_sample_batch(params, state, rng_states, check_time(t_s, n), s, nu_a, out, valid)
     return out, valid
 
 
@@ -264,7 +264,7 @@ def coarse_sun_vector_k(readings, normals_b, threshold, min_eigenvalue, out):
 
 
 @njit(cache=True)
-def _coarse_sun_vector_b(readings, normals_b, threshold, min_eigenvalue, out, valid):
+def _coarse_sun_vector_batch(readings, normals_b, threshold, min_eigenvalue, out, valid):
     for n in range(readings.shape[0]):
         valid[n] = coarse_sun_vector_k(readings[n], normals_b[n], threshold, min_eigenvalue,
                                        out[n])
@@ -299,7 +299,7 @@ def coarse_sun_vector(
     n_f = np.ascontiguousarray(np.broadcast_to(nrm, (*shape, k, 3))).reshape(-1, k, 3)
     out = np.empty((r_f.shape[0], 3))
     valid = np.empty(r_f.shape[0], dtype=np.bool_)
-    _coarse_sun_vector_b(r_f, n_f, thr, eig, out, valid)
+    _coarse_sun_vector_batch(r_f, n_f, thr, eig, out, valid)
     return out.reshape((*shape, 3)), valid.reshape(shape)[()]
 
 
@@ -414,7 +414,7 @@ def _fine_sun_sample_k(sun_b, nu, enabled, period_s, dcm_sb, fov_half_angle_rad,
 
 
 @njit(cache=True)
-def fine_sun_sample_b(p, s, rng_states, t_s, sun_b, nu, out, valid):
+def fine_sun_sample_batch(p, s, rng_states, t_s, sun_b, nu, out, valid):
     """N fine sun sensors: :func:`fine_sun_sample_k` of every row; out (N, 5)."""
     for n in range(sun_b.shape[0]):
         valid[n] = fine_sun_sample_k(p, s, n, sun_b[n], nu[n], rng_states[n], t_s[n], out[n])
@@ -436,5 +436,5 @@ def fine_sun_sample(
     nu_a = _check_nu(nu, n)
     out = np.empty((n, FINE_SUN_SIZE))
     valid = np.empty(n, dtype=np.bool_)
-    fine_sun_sample_b(params, state, rng_states, check_time(t_s, n), s, nu_a, out, valid)
+    fine_sun_sample_batch(params, state, rng_states, check_time(t_s, n), s, nu_a, out, valid)
     return out, valid
