@@ -5,7 +5,7 @@ field and its allowed range), a NamedTuple of batched parameters (``*_params``, 
 first), a state (``*_state``: sample clock and held output, plus the gyro bias), an element
 kernel ``*_sample_k(params, state, i, <truth inputs>, rng_state, t_s, out)`` for compiled
 callers (row i of its own params and state records: one signature per sensor), its batched
-loop ``*_sample_b(params, state, rng_states, t_s, <inputs>, out, valid)`` and a validating
+loop ``*_sample_batch(params, state, rng_states, t_s, <inputs>, out, valid)`` and a validating
 Python front end ``*_sample``. Noise comes only from the per-lane xoshiro256** states of
 :mod:`cubesat_env.rng`. Sample clock, hold and invalid-sample rules:
 :mod:`cubesat_env.sensors._common`.
