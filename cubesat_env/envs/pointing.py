@@ -39,12 +39,13 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
     ``"estimate"``, and the number of heads with a fix.
 
     ## Rewards
-    Per step: ``-err / pi x period / 10`` (true pointing error term, ``"state"``) ``-
-    effort_weight x mean(a^2) x period / 10`` (effort term, ``"effort"``) ``-
-    reward_log_error_weight x log10(err_deg + reward_log_error_floor_deg) x period / 10``
-    (log-error term, ``"log_error"``: sharp near zero error, weight 0.02 and floor 0.005 deg
-    by default, i.e. -0.001 log10(err_deg + 0.005) per 0.5-s step; weight 0 removes it
-    exactly), -1 on failure (``"terminal"``); terms in ``info["reward_terms"]``.
+    Per step, each term times its weight (task key ``reward: {state, effort, terminal}``,
+    defaults 1, 0.01, 1; docs/configuration.md): ``-err / pi x period / 10`` (state: the true
+    pointing error), ``-mean(a^2) x period / 10`` (effort), -1 on failure (terminal); and the
+    log-error term ``- reward_log_error_weight x log10(err_deg + reward_log_error_floor_deg) x
+    period / 10`` (``"log_error"``: sharp near zero error, weight 0.02 and floor 0.005 deg by
+    default, i.e. -0.001 log10(err_deg + 0.005) per 0.5-s step; weight 0 removes it exactly);
+    the weighted terms are in ``info["reward_terms"]``.
 
     ## Starting State
     Target drawn per episode from ``targets`` (inertial: a random fixed attitude; nadir: body +z
