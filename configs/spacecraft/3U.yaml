@@ -46,3 +46,29 @@ sensors:
       # 500 km plus the 25 deg exclusion spans 93 deg around nadir)
   fine_sun:                 # boresight along body +z (the Sun-pointing axis)
     period_s: 0.1
+power:                      # cubesat_env.power, docs/power.md
+  # cells: triple-junction GaAs, 30.18 cm^2 each (Azur Space 3G30C class: 29.5 % at AM0,
+  # 28 C, beginning of life); efficiency 0.28 = cell x ~0.95 MPPT conversion
+  base_load_w: 3.0          # computer, EPS, radio receiver, payload standby (3U class)
+  panels:                   # 7 cells per long face, 2 per end, two deployed 7-cell wings
+    - {name: +x, area_m2: 0.021126, normal_b: [1.0, 0.0, 0.0], efficiency: 0.28}
+    - {name: -x, area_m2: 0.021126, normal_b: [-1.0, 0.0, 0.0], efficiency: 0.28}
+    - {name: +y, area_m2: 0.021126, normal_b: [0.0, 1.0, 0.0], efficiency: 0.28}
+    - {name: -y, area_m2: 0.021126, normal_b: [0.0, -1.0, 0.0], efficiency: 0.28}
+    - {name: +z, area_m2: 0.006036, normal_b: [0.0, 0.0, 1.0], efficiency: 0.28}
+    - {name: -z, area_m2: 0.006036, normal_b: [0.0, 0.0, -1.0], efficiency: 0.28}
+    # wings hinged at the +z end, deployed perpendicular to the long axis, cells facing +z
+    # (the Sun-pointing axis): 16 cells, ~18 W when Sun-pointing
+    - {name: wing+x, area_m2: 0.021126, normal_b: [0.0, 0.0, 1.0], efficiency: 0.28,
+       deployable: true}
+    - {name: wing-x, area_m2: 0.021126, normal_b: [0.0, 0.0, 1.0], efficiency: 0.28,
+       deployable: true}
+  battery:                  # four Li-ion 18650 cells, 3.6 V x 2.6 Ah = 9.4 Wh each
+    capacity_wh: 37.4
+    charge_efficiency: 0.95     # Li-ion: ~90 % round trip
+    discharge_efficiency: 0.95
+    max_charge_power_w: 20.0    # C/2 per cell at 4.2 V
+    max_discharge_power_w: 37.0 # 1C per cell
+    soc_min: 0.2                # the EPS's undervoltage cut-off region
+    soc_max: 1.0
+    initial_soc: 0.8

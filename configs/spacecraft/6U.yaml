@@ -39,3 +39,28 @@ sensors:
       # 500 km plus the 25 deg exclusion spans 93 deg around nadir)
   fine_sun:                 # boresight along body +z (the Sun-pointing axis)
     period_s: 0.1
+power:                      # cubesat_env.power, docs/power.md
+  # cells: triple-junction GaAs, 30.18 cm^2 each (Azur Space 3G30C class: 29.5 % at AM0,
+  # 28 C, beginning of life); efficiency 0.28 = cell x ~0.95 MPPT conversion
+  base_load_w: 6.0          # computer, EPS, radio receiver, payload standby (6U class)
+  panels:                   # 18 cells per large face, 7 per narrow face, 4 per end
+    - {name: +x, area_m2: 0.054324, normal_b: [1.0, 0.0, 0.0], efficiency: 0.28}
+    - {name: -x, area_m2: 0.054324, normal_b: [-1.0, 0.0, 0.0], efficiency: 0.28}
+    - {name: +y, area_m2: 0.021126, normal_b: [0.0, 1.0, 0.0], efficiency: 0.28}
+    - {name: -y, area_m2: 0.021126, normal_b: [0.0, -1.0, 0.0], efficiency: 0.28}
+    - {name: +z, area_m2: 0.012072, normal_b: [0.0, 0.0, 1.0], efficiency: 0.28}
+    - {name: -z, area_m2: 0.012072, normal_b: [0.0, 0.0, -1.0], efficiency: 0.28}
+    # two deployed 18-cell wings facing +z (the Sun-pointing axis): 40 cells, ~46 W
+    - {name: wing+x, area_m2: 0.054324, normal_b: [0.0, 0.0, 1.0], efficiency: 0.28,
+       deployable: true}
+    - {name: wing-x, area_m2: 0.054324, normal_b: [0.0, 0.0, 1.0], efficiency: 0.28,
+       deployable: true}
+  battery:                  # eight Li-ion 18650 cells, 3.6 V x 2.6 Ah = 9.4 Wh each
+    capacity_wh: 75.0
+    charge_efficiency: 0.95     # Li-ion: ~90 % round trip
+    discharge_efficiency: 0.95
+    max_charge_power_w: 40.0    # C/2 per cell at 4.2 V
+    max_discharge_power_w: 75.0 # 1C per cell
+    soc_min: 0.2                # the EPS's undervoltage cut-off region
+    soc_max: 1.0
+    initial_soc: 0.8

@@ -53,6 +53,12 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "reaction_wheels.viscous_nms": (0.0, 1e-3, "N m s/rad"),
     "reaction_wheels.idle_power_w": (0.0, 100.0, "W"),
     "reaction_wheels.winding_loss_w_nm2": (0.0, 1e9, "W/(N m)^2"),
+    # power: a PocketQube's few cm^2 to a 100-kg-class microsatellite's deployed arrays
+    "power.panels.area_m2": (1e-4, 20.0, "m^2"),
+    # the best space cells reach ~0.32 at beginning of life (AM0); 0.5 leaves margin
+    "power.panels.efficiency": (1e-3, 0.5, ""),
+    "power.battery.capacity_wh": (0.1, 1e4, "Wh"),
+    "power.base_load_w": (0.0, 1e3, "W"),
 }
 
 
@@ -87,6 +93,18 @@ def check_spacecraft(sc: SpacecraftSpec, source: str) -> None:
         for name in ("inertia_kgm2", "max_torque_nm", "max_speed_rad_s", "coulomb_nm",
                      "viscous_nms", "idle_power_w", "winding_loss_w_nm2"):
             _in_range(source, f"reaction_wheels.{name}", getattr(w, name))
+    p = sc.power
+    if p is not None:
+        for i, panel in enumerate(p.panels):
+            for name in ("area_m2", "efficiency"):
+                lo, hi, unit = RANGES[f"power.panels.{name}"]
+                v = getattr(panel, name)
+                if not lo <= v <= hi:
+                    raise ConfigError(f"{source}: spacecraft.power.panels[{i}].{name}: = {v:g} "
+                                      f"{unit} outside the CubeSat-class range [{lo:g}, {hi:g}] "
+                                      f"{unit} (cubesat_env.envs.limits)")
+        _in_range(source, "power.battery.capacity_wh", p.battery.capacity_wh)
+        _in_range(source, "power.base_load_w", p.base_load_w)
 
 
 def max_angular_acceleration(sc: SpacecraftSpec, coils: bool, wheels: bool) -> float:

@@ -19,6 +19,7 @@ from ..disturbances import DISTURBANCE_FLAGS, Facets, box_facets
 from ..eclipse import SHADOW_MODELS
 from ..gravity import GRAVITY_MODELS
 from ..magnetic import MAG_MODELS
+from ..power import PowerConfig
 from ..timescale import jd_from_datetime
 from . import limits
 from .kernels import MAX_COILS, MAX_WHEELS
@@ -48,6 +49,7 @@ class SpacecraftSpec:
     magnetorquers: MagnetorquerConfig | None
     wheels: ReactionWheelConfig | None
     sensors: dict[str, Any]  # name -> sensor config dataclass (star_tracker: one or a tuple)
+    power: PowerConfig | None = None  # the ``power:`` section (cubesat_env.power)
 
 
 @dataclass(frozen=True)
@@ -122,9 +124,15 @@ def _spacecraft(data: dict, source: str) -> SpacecraftSpec:
         else:
             sensors[key] = component(sens.sub(key), SENSOR_CONFIGS[key])
         sens.used.add(key)
+    power = None
+    if s.has("power"):
+        try:
+            power = PowerConfig.from_dict(s.raw("power"), "spacecraft.power")
+        except ValueError as e:
+            raise ConfigError(f"{source}: {e}") from None
     s.finish()
     facets = box_facets(size, com, cd=cd, rho_s=rho_s, rho_d=rho_d)
-    spec = SpacecraftSpec(name, mass, inertia, facets, m_res, mtq, rw, sensors)
+    spec = SpacecraftSpec(name, mass, inertia, facets, m_res, mtq, rw, sensors, power)
     limits.check_spacecraft(spec, source)
     return spec
 
