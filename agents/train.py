@@ -128,6 +128,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--tensorboard", default=None, metavar="DIR", help="tensorboard log dir")
     ap.add_argument("--resume", default=None, metavar="RUN_DIR",
                     help="continue RUN_DIR from its latest checkpoint with its config")
+    ap.add_argument("--curriculum", default=None, metavar="YAML",
+                    help="curriculum schedule: initial-condition ranges and fault probabilities "
+                    "by training step, applied to the training env as it runs "
+                    "(agents/curriculum.py, docs/training.md)")
     ap.add_argument("--device", default="cpu", help="torch device (default %(default)s)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     return ap
@@ -428,6 +432,10 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
     """Train (or resume); returns the run folder. extra_callbacks: SB3 callbacks added to the
     run (for tests/programmatic use). Raises KeyboardInterrupt after saving if interrupted."""
     args = build_parser().parse_args(argv)
+    schedule = None
+    if args.curriculum is not None:  # checked before anything is built
+        from agents.curriculum import Schedule
+        schedule = Schedule.load(args.curriculum)
 
     def algos():  # imported late: config errors come before loading torch
         from stable_baselines3 import PPO, SAC
@@ -517,6 +525,11 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
                                  tensorboard_log=args.tensorboard, **sb3_kwargs(args.algo, hp))
         wall_offset = 0.0
         (run_dir / "args.json").write_text(json.dumps(vars(args), indent=2) + "\n")
+    if schedule is not None:  # saved with the run: a resumed run keeps it (or a new flag's)
+        cfg["curriculum"] = schedule.to_dict()
+    elif cfg.get("curriculum"):
+        from agents.curriculum import Schedule
+        schedule = Schedule.load(cfg["curriculum"])
     (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     if args.resume:
         (run_dir / "args.json").write_text(json.dumps(
@@ -533,6 +546,9 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
           f"(n_timesteps {total}, in whole {unit} of {chunk}) on "
           f"{cfg['hyperparams']['n_envs']} lanes; run folder {run_dir}", flush=True)
     from stable_baselines3.common.callbacks import CallbackList
+    if schedule is not None:
+        from agents.curriculum import curriculum_callback
+        extra_callbacks = [curriculum_callback(schedule), *(extra_callbacks or [])]
     cbs = CallbackList([_callback(runner), *(extra_callbacks or []),
                         *([] if args.no_progress else [_progress(start, runner.end)])])
     interrupted = False

@@ -221,6 +221,17 @@ class CubeSatEnv(OwnsArrays, gym.Env):
         self.core.set_lane_state(0, state)
         self._needs_reset = over
 
+    def set_curriculum(self, changes: dict[str, Any] | None = None, **kw: Any) -> dict[str, Any]:
+        """Change the initial-condition ranges, domain randomisation or fault probabilities
+        of later episodes without recreating the env: ``changes`` maps curriculum keys
+        (``initial_rate_max_deg_s``, ``initial_error_max_deg``, ``faults.<kind>``, ...;
+        :mod:`cubesat_env.envs.curriculum`) to values, validated like the task configuration
+        (a ConfigError naming the key, and then nothing changes); they take effect at each
+        lane's next reset. Returns every curriculum key's value now."""
+        out = self.core.set_curriculum({**(changes or {}), **kw})
+        self.task_spec = self.core.spec
+        return out
+
     def _frame(self, k: int) -> np.ndarray:
         if self._renderer is None:
             self._renderer = make_renderer(self.task_spec)
@@ -423,6 +434,17 @@ class CubeSatVectorEnv(OwnsArrays, gym.vector.VectorEnv):
         if not self._started:
             raise RuntimeError("set_state: call reset() first (or pass every lane's snapshot)")
         self._set_lane(index, state)
+
+    def set_curriculum(self, changes: dict[str, Any] | None = None, **kw: Any) -> dict[str, Any]:
+        """Change the initial-condition ranges, domain randomisation or fault probabilities
+        of later episodes without recreating the env: ``changes`` maps curriculum keys
+        (``initial_rate_max_deg_s``, ``initial_error_max_deg``, ``faults.<kind>``, ...;
+        :mod:`cubesat_env.envs.curriculum`) to values, validated like the task configuration
+        (a ConfigError naming the key, and then nothing changes); they take effect at each
+        lane's next reset. Returns every curriculum key's value now."""
+        out = self.core.set_curriculum({**(changes or {}), **kw})
+        self.task_spec = self.core.spec
+        return out
 
     def _set_lane(self, k: int, snap: dict[str, Any]) -> None:
         over = _episode_over(snap)

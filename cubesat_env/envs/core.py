@@ -45,6 +45,7 @@ from ..sensors import (
     star_tracker_state,
 )
 from ..sensors import reset_lanes as reset_sensor_lanes
+from . import curriculum, power_faults
 from . import kernels as K
 from .options import check_orbit, check_reset_options
 from .spec import TARGET_KINDS, EnvSpec
@@ -72,7 +73,8 @@ OBS_BOUND = 1.0e4
 _NOT_LANE_STATE = frozenset({
     "spec", "n", "parallel", "is_mission", "is_pointing", "n_wheels", "n_heads", "act_dim",
     "obs_dim", "models", "tp", "np_random", "n_failed", "_noise0", "_info", "_entry", "_args",
-    "_packed_args", "episode_return", "episode_steps", "_reset_kernels_loaded"})
+    "_packed_args", "episode_return", "episode_steps", "_reset_kernels_loaded"}
+) | power_faults.SHARED
 #: Per-lane state with one row per star-tracker head (row k H + h: head h of lane k).
 _HEAD_MAJOR = frozenset({"st_p", "st_s", "st_out", "st_valid", "st_cov"})
 #: Derived, never copied or pickled: the compiled entry point (a closure), the packed table
@@ -181,6 +183,7 @@ class BatchCore:
         self.n_failed = 0  # lanes whose physics went non-finite in the last step
         self._info = self._info_layout()
         self._nominal_noise()
+        power_faults.init(self)
         self._derived()
 
     def _env_models(self) -> S.EnvModels:
@@ -220,7 +223,7 @@ class BatchCore:
         k r .. (k + 1) r - 1 of the leading axis."""
         out = []
         for name, v in self.__dict__.items():
-            if name in _NOT_LANE_STATE:
+            if name in _NOT_LANE_STATE or v is None:  # None: a stage that is off
                 continue
             rows = self.n_heads if name in _HEAD_MAJOR else 1
             if isinstance(v, np.ndarray):
@@ -290,6 +293,14 @@ class BatchCore:
         self.np_random[k] = gen
         self.n_failed = int(np.count_nonzero(~self.ok))
 
+    def set_curriculum(self, changes: dict[str, Any]) -> dict[str, Any]:
+        """Change initial-condition ranges, domain randomisation or fault probabilities
+        (:mod:`.curriculum`); they take effect at each lane's next reset. ConfigError naming
+        the key, and then nothing changes. Returns every curriculum key's value now."""
+        self.spec = curriculum.apply(self.spec, changes)
+        self.fault_cfg = self.spec.spacecraft.faults
+        return curriculum.current(self.spec)
+
     def _lane_index(self, k: Any) -> int:
         if not isinstance(k, (int, np.integer)) or not 0 <= k < self.n:
             raise ValueError(f"lane index must be an int in [0, {self.n}), got {k!r}")
@@ -353,6 +364,7 @@ class BatchCore:
             self._init_lane(int(lane), gen, o)
         S.sim_reset_env_lanes(self.state, self.params, self.models, self.out, lanes)
         self._first_samples(lanes)
+        power_faults.after_reset(self, lanes)
 
     def _draw_orbit(self, gen: np.random.Generator) -> tuple[int, np.ndarray, np.ndarray, float]:
         """The first draws of a reset: (noise stream seed, r_i [m], v_i [m/s], epoch [JD])."""
@@ -407,6 +419,7 @@ class BatchCore:
         st.wheel_rate[k] = options.get("wheel_rate_rad_s", wheel0)
         self.stats[k] = 0.0
         self.ok[k] = True
+        power_faults.reset_lane(self, k, gen)  # the last draws: faults
 
     def _tumbling_start(self, k: int, gen: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """(q_bi, omega_bi_b) after separation: any attitude, a rate of magnitude
@@ -535,6 +548,10 @@ class BatchCore:
         (:meth:`_numerical_failure`; ``n_failed`` counts them) and the others are untouched."""
         if self._entry is None:
             self._entry, self._args = self._compiled_step()
+        if self.faults is not None and not np.all(np.isfinite(action)):
+            raise ValueError("action must be finite (values in [-1, 1]; larger are clipped), "
+                             f"got {action}")  # before a fault changes any parameter
+        power_faults.before_step(self)
         bad = self._entry(action, *self._args)
         if bad < 0:
             raise ValueError("action must be finite (values in [-1, 1]; larger are clipped), "
@@ -542,6 +559,7 @@ class BatchCore:
         self.n_failed = bad
         if bad:
             self._numerical_failure()
+        power_faults.after_step(self)
 
     def _numerical_failure(self) -> None:
         """Lanes whose physics went non-finite this step (``ok`` False): the kernel kept their
@@ -617,6 +635,7 @@ class BatchCore:
             d["magnetometer_valid"] = v[i_a] > 0.5  # I_MTM_VALID, I_EST_RATE_ERR
             if est:
                 d["est_rate_err_deg_s"] = v[i_b]
+        power_faults.info_lane(self, k, d)
         if self.n_failed and not self.ok[k]:
             d["numerical_failure"] = True
             d["numerical_failure_msg"] = self.failure_message(k)
@@ -660,6 +679,7 @@ class BatchCore:
             d["magnetometer_valid"] = rows[:, i_a] > 0.5
             if est:
                 d["est_rate_err_deg_s"] = rows[:, i_b]
+        power_faults.info_batch(self, d)
         ones = np.ones(self.n, dtype=np.bool_)
         for key in list(d):
             if isinstance(d[key], dict):

@@ -112,6 +112,17 @@ class CubeSatSB3VecEnv(OwnsArrays, VecEnv):
         if over:
             self.core.reset_lanes(np.array([index]), [None])
 
+    def set_curriculum(self, changes: dict[str, Any] | None = None, **kw: Any) -> dict[str, Any]:
+        """Change the initial-condition ranges, domain randomisation or fault probabilities
+        of later episodes without recreating the env: ``changes`` maps curriculum keys
+        (``initial_rate_max_deg_s``, ``initial_error_max_deg``, ``faults.<kind>``, ...;
+        :mod:`cubesat_env.envs.curriculum`) to values, validated like the task configuration
+        (a ConfigError naming the key, and then nothing changes); they take effect at each
+        lane's next reset. Returns every curriculum key's value now."""
+        out = self.core.set_curriculum({**(changes or {}), **kw})
+        self.task_spec = self.core.spec
+        return out
+
     def close(self) -> None:
         pass
 

@@ -17,6 +17,7 @@ from ..config import load_section as _load
 from ..constants import WGS84_A_M
 from ..disturbances import DISTURBANCE_FLAGS, Facets, box_facets
 from ..eclipse import SHADOW_MODELS
+from ..faults import FaultConfig
 from ..gravity import GRAVITY_MODELS
 from ..magnetic import MAG_MODELS
 from ..power import PowerConfig
@@ -50,6 +51,7 @@ class SpacecraftSpec:
     wheels: ReactionWheelConfig | None
     sensors: dict[str, Any]  # name -> sensor config dataclass (star_tracker: one or a tuple)
     power: PowerConfig | None = None  # the ``power:`` section (cubesat_env.power)
+    faults: FaultConfig | None = None  # the ``faults:`` section (cubesat_env.faults)
 
 
 @dataclass(frozen=True)
@@ -79,6 +81,8 @@ class EnvSpec:
     params: dict[str, float] = field(default_factory=dict)  # task-specific numbers
     targets: tuple[str, ...] = ("inertial",)
     sources: dict[str, str] = field(default_factory=dict)
+    #: the task's ``power:`` options: enabled, terminate_on_depletion, depletion_penalty
+    power: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n_substeps(self) -> int:
@@ -130,9 +134,17 @@ def _spacecraft(data: dict, source: str) -> SpacecraftSpec:
             power = PowerConfig.from_dict(s.raw("power"), "spacecraft.power")
         except ValueError as e:
             raise ConfigError(f"{source}: {e}") from None
+    faults = None
+    if s.has("faults") and s.raw("faults") is not None:
+        try:
+            faults = FaultConfig.from_dict(s.raw("faults"), "spacecraft.faults")
+        except ValueError as e:
+            raise ConfigError(f"{source}: {e}") from None
+    s.used.add("faults")
     s.finish()
     facets = box_facets(size, com, cd=cd, rho_s=rho_s, rho_d=rho_d)
-    spec = SpacecraftSpec(name, mass, inertia, facets, m_res, mtq, rw, sensors, power)
+    spec = SpacecraftSpec(name, mass, inertia, facets, m_res, mtq, rw, sensors, power,
+                          faults)
     limits.check_spacecraft(spec, source)
     return spec
 
@@ -323,6 +335,7 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
             raise t.error("physics_dt_s", f"= {dt:g} s with the reaction wheels of {sc_src}: "
                                           f"{e}") from None
     models = _models(t.sub("environment"))
+    power = _power_options(t.sub("power"), sc_spec, sc_src)
     t.finish()
     needed = {"sensors": {"detumble": ["gyro", "magnetometer"],
                           "pointing": ["gyro", "star_tracker"],
@@ -335,4 +348,19 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
     if not math.isfinite(max_s):
         raise t.error("max_episode_s", "must be finite")
     return EnvSpec(task, sc_spec, orbit_spec, models, period, dt, max_s, src, numbers, targets,
-                   {"spacecraft": sc_src, "orbit": orb_src, "task": tk_src})
+                   {"spacecraft": sc_src, "orbit": orb_src, "task": tk_src}, power)
+
+
+def _power_options(s: Section, sc: SpacecraftSpec, sc_source: str) -> dict[str, Any]:
+    """The task's ``power:`` section: the power stage (``enabled``, default false: no
+    battery, no power keys in ``info``), ``terminate_on_depletion`` (a step whose load the
+    battery could not meet ends the episode) and ``depletion_penalty`` (reward subtracted on
+    such a step)."""
+    opts = {"enabled": s.flag("enabled", False),
+            "terminate_on_depletion": s.flag("terminate_on_depletion", False),
+            "depletion_penalty": s.number("depletion_penalty", 0.0, lo=0.0, hi=100.0)}
+    s.finish()
+    if opts["enabled"] and sc.power is None:
+        raise ConfigError(f"{sc_source}: spacecraft.power: the task's power.enabled needs a "
+                          "power section in the spacecraft")
+    return opts
