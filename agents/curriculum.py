@@ -29,7 +29,7 @@ import yaml
 from cubesat_env.config import ConfigError
 from cubesat_env.envs.curriculum import apply, flatten
 
-__all__ = ["Schedule", "curriculum_callback", "find_curriculum_target"]
+__all__ = ["Schedule", "check_schedule", "curriculum_callback", "find_curriculum_target"]
 
 
 @dataclass(frozen=True)
@@ -129,6 +129,16 @@ def find_curriculum_target(venv: Any) -> list[Any]:
         v = v.venv
 
 
+def check_schedule(schedule: Schedule, venv: Any) -> None:
+    """ConfigError naming the point and key if a point of the schedule is invalid for the
+    env (nothing is changed)."""
+    core = getattr(find_curriculum_target(venv)[0], "core", None)
+    if core is None:
+        return
+    for i, (step, _) in enumerate(schedule.points):
+        apply(core.spec, schedule.value_at(step), f"{schedule.source}: points[{i}] (step {step})")
+
+
 def curriculum_callback(schedule: Schedule | Any, every_steps: int = 1000, verbose: int = 0):
     """An SB3 callback applying a :class:`Schedule` (or a path / dict of one) to the training
     env: checked against the env when training starts (every point), then applied whenever
@@ -150,11 +160,7 @@ def curriculum_callback(schedule: Schedule | Any, every_steps: int = 1000, verbo
 
         def _on_training_start(self) -> None:
             self._targets = find_curriculum_target(self.training_env)
-            core = getattr(self._targets[0], "core", None)
-            if core is not None:  # every point must be valid for this env
-                for i, (step, _) in enumerate(self.schedule.points):
-                    apply(core.spec, self.schedule.value_at(step),
-                          f"{self.schedule.source}: points[{i}] (step {step})")
+            check_schedule(self.schedule, self.training_env)
             self._apply()
 
         def _apply(self) -> None:

@@ -521,6 +521,9 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
         _threads(hp)
         venv = _make_env(args.env, int(hp["n_envs"]), args.seed, run_env_kwargs(cfg),
                          hp.get("normalize", {}), hp.get("gamma", 0.99))
+        if schedule is not None:  # every point valid for this env, before the model is built
+            from agents.curriculum import check_schedule
+            check_schedule(schedule, venv)
         model = algos()[args.algo](env=venv, seed=args.seed, device=args.device, verbose=0,
                                  tensorboard_log=args.tensorboard, **sb3_kwargs(args.algo, hp))
         wall_offset = 0.0

@@ -41,8 +41,9 @@ Effects (on the lane's own parameter arrays, so the numba kernels need no fault 
 Timing: a fault takes effect at the first control-step boundary at or after its onset and a
 window ends at the first boundary at or after onset + duration (the control period is the
 resolution): a dropout from boundary t_on to t_off loses the samples taken in (t_on, t_off]
-(a sample at a boundary belongs to the period it ends). Faults that do not apply to a task are drawn but have no effect (the detumble
-task locks the wheels and has no star tracker; pointing has no coils).
+(a sample at a boundary belongs to the period it ends). Faults that do not apply to a task
+are drawn but have no effect (the detumble task locks the wheels and has no star tracker;
+pointing has no coils).
 
 Determinism: every entry makes the same draws whatever its probability (a uniform for the
 occurrence, then onset, duration, unit and parameters), from the lane's reset generator after

@@ -7,7 +7,8 @@ Model (SI inside: W, J, m^2; the YAML gives the capacity in Wh and says so), per
   ``eta_k`` (cell x packing x MPPT: the electrical power delivered per W of sunlight on the
   area). With ``s_b`` the unit vector to the Sun in body axes, ``nu`` the illuminated fraction
   of the solar disc (:mod:`cubesat_env.eclipse`) and ``S = S0 (AU / d)^2`` the irradiance at
-  the Sun distance d (``S0`` = 1361 W/m^2, :data:`cubesat_env.radiation.SOLAR_IRRADIANCE_1AU_W_M2`)::
+  the Sun distance d (``S0`` = 1361 W/m^2,
+  :data:`cubesat_env.radiation.SOLAR_IRRADIANCE_1AU_W_M2`)::
 
       P_gen = S nu sum_k eta_k A_k max(0, n_k . s_b)                               [W]
 
