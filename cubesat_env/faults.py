@@ -220,6 +220,7 @@ class FaultState(NamedTuple):
     dropout_end_s: NDArray[np.float64]  # (N, S, MAX_WINDOWS)  heads: see head_mask
     head_mask: NDArray[np.float64]  # (N, MAX_WINDOWS, H) which heads a star-tracker window hits
     next_s: NDArray[np.float64]  # (N,) time of the lane's next fault event
+    n_active: NDArray[np.float64]  # (N,) faults in effect since the lane's last event
 
 
 def fault_state(n: int, n_wheels: int, n_coils: int, n_heads: int) -> FaultState:
@@ -231,7 +232,7 @@ def fault_state(n: int, n_wheels: int, n_coils: int, n_heads: int) -> FaultState
                       np.ones((n, n_wheels)), np.full((n, n_coils), inf), np.full(n, inf),
                       np.zeros((n, 3)), np.zeros(n), np.full((n, s, MAX_WINDOWS), inf),
                       np.full((n, s, MAX_WINDOWS), inf), np.zeros((n, MAX_WINDOWS, n_heads)),
-                      np.full(n, inf))
+                      np.full(n, inf), np.zeros(n))
 
 
 def _clear_lane(st: FaultState, k: int) -> None:
@@ -241,7 +242,7 @@ def _clear_lane(st: FaultState, k: int) -> None:
                         ("gyro_jump_s", np.inf), ("gyro_jump_rad_s", 0.0),
                         ("gyro_jump_done", 0.0),
                         ("dropout_start_s", np.inf), ("dropout_end_s", np.inf),
-                        ("head_mask", 0.0), ("next_s", np.inf)):
+                        ("head_mask", 0.0), ("next_s", np.inf), ("n_active", 0.0)):
         getattr(st, name)[k] = value
 
 
@@ -317,6 +318,14 @@ def _next_event(st: FaultState, k: int, t: float) -> float:
                             st.dropout_start_s[k].ravel(), st.dropout_end_s[k].ravel()])
     later = times[times > t]
     return float(later.min()) if later.size else math.inf
+
+
+def active_count(st: FaultState, k: int, t: float) -> int:
+    """How many of lane k's drawn faults are in effect at time t (windows: inside)."""
+    n = sum(int(np.count_nonzero(a[k] <= t)) for a in (
+        st.wheel_stuck_s, st.wheel_torque_s, st.wheel_friction_s, st.coil_open_s))
+    n += int(st.gyro_jump_s[k] <= t)
+    return n + int(np.count_nonzero((st.dropout_start_s[k] <= t) & (t < st.dropout_end_s[k])))
 
 
 def effective_lane(st: FaultState, k: int, t: float, nominal: dict[str, np.ndarray]

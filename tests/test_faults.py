@@ -328,3 +328,27 @@ def test_callback_applies_schedule_during_training_and_train_py_option(tmp_path)
         train.main(["--env", "CubeSat/Detumble-v0", "--n-envs", "2", "--total-steps", "64",
                     "--out", str(tmp_path), "--name", "bad", "--no-progress",
                     "--curriculum", str(bad)])
+
+
+def test_pickled_env_with_faults_and_power_continues_like_the_original():
+    import copy
+    import pickle
+
+    ov = _faults(coil_open={"probability": 1.0, "onset_s": [2, 6]},
+                 sensor_dropout={"probability": 1.0, "onset_s": 1, "duration_s": 3,
+                                 "sensor": "gyro"})
+    ov["task"]["power"] = {"enabled": True}
+    env = DetumbleVectorEnv(num_envs=3, overrides=ov)
+    env.reset(seed=8)
+    act = np.tile([0.2, 0.9, -0.4], (3, 1))
+    env.step(act)
+    for how in (copy.deepcopy, lambda e: pickle.loads(pickle.dumps(e))):
+        twin = how(env)
+        a, b = copy.deepcopy(env), twin
+        for _ in range(8):
+            oa, ra, _, _, ia = a.step(act)
+            ob, rb, _, _, ib = b.step(act)
+            np.testing.assert_array_equal(oa, ob)
+            np.testing.assert_array_equal(ra, rb)
+            np.testing.assert_array_equal(ia["battery_soc"], ib["battery_soc"])
+            np.testing.assert_array_equal(ia["faults_active"], ib["faults_active"])

@@ -548,10 +548,7 @@ class BatchCore:
         (:meth:`_numerical_failure`; ``n_failed`` counts them) and the others are untouched."""
         if self._entry is None:
             self._entry, self._args = self._compiled_step()
-        if self.faults is not None and not np.all(np.isfinite(action)):
-            raise ValueError("action must be finite (values in [-1, 1]; larger are clipped), "
-                             f"got {action}")  # before a fault changes any parameter
-        power_faults.before_step(self)
+        power_faults.before_step(self)  # idempotent: a refused action below changes nothing
         bad = self._entry(action, *self._args)
         if bad < 0:
             raise ValueError("action must be finite (values in [-1, 1]; larger are clipped), "

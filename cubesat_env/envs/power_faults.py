@@ -20,10 +20,11 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from .. import faults as F
 from ..constants import AU_M
-from ..power import power_step_batch
+from ..power import battery_step_k, solar_power_k
 from ..radiation import SOLAR_IRRADIANCE_1AU_W_M2
 from . import kernels as K
 
@@ -31,7 +32,8 @@ if TYPE_CHECKING:
     from .core import BatchCore
 
 #: BatchCore attributes of these stages that are not per-lane state.
-SHARED = frozenset({"fault_cfg", "_fault_nominal", "power_cfg", "power_opts"})
+SHARED = frozenset({"fault_cfg", "_fault_nominal", "power_cfg", "power_opts", "_power_arrays",
+                    "_all_lanes"})
 
 
 class BatteryLanes(NamedTuple):
@@ -62,8 +64,15 @@ def init(core: BatchCore) -> None:
     core.power_opts = opts
     core.power_cfg = sc.power if opts.get("enabled") else None
     core.battery = None
+    core._power_arrays = None
+    core._all_lanes = np.arange(n)
     if core.power_cfg is not None:
         core.battery = BatteryLanes(*(np.zeros(n) for _ in range(6)))
+        cfg, b = core.power_cfg, core.power_cfg.battery
+        c = b.capacity_j
+        core._power_arrays = (cfg.normal_b, cfg.area_eff_m2, np.array([
+            cfg.base_load_w, b.charge_efficiency, b.discharge_efficiency, b.max_charge_power_w,
+            b.max_discharge_power_w, b.soc_min * c, b.soc_max * c]))
 
 
 def _lane_params(core: BatchCore, k: int) -> dict[str, np.ndarray]:
@@ -127,6 +136,7 @@ def apply_lane(core: BatchCore, k: int, t: float) -> None:
         core.gyro_s.bias_rad_s[k] += st.gyro_jump_rad_s[k]
         st.gyro_jump_done[k] = 1.0
     st.next_s[k] = F._next_event(st, k, t)
+    st.n_active[k] = F.active_count(st, k, t)  # changes only at events
 
 
 def before_step(core: BatchCore) -> None:
@@ -143,8 +153,7 @@ def after_step(core: BatchCore) -> None:
     costs reward when the task asks for it."""
     if core.battery is None:
         return
-    lanes = np.arange(core.n)
-    _power(core, lanes, core.spec.control_period_s)
+    _power(core, core._all_lanes, core.spec.control_period_s)
     depleted = core.battery.unmet_j > 0
     w = core.power_opts.get("depletion_penalty", 0.0)
     if w:
@@ -154,26 +163,32 @@ def after_step(core: BatchCore) -> None:
         core.terminated |= depleted
 
 
+_FLUX_AU2 = SOLAR_IRRADIANCE_1AU_W_M2 * AU_M * AU_M
+
+
+@njit(cache=True)
+def _power_lanes(lanes, inf, sun_i, r_i, power_w, normal_b, area_eff_m2, prm, dt_s, energy_j,
+                 solar_w, load_w, battery_w, spilled_j, unmet_j):
+    """The lanes' generated power (period-end info row: Sun direction, illuminated
+    fraction; flux at the Sun distance) and, for dt_s > 0, one battery step."""
+    for i in range(lanes.shape[0]):
+        n = lanes[i]
+        d0, d1, d2 = sun_i[n, 0] - r_i[n, 0], sun_i[n, 1] - r_i[n, 1], sun_i[n, 2] - r_i[n, 2]
+        flux = _FLUX_AU2 / (d0 * d0 + d1 * d1 + d2 * d2)
+        g = solar_power_k(normal_b, area_eff_m2, inf[n, K.I_SUN_B:K.I_SUN_B + 3], flux,
+                          inf[n, K.I_SUN_FRACTION])
+        load = prm[0] + power_w[n]
+        solar_w[n], load_w[n] = g, load
+        if dt_s > 0.0:
+            e, b, s, u = battery_step_k(energy_j[n], g, load, dt_s, prm[1], prm[2], prm[3],
+                                        prm[4], prm[5], prm[6])
+            energy_j[n], battery_w[n], spilled_j[n], unmet_j[n] = e, b, s, u
+
+
 def _power(core: BatchCore, lanes: np.ndarray, dt_s: float) -> None:
-    cfg, bl = core.power_cfg, core.battery
-    rows = core.inf[lanes]
-    sun_b = np.ascontiguousarray(rows[:, K.I_SUN_B:K.I_SUN_B + 3])
-    nu = np.ascontiguousarray(rows[:, K.I_SUN_FRACTION])
-    d = core.state.sun_i[lanes] - core.state.r_i[lanes]
-    flux = SOLAR_IRRADIANCE_1AU_W_M2 * AU_M**2 / np.einsum("ij,ij->i", d, d)
-    load = cfg.base_load_w + core.power_w[lanes]
-    energy = bl.energy_j[lanes]
-    gen, batt, spilled, unmet = (np.empty(lanes.size) for _ in range(4))
-    b = cfg.battery
-    c = b.capacity_j
-    power_step_batch(cfg.normal_b, cfg.area_eff_m2, sun_b, flux, nu, load,
-                     max(dt_s, 1e-300), b.charge_efficiency, b.discharge_efficiency,
-                     b.max_charge_power_w, b.max_discharge_power_w, b.soc_min * c,
-                     b.soc_max * c, energy, gen, batt, spilled, unmet)
-    if dt_s > 0:
-        bl.energy_j[lanes] = energy
-        bl.battery_power_w[lanes], bl.spilled_j[lanes], bl.unmet_j[lanes] = batt, spilled, unmet
-    bl.solar_power_w[lanes], bl.load_power_w[lanes] = gen, load
+    normal_b, area_eff, prm = core._power_arrays
+    _power_lanes(lanes, core.inf, core.state.sun_i, core.state.r_i, core.power_w, normal_b,
+                 area_eff, prm, float(dt_s), *core.battery)
 
 
 # ------------------------------------------------------------------------------ info
@@ -187,7 +202,7 @@ def info_lane(core: BatchCore, k: int, d: dict[str, Any]) -> None:
         d["battery_power_w"] = float(bl.battery_power_w[k])
         d["power_depleted"] = bool(bl.unmet_j[k] > 0)
     if core.faults is not None:
-        d["faults_active"] = active_faults(core, k)
+        d["faults_active"] = int(core.faults.n_active[k])
 
 
 def info_batch(core: BatchCore, d: dict[str, Any]) -> None:
@@ -200,14 +215,4 @@ def info_batch(core: BatchCore, d: dict[str, Any]) -> None:
         d["battery_power_w"] = bl.battery_power_w.copy()
         d["power_depleted"] = bl.unmet_j > 0
     if core.faults is not None:
-        d["faults_active"] = np.array([active_faults(core, k) for k in range(core.n)])
-
-
-def active_faults(core: BatchCore, k: int) -> int:
-    """How many of lane k's drawn faults are in effect at its current time."""
-    st, t = core.faults, float(core.state.t_s[k])
-    n = int(np.count_nonzero(st.wheel_stuck_s[k] <= t) + np.count_nonzero(
-        st.wheel_torque_s[k] <= t) + np.count_nonzero(st.wheel_friction_s[k] <= t)
-        + np.count_nonzero(st.coil_open_s[k] <= t) + (st.gyro_jump_s[k] <= t))
-    n += int(np.count_nonzero((st.dropout_start_s[k] <= t) & (t < st.dropout_end_s[k])))
-    return n
+        d["faults_active"] = core.faults.n_active.astype(np.int64)
