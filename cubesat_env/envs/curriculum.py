@@ -19,7 +19,7 @@ from typing import Any
 
 from ..config import ConfigError
 from ..faults import FaultConfig
-from .spec import TASK_NUMBERS, EnvSpec
+from .spec import TASK_NUMBERS, TaskConfig
 
 #: task -> the task numbers a curriculum may change
 CURRICULUM_KEYS: dict[str, tuple[str, ...]] = {
@@ -41,7 +41,7 @@ def flatten(changes: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def apply(spec: EnvSpec, changes: dict[str, Any], source: str = "<curriculum>") -> EnvSpec:
+def apply(spec: TaskConfig, changes: dict[str, Any], source: str = "<curriculum>") -> TaskConfig:
     """The spec with ``changes`` applied (module docstring); ConfigError naming the key, and
     then nothing is changed."""
     if not isinstance(changes, dict):
@@ -85,7 +85,7 @@ def apply(spec: EnvSpec, changes: dict[str, Any], source: str = "<curriculum>") 
     return dataclasses.replace(spec, params=params, spacecraft=sc)
 
 
-def current(spec: EnvSpec) -> dict[str, Any]:
+def current(spec: TaskConfig) -> dict[str, Any]:
     """The curriculum keys' current values (fault probabilities per kind)."""
     d: dict[str, Any] = {k: spec.params[k] for k in CURRICULUM_KEYS[spec.task] + _RANDOMIZE}
     f: FaultConfig | None = spec.spacecraft.faults

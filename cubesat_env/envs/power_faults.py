@@ -77,16 +77,13 @@ def init(core: BatchCore) -> None:
 
 def _lane_params(core: BatchCore, k: int) -> dict[str, np.ndarray]:
     """The fault-affected parameters of lane k (copies)."""
-    d: dict[str, np.ndarray] = {"gyro": np.array(core.gyro_p.enabled[k])}
+    d: dict[str, np.ndarray] = {"gyro": np.array(core.gyro_p.enabled[k]),
+                                "magnetometer": np.array(core.mtm_p.enabled[k])}
     if core.is_pointing:
         rw = core.rw
         d.update(max_torque_nm=rw.max_torque_nm[k].copy(), coulomb_nm=rw.coulomb_nm[k].copy(),
-                 viscous_nms=rw.viscous_nms[k].copy(),
-                 magnetometer=np.array(core.vec.mtm_enabled[k]),
-                 fine_sun=np.array(core.vec.fs_enabled[k]),
+                 viscous_nms=rw.viscous_nms[k].copy(), fine_sun=np.array(core.fs_p.enabled[k]),
                  star_tracker=core.st_p.enabled[k * core.n_heads:(k + 1) * core.n_heads].copy())
-    else:
-        d["magnetometer"] = np.array(core.mtm_p.enabled[k])
     if core.m_coil.shape[1]:
         d["max_dipole_am2"] = core.mtq.max_dipole_am2[k].copy()
     return d
@@ -94,16 +91,14 @@ def _lane_params(core: BatchCore, k: int) -> dict[str, np.ndarray]:
 
 def _write_lane(core: BatchCore, k: int, d: dict[str, np.ndarray]) -> None:
     core.gyro_p.enabled[k] = d["gyro"]
+    core.mtm_p.enabled[k] = d["magnetometer"]
     if core.is_pointing:
         rw = core.rw
         rw.max_torque_nm[k] = d["max_torque_nm"]
         rw.coulomb_nm[k] = d["coulomb_nm"]
         rw.viscous_nms[k] = d["viscous_nms"]
-        core.vec.mtm_enabled[k] = d["magnetometer"]
-        core.vec.fs_enabled[k] = d["fine_sun"]
+        core.fs_p.enabled[k] = d["fine_sun"]
         core.st_p.enabled[k * core.n_heads:(k + 1) * core.n_heads] = d["star_tracker"]
-    else:
-        core.mtm_p.enabled[k] = d["magnetometer"]
     if "max_dipole_am2" in d:
         core.mtq.max_dipole_am2[k] = d["max_dipole_am2"]
 
