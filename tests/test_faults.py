@@ -352,3 +352,15 @@ def test_pickled_env_with_faults_and_power_continues_like_the_original():
             np.testing.assert_array_equal(ra, rb)
             np.testing.assert_array_equal(ia["battery_soc"], ib["battery_soc"])
             np.testing.assert_array_equal(ia["faults_active"], ib["faults_active"])
+
+
+def test_fault_benchmark_help(capsys):
+    from agents import fault_benchmark
+    with pytest.raises(SystemExit) as e:
+        fault_benchmark.main(["--help"])
+    assert e.value.code == 0 and "--episodes" in capsys.readouterr().out
+    # every case is a valid faults section
+    for task, cases in fault_benchmark.CASES.items():
+        for faults in cases.values():
+            if faults is not None:
+                resolve(task, overrides={"spacecraft": {"faults": faults}})
