@@ -118,15 +118,16 @@ def find_curriculum_target(venv: Any) -> list[Any]:
     """The objects whose ``set_curriculum`` a schedule drives: the native adapter under SB3
     VecEnv wrappers (VecNormalize, VecMonitor, ...), or every sub-env of a DummyVecEnv."""
     v = venv
-    while True:
-        if hasattr(v, "set_curriculum") and callable(v.set_curriculum):
-            return [v]
-        if hasattr(v, "envs"):  # DummyVecEnv of gymnasium envs
-            return [e.unwrapped for e in v.envs]
-        if not hasattr(v, "venv"):
-            raise ConfigError(f"curriculum: {type(venv).__name__} has no set_curriculum (use "
-                              "cubesat_env's envs)")
-        v = v.venv
+    while "venv" in vars(v):  # down the wrappers (their attribute forwarding is not used)
+        v = vars(v)["venv"]
+    if "core" in vars(v) and callable(getattr(v, "set_curriculum", None)):
+        return [v]
+    if isinstance(vars(v).get("envs"), list):  # DummyVecEnv of gymnasium envs
+        envs = [e.unwrapped for e in v.envs]
+        if all(callable(getattr(e, "set_curriculum", None)) for e in envs):
+            return envs
+    raise ConfigError(f"curriculum: {type(venv).__name__} has no set_curriculum (use "
+                      "cubesat_env's envs)")
 
 
 def check_schedule(schedule: Schedule, venv: Any) -> None:

@@ -324,7 +324,8 @@ def test_callback_applies_schedule_during_training_and_train_py_option(tmp_path)
     assert (4, 2.0) in seen and any(s >= 256 and v == 30.0 for s, v in seen)
     bad = tmp_path / "bad.yaml"
     bad.write_text("points:\n  - {step: 0, initial_error_max_deg: 5}\n")
-    with pytest.raises(ConfigError, match="initial_error_max_deg"):
+    with pytest.raises(ConfigError, match=r"bad.yaml: points\[0\] \(step 0\): "
+                       "initial_error_max_deg"):  # checked before the model is built
         train.main(["--env", "CubeSat/Detumble-v0", "--n-envs", "2", "--total-steps", "64",
                     "--out", str(tmp_path), "--name", "bad", "--no-progress",
                     "--curriculum", str(bad)])
