@@ -25,8 +25,9 @@ default: &default
   vf_coef: 0.5
   max_grad_norm: 0.5
 
-# Default budget: 3M steps, a few minutes on 2 cores; beats B-dot's median detumble time
-# (measured figures in docs/training.md).
+# Default budget: 3M steps, a few minutes on a quiet 2-core machine; beats the energy-optimal
+# B-dot's median detumble time, reaches the tuned B-dot's (0.321 orbits on seeds 0-31) only at
+# about 3M steps and stays above its energy (docs/training.md, bench/bench_training.py).
 CubeSat/Detumble-v0:
   <<: *default
   n_envs: 128             # lanes of the batched core
@@ -37,10 +38,14 @@ CubeSat/Detumble-v0:
   gamma: 0.995            # 200-s horizon (near-time-optimal detumbling is almost greedy)
   gae_lambda: 0.98
 
+# With the task's error terms (configs/tasks/pointing.yaml): measured figures in
+# docs/training.md ("Pointing, PPO")
 CubeSat/Pointing-v0:
   <<: *default
   n_envs: 128
-  n_timesteps: 6000000    # 10,000 episodes of 600 s
+  n_timesteps: 4000000    # ~3,300 episodes of 600 s
+  # initial action noise 0.37 of full torque (log_std_init 0 keeps rollouts above 0.1 deg)
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.0)"
   n_steps: 128
 
 CubeSat/Mission-v0:
@@ -59,5 +64,5 @@ train.py:
   CubeSat/Detumble-v0:
     eval_freq_steps: 1000000
   CubeSat/Pointing-v0:
-    eval_freq_steps: 2000000
+    eval_freq_steps: 0            # at the end only
     eval_episodes: 100

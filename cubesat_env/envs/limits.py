@@ -28,6 +28,7 @@ import numpy as np
 
 from ..config import ConfigError
 from ..tasks import TASKS
+from ..tasks import pointing as _pointing
 
 if TYPE_CHECKING:
     from .spec import SpacecraftSpec
@@ -61,6 +62,11 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "power.battery.capacity_wh": (0.1, 1e4, "Wh"),
     "power.base_load_w": (0.0, 1e3, "W"),
 }
+
+
+#: Task keys of the pointing tasks' error-shaping terms (:mod:`.error_terms`): key -> (lo, hi),
+#: both ends inclusive (declared with the task, cubesat_env/tasks/pointing.py).
+ERROR_TERM_RANGES: dict[str, tuple[float, float]] = _pointing.ERROR_TERM_RANGES
 
 
 def _in_range(source: str, key: str, values: np.ndarray, what: str = "") -> None:

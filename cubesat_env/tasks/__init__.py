@@ -18,7 +18,7 @@ from importlib import import_module
 from ._def import PER_COIL, PER_WHEEL, ObsField, RewardTerm, Rule, TaskDef, load
 
 #: the task modules, in registration order
-_MODULES = ("detumble", "pointing", "mission")
+_MODULES = ("detumble", "pointing", "mission", "ground_target")
 
 #: task name -> its declaration
 TASKS: dict[str, TaskDef] = {

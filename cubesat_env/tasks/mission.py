@@ -16,7 +16,11 @@ NUMBERS: dict[str, tuple[float, float, float]] = {
     "initial_rate_max_deg_s": detumble.NUMBERS["initial_rate_max_deg_s"],
     "initial_wheel_fraction": (0.0, 0.0, 0.9),
     "failure_rate_deg_s": (60.0, 0.1, 720.0),
+    # the mission keeps its observation and reward unless asked (the terms cost nothing)
+    "reward_log_error_weight": (0.0, *pointing.ERROR_TERM_RANGES["reward_log_error_weight"]),
 }
+#: task flags: name -> default
+FLAGS: dict[str, bool] = {"obs_error_features": False}
 
 TASK = TaskDef(
     name="mission",
