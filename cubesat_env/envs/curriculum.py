@@ -30,6 +30,14 @@ CURRICULUM_KEYS: dict[str, tuple[str, ...]] = {
 _RANDOMIZE = ("randomize_inertia_fraction", "randomize_sensor_noise_fraction")
 
 
+def _keys(task: str) -> tuple[str, ...]:
+    """The curriculum keys of a task: the listed ones, or (a task not listed, e.g. one added
+    to the registry) its initial_* keys; and the domain randomisation it declares."""
+    numbers = TASK_NUMBERS[task]
+    own = CURRICULUM_KEYS.get(task) or tuple(k for k in numbers if k.startswith("initial_"))
+    return own + tuple(k for k in _RANDOMIZE if k in numbers)
+
+
 def flatten(changes: dict[str, Any]) -> dict[str, Any]:
     """{"faults": {"coil_open": 0.1}} -> {"faults.coil_open": 0.1}; other keys unchanged."""
     out: dict[str, Any] = {}
@@ -48,7 +56,7 @@ def apply(spec: TaskConfig, changes: dict[str, Any], source: str = "<curriculum>
         raise ConfigError(f"{source}: expected a mapping of curriculum keys, got {changes!r}")
     changes = flatten(changes)
     task = spec.task
-    allowed = CURRICULUM_KEYS[task] + _RANDOMIZE
+    allowed = _keys(task)
     params = dict(spec.params)
     faults = spec.spacecraft.faults
     for key, v in changes.items():
@@ -69,8 +77,8 @@ def apply(spec: TaskConfig, changes: dict[str, Any], source: str = "<curriculum>
             raise ConfigError(f"{source}: {key}: = {v!r} outside the allowed range "
                               f"[{lo:g}, {hi:g}]")
         params[key] = float(v)
-    fail = params["failure_rate_deg_s"]
-    if params["initial_rate_max_deg_s"] >= fail:
+    fail = params.get("failure_rate_deg_s", float("inf"))
+    if params.get("initial_rate_max_deg_s", 0.0) >= fail:
         raise ConfigError(f"{source}: initial_rate_max_deg_s: = "
                           f"{params['initial_rate_max_deg_s']:g} must be below "
                           f"failure_rate_deg_s = {fail:g}")
@@ -87,7 +95,7 @@ def apply(spec: TaskConfig, changes: dict[str, Any], source: str = "<curriculum>
 
 def current(spec: TaskConfig) -> dict[str, Any]:
     """The curriculum keys' current values (fault probabilities per kind)."""
-    d: dict[str, Any] = {k: spec.params[k] for k in CURRICULUM_KEYS[spec.task] + _RANDOMIZE}
+    d: dict[str, Any] = {k: spec.params[k] for k in _keys(spec.task)}
     f: FaultConfig | None = spec.spacecraft.faults
     for e in (f.entries if f is not None else ()):
         d[f"faults.{e.kind}"] = e.probability
