@@ -22,8 +22,10 @@ from ..constants import WGS84_A_M
 from ..control.targets import TARGET_GROUND, TARGETS
 from ..disturbances import DISTURBANCE_FLAGS, Facets, box_facets
 from ..eclipse import SHADOW_MODELS
+from ..faults import FaultConfig
 from ..gravity import GRAVITY_MODELS
 from ..magnetic import MAG_MODELS
+from ..power import PowerConfig
 from ..tasks import TASKS, TaskDef
 from ..tasks import mission as _mission_task
 from ..tasks import pointing as _pointing_task
@@ -68,6 +70,8 @@ class SpacecraftSpec:
     magnetorquers: MagnetorquerConfig | None
     wheels: ReactionWheelConfig | None
     sensors: dict[str, Any]  # name -> sensor config dataclass (star_tracker: one or a tuple)
+    power: PowerConfig | None = None  # the ``power:`` section (cubesat_env.power)
+    faults: FaultConfig | None = None  # the ``faults:`` section (cubesat_env.faults)
 
 
 @dataclass(frozen=True)
@@ -104,6 +108,8 @@ class TaskConfig:
     targets: tuple[str, ...] = ("inertial",)
     sources: dict[str, str] = field(default_factory=dict)
     reward_weights: dict[str, float] = field(default_factory=dict)  # term name -> weight
+    #: the task's ``power:`` options: enabled, terminate_on_depletion, depletion_penalty
+    power: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n_substeps(self) -> int:
@@ -154,9 +160,23 @@ def _spacecraft(data: dict, source: str) -> SpacecraftSpec:
         else:
             sensors[key] = component(sens.sub(key), SENSOR_CONFIGS[key])
         sens.used.add(key)
+    power = None
+    if s.has("power"):
+        try:
+            power = PowerConfig.from_dict(s.raw("power"), "spacecraft.power")
+        except ValueError as e:
+            raise ConfigError(f"{source}: {e}") from None
+    faults = None
+    if s.has("faults") and s.raw("faults") is not None:
+        try:
+            faults = FaultConfig.from_dict(s.raw("faults"), "spacecraft.faults")
+        except ValueError as e:
+            raise ConfigError(f"{source}: {e}") from None
+    s.used.add("faults")
     s.finish()
     facets = box_facets(size, com, cd=cd, rho_s=rho_s, rho_d=rho_d)
-    spec = SpacecraftSpec(name, mass, inertia, facets, m_res, mtq, rw, sensors)
+    spec = SpacecraftSpec(name, mass, inertia, facets, m_res, mtq, rw, sensors, power,
+                          faults)
     limits.check_spacecraft(spec, source)
     return spec
 
@@ -393,6 +413,7 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
             raise t.error("physics_dt_s", f"= {dt:g} s with the reaction wheels of {sc_src}: "
                                           f"{e}") from None
     models = _models(t.sub("environment"))
+    power = _power_options(t.sub("power"), sc_spec, sc_src)
     t.finish()
     if src != "truth":
         missing = [x for x in tdef.sensors if x not in sc_spec.sensors]
@@ -402,4 +423,20 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
     if not math.isfinite(max_s):
         raise t.error("max_episode_s", "must be finite")
     return TaskConfig(task, sc_spec, orbit_spec, models, period, dt, max_s, src, numbers,
-                      targets, {"spacecraft": sc_src, "orbit": orb_src, "task": tk_src}, weights)
+                      targets, {"spacecraft": sc_src, "orbit": orb_src, "task": tk_src}, weights,
+                      power)
+
+
+def _power_options(s: Section, sc: SpacecraftSpec, sc_source: str) -> dict[str, Any]:
+    """The task's ``power:`` section: the power stage (``enabled``, default false: no
+    battery, no power keys in ``info``), ``terminate_on_depletion`` (a step whose load the
+    battery could not meet ends the episode) and ``depletion_penalty`` (reward subtracted on
+    such a step)."""
+    opts = {"enabled": s.flag("enabled", False),
+            "terminate_on_depletion": s.flag("terminate_on_depletion", False),
+            "depletion_penalty": s.number("depletion_penalty", 0.0, lo=0.0, hi=100.0)}
+    s.finish()
+    if opts["enabled"] and sc.power is None:
+        raise ConfigError(f"{sc_source}: spacecraft.power: the task's power.enabled needs a "
+                          "power section in the spacecraft")
+    return opts
