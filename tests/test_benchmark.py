@@ -261,10 +261,10 @@ def test_front_from_reuses_an_earlier_front(tmp_path):
                                                   {"gain_scale": 2.0, "saturation": "scale"}]}}}))
     kw = {"overrides": {"task": {"max_episode_s": 900.0, "initial_rate_min_deg_s": 1.2,
                                  "initial_rate_max_deg_s": 1.5}}}
-    full = benchmark("CubeSat/Detumble-v0", ["bdot"], 2, 7, kw, tmp_path / "a", examples=0,
+    full = benchmark(ENV_ID["detumble"], ["bdot"], 2, 7, kw, tmp_path / "a", examples=0,
                      progress=False, tuned=tuned, front=True)
     assert (tmp_path / "a" / "front.json").exists()
-    again = benchmark("CubeSat/Detumble-v0", ["bdot"], 2, 7, kw, None, progress=False,
+    again = benchmark(ENV_ID["detumble"], ["bdot"], 2, 7, kw, None, progress=False,
                       front_from=tmp_path / "a")
     assert [p["label"] for p in again["front"]["points"]] == ["bdot x1 scale", "bdot x2 scale"]
     assert again["front"]["front"].tolist() == full["front"]["front"].tolist() != []
@@ -272,5 +272,5 @@ def test_front_from_reuses_an_earlier_front(tmp_path):
         a, b = full["front"]["agents"]["bdot"][key], again["front"]["agents"]["bdot"][key]
         assert a == b or (np.isnan(a) and np.isnan(b)), key
     with pytest.raises(ValueError, match="seed 7 .this run: 8"):
-        benchmark("CubeSat/Detumble-v0", ["bdot"], 2, 8, kw, None, progress=False,
+        benchmark(ENV_ID["detumble"], ["bdot"], 2, 8, kw, None, progress=False,
                   front_from=tmp_path / "a" / "front.json")

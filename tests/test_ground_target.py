@@ -19,11 +19,12 @@ from cubesat_env.control import targets as T
 from cubesat_env.envs import kernels as K
 from cubesat_env.frames import eci_to_ecef
 from cubesat_env.rotations import quat_angle, quat_error, quat_to_dcm
+from cubesat_env.tasks import ENV_ID
 from cubesat_env.timescale import gmst_rate_rad_s
 
 EPS = np.finfo(float).eps
 JD0 = 2460755.25  # 2025-03-20 18:00 UTC
-ID = "CubeSat/GroundTarget-v0"
+ID = ENV_ID["ground_target"]
 
 
 def _sso(nu_rad=0.1):

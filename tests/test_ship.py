@@ -18,13 +18,14 @@ from agents import ship, train  # noqa: E402
 from agents.benchmark import benchmark  # noqa: E402
 from agents.rl import load_agent  # noqa: E402
 from cubesat_env.envs import DetumbleVectorEnv  # noqa: E402
+from cubesat_env.tasks import ENV_ID  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = {"overrides": {"task": {"max_episode_s": 120}}}
 
 
 def test_ship_tiny_run(tmp_path):
-    run = train.main(["--env", "CubeSat/Detumble-v0", "--algo", "ppo", "--n-envs", "8",
+    run = train.main(["--env", ENV_ID["detumble"], "--algo", "ppo", "--n-envs", "8",
                       "--total-steps", "1024", "--eval-freq", "0", "--eval-episodes", "1",
                       "--out", str(tmp_path), "--name", "tiny", "--no-progress",
                       "--env-kwargs", "overrides.task.max_episode_s=120", "--hyperparams",
@@ -35,13 +36,13 @@ def test_ship_tiny_run(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["config.yaml", "metrics.json",
                                                      "model.zip", "vecnormalize.pkl"]
     doc = json.loads((out / "metrics.json").read_text())
-    assert doc["env_id"] == "CubeSat/Detumble-v0" and doc["algo"] == "ppo"
+    assert doc["env_id"] == ENV_ID["detumble"] and doc["algo"] == "ppo"
     assert doc["training"]["env_steps"] == 1024
     shipped, original = load_agent(out), load_agent(run)
     obs = DetumbleVectorEnv(num_envs=4).reset(seed=3)[0]
     np.testing.assert_array_equal(shipped.predict(obs)[0], original.predict(obs)[0])
     # the summary is the benchmark's, on the same seeds (deterministic: exact)
-    row = next(iter(benchmark("CubeSat/Detumble-v0", [original], 3, 1000, SHORT,
+    row = next(iter(benchmark(ENV_ID["detumble"], [original], 3, 1000, SHORT,
                               progress=False)["rows"].values()))
     summ = doc["benchmark"]["summary"]
     for k in ("success_rate", "return_mean", "mtq_energy_j_median", "dipole_effort_mean"):
@@ -56,7 +57,7 @@ SHIPPED = ROOT / "models" / "detumble_ppo"
 @pytest.mark.skipif(not SHIPPED.exists(), reason="no shipped detumble model")
 def test_shipped_detumble_model_loads():
     agent = load_agent(SHIPPED)
-    assert agent.env_id == "CubeSat/Detumble-v0"
+    assert agent.env_id == ENV_ID["detumble"]
     obs = DetumbleVectorEnv(num_envs=2).reset(seed=0)[0]
     a = agent.predict(obs)[0]
     assert a.shape == (2, 3) and a.dtype == np.float32 and np.all(np.abs(a) <= 1)
@@ -69,7 +70,7 @@ def test_shipped_detumble_model_loads():
 @pytest.mark.skipif(not SHIPPED.exists(), reason="no shipped detumble model")
 def test_shipped_detumble_model_reproduces_its_metrics():
     doc = json.loads((SHIPPED / "metrics.json").read_text())
-    row = next(iter(benchmark("CubeSat/Detumble-v0", [load_agent(SHIPPED)], 100, 1000,
+    row = next(iter(benchmark(ENV_ID["detumble"], [load_agent(SHIPPED)], 100, 1000,
                               progress=False)["rows"].values()))
     ref = doc["benchmark"]["summary"]
     # bit-identical on the machine that wrote metrics.json; elsewhere a different rounding of

@@ -15,6 +15,8 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
+from cubesat_env.tasks import ENV_ID  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "pointing_ppo"
 
@@ -25,7 +27,8 @@ from cubesat_env.envs import PointingEnv
 agent = load_agent({path!r})
 env = PointingEnv()
 obs, _ = env.reset(seed=1000)
-assert agent.env_id == "CubeSat/Pointing-v0" and obs.shape == (agent.obs_dim,)
+from cubesat_env.tasks import ENV_ID
+assert agent.env_id == ENV_ID["pointing"] and obs.shape == (agent.obs_dim,)
 for _ in range(4):
     a, _ = agent.predict(obs)
     assert a.shape == env.action_space.shape and a.dtype == np.float32
@@ -52,7 +55,7 @@ def test_shipped_pointing_metrics_hold_on_the_first_seeds():
 
     doc = json.loads((MODEL / "metrics.json").read_text())
     agent = load_agent(MODEL)
-    res = benchmark("CubeSat/Pointing-v0", [agent], 8, 1000, progress=False)
+    res = benchmark(ENV_ID["pointing"], [agent], 8, 1000, progress=False)
     ep = next(iter(res["results"].values()))
     settled = np.isfinite(np.asarray(ep["settle_s"], dtype=float))
     # the 100-seed success rate is what metrics.json says; on 8 of its seeds at least one
