@@ -24,7 +24,8 @@ from cubesat_env.tasks import ENV_ID
 
 DATA = Path(__file__).resolve().parent / "data" / "fingerprints.json"
 SEED = 12345
-STEPS = {ENV_ID["detumble"]: 300, ENV_ID["pointing"]: 120, ENV_ID["mission"]: 300}
+STEPS = {ENV_ID["detumble"]: 300, ENV_ID["pointing"]: 120, ENV_ID["mission"]: 300,
+         ENV_ID["ground_target"]: 120}
 SAMPLE_EVERY = 20
 
 

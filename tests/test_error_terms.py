@@ -145,5 +145,7 @@ def test_mission_keeps_its_observation_unless_asked():
     ("obs_rate_error_gain_s_deg", -1.0), ("obs_error_features", "yes"),
     ("reward_log_error_weight", "0.1")])
 def test_error_term_keys_are_validated(key, value):
-    with pytest.raises(ConfigError, match=key):
+    # the weight's old key is an alias of task.reward.log_error: the error names the term
+    name = "reward.log_error" if key == "reward_log_error_weight" else key
+    with pytest.raises(ConfigError, match=name):
         PointingEnv(overrides={"task": {key: value}})

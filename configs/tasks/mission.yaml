@@ -17,7 +17,6 @@ failure_wheel_saturated_s: 10.0
 rate_scale_deg_s: 1.0
 # Pointing's error shaping (configs/tasks/pointing.yaml), off here: the mission keeps its
 # observation and reward unless these are set
-reward_log_error_weight: 0.0
 reward_log_error_floor_deg: 0.005
 obs_error_features: false
 obs_attitude_error_gain: 200.0
@@ -28,6 +27,7 @@ reward:                      # weight of each reward term (docs/configuration.md
   state: 1.0
   effort: 0.01
   terminal: 1.0
+  log_error: 0.0              # Pointing's log-error term, off here
 environment:      # the space environment's models (not the Gym env)
   gravity: j2
   magnetic: igrf

@@ -16,10 +16,10 @@ failure_rate_deg_s: 10.0
 failure_wheel_saturated_s: 10.0  # failure: a wheel at its speed limit this long without a break
 rate_scale_deg_s: 1.0
 # error shaping (docs/environment.md, "Pointing: error terms"): a reward term sharp near zero
-# error, -weight x log10(err_deg + floor_deg) x period / 10 per step (0: no term), and six
+# error, -weight x log10(err_deg + floor_deg) x period / 10 per step (its weight: reward.log_error;
+# 0: no term), and six
 # observation fields after the wheel speeds, clip(gain x q_v, -1, 1) and
 # clip(gain x rate error [deg/s], -1, 1)
-reward_log_error_weight: 0.02
 reward_log_error_floor_deg: 0.005
 obs_error_features: true
 obs_attitude_error_gain: 200.0     # on the error quaternion's vector part (saturates at ~0.57 deg)
@@ -30,6 +30,7 @@ reward:                      # weight of each reward term (docs/configuration.md
   state: 1.0
   effort: 0.01
   terminal: 1.0
+  log_error: 0.02             # the log-error term (error shaping above)
 environment:      # the space environment's models (not the Gym env)
   gravity: j2
   magnetic: igrf

@@ -591,8 +591,9 @@ class BatchCore:
             return
         p = self.spec.params
         if lanes is None:
-            if p.get("reward_log_error_weight", 0.0) != 0.0:  # weight 0: log_error stays 0
-                error_terms.log_error_term(self.err_rad, p["reward_log_error_weight"],
+            w = self.spec.reward_weights.get("log_error", 0.0)  # task.reward.log_error
+            if w != 0.0:  # weight 0: log_error stays 0
+                error_terms.log_error_term(self.err_rad, w,
                                            p["reward_log_error_floor_deg"],
                                            self.spec.control_period_s, self.log_error)
                 if self.n_failed:  # non-finite physics: the term is undefined (as the kernel's)

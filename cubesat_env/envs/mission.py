@@ -36,7 +36,7 @@ _DOC = """Take a tumbling CubeSat from separation to the mission pointing.
 
     ## Rewards
     PointingEnv's weighted per-step terms (state: the true pointing error; effort over wheels
-    and coils; its log-error term only if ``reward_log_error_weight`` > 0, default 0 here), +1
+    and coils; its log-error term only if ``reward.log_error`` > 0, default 0 here), +1
     on success, -1 on failure (terminal); terms in ``info["reward_terms"]``.
 
     ## Starting State

@@ -42,7 +42,7 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
     Per step, each term times its weight (task key ``reward: {state, effort, terminal}``,
     defaults 1, 0.01, 1; docs/configuration.md): ``-err / pi x period / 10`` (state: the true
     pointing error), ``-mean(a^2) x period / 10`` (effort), -1 on failure (terminal); and the
-    log-error term ``- reward_log_error_weight x log10(err_deg + reward_log_error_floor_deg) x
+    log-error term ``- reward.log_error x log10(err_deg + reward_log_error_floor_deg) x
     period / 10`` (``"log_error"``: sharp near zero error, weight 0.02 and floor 0.005 deg by
     default, i.e. -0.001 log10(err_deg + 0.005) per 0.5-s step; weight 0 removes it exactly);
     the weighted terms are in ``info["reward_terms"]``.

@@ -237,25 +237,30 @@ TASK_NUMBERS: dict[str, dict[str, tuple[float, float, float]]] = {
 #: task name -> its flags: name -> default (the error features, envs/error_terms.py)
 TASK_FLAGS: dict[str, dict[str, bool]] = {"pointing": _pointing_task.FLAGS,
                                           "mission": _mission_task.FLAGS}
-#: old spelling of the effort weight (reward.effort), still accepted
+#: old spellings of reward weights, still accepted: old key -> term (task.reward.<term>)
+WEIGHT_ALIASES = {"effort_weight": "effort", "reward_log_error_weight": "log_error"}
 EFFORT_ALIAS = "effort_weight"
 
 
 def _effort_alias(data: dict | None, source: str) -> dict | None:
-    """A task mapping with ``effort_weight`` (the old key) moved to ``reward.effort``, before
-    the file and the overrides merge (so either spelling in the overrides replaces either in
-    the file); ConfigError if one mapping spells both."""
-    if not isinstance(data, dict) or EFFORT_ALIAS not in data:
+    """A task mapping with an old weight key (``effort_weight``, ``reward_log_error_weight``)
+    moved to ``reward.<term>``, before the file and the overrides merge (so either spelling in
+    the overrides replaces either in the file); ConfigError if one mapping spells both."""
+    if not isinstance(data, dict) or not WEIGHT_ALIASES.keys() & data.keys():
         return data
     out = dict(data)
-    value = out.pop(EFFORT_ALIAS)
     reward = out.get("reward", {})
     if not isinstance(reward, dict):
         return data  # the reward section's own check names it
-    if "effort" in reward:
-        raise ConfigError(f"{source}: task.{EFFORT_ALIAS}: given twice, with task.reward.effort "
-                          "(effort_weight is its old name): keep one")
-    out["reward"] = {**reward, "effort": value}
+    reward = dict(reward)
+    for old, term in WEIGHT_ALIASES.items():
+        if old not in out:
+            continue
+        if term in reward:
+            raise ConfigError(f"{source}: task.{old}: given twice, with task.reward.{term} "
+                              f"({old} is its old name): keep one")
+        reward[term] = out.pop(old)
+    out["reward"] = reward
     return out
 
 

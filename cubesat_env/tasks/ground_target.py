@@ -14,7 +14,6 @@ from ._def import ObsField, RewardTerm, Rule, TaskDef
 NUMBERS: dict[str, tuple[float, float, float]] = {
     **pointing.NUMBERS,
     # pointing's error terms off here (the ground task keeps its own reward and observation)
-    "reward_log_error_weight": (0.0, *pointing.ERROR_TERM_RANGES["reward_log_error_weight"]),
     "initial_error_max_deg": (30.0, 0.0, 180.0),
     "success_error_deg": (0.2, 1e-4, 90.0),
     "success_dwell_s": (60.0, 0.0, 1e5),
@@ -39,7 +38,7 @@ OBS = pointing.OBS + (
 REWARD = (
     RewardTerm("state", 1.0, "-err / pi x period / 10 while the site is visible, x "
                              "hidden_error_weight while not (err: true tracking error [rad])"),
-    *pointing.REWARD[1:],
+    *pointing.REWARD_NO_LOG_ERROR[1:],
 )
 
 TASK = TaskDef(

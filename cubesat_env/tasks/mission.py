@@ -17,7 +17,6 @@ NUMBERS: dict[str, tuple[float, float, float]] = {
     "initial_wheel_fraction": (0.0, 0.0, 0.9),
     "failure_rate_deg_s": (60.0, 0.1, 720.0),
     # the mission keeps its observation and reward unless asked (the terms cost nothing)
-    "reward_log_error_weight": (0.0, *pointing.ERROR_TERM_RANGES["reward_log_error_weight"]),
 }
 #: task flags: name -> default
 FLAGS: dict[str, bool] = {"obs_error_features": False}
@@ -41,7 +40,7 @@ TASK = TaskDef(
                  "axes of the observed attitude"),
         ObsField("sun_fraction", 1, "1", "-", "illuminated fraction of the Sun (0 in umbra)"),
     ),
-    reward=pointing.REWARD,
+    reward=pointing.REWARD_NO_LOG_ERROR,
     rules=(
         Rule("settled", "success", ("success_error_deg", "success_dwell_s"),
              "true error below success_error_deg for success_dwell_s: terminated (+1)"),

@@ -30,7 +30,6 @@ NUMBERS: dict[str, tuple[float, float, float]] = {
     "randomize_inertia_fraction": (0.0, 0.0, 0.3),
     "randomize_sensor_noise_fraction": (0.0, 0.0, 0.9),
     # error-shaping terms (envs/error_terms.py; docs/configuration.md, "Pointing: error terms")
-    "reward_log_error_weight": (0.02, *ERROR_TERM_RANGES["reward_log_error_weight"]),
     "reward_log_error_floor_deg": (0.005, *ERROR_TERM_RANGES["reward_log_error_floor_deg"]),
     "obs_attitude_error_gain": (200.0, *ERROR_TERM_RANGES["obs_attitude_error_gain"]),
     "obs_rate_error_gain_s_deg": (10.0, *ERROR_TERM_RANGES["obs_rate_error_gain_s_deg"]),
@@ -62,7 +61,13 @@ REWARD = (
     RewardTerm("effort", 0.01, "-mean(a^2) x period / 10 (a: the action in [-1, 1])"),
     RewardTerm("terminal", 1.0, "-1 on failure (+1 on success where success ends the "
                                 "episode)"),
+    RewardTerm("log_error", 0.02, "-log10(err_deg + reward_log_error_floor_deg) x period / 10 "
+               "(sharp near zero error; envs/error_terms.py; old key reward_log_error_weight)",
+               ERROR_TERM_RANGES["reward_log_error_weight"][1]),
 )
+#: the reward with the log-error term off (weight 0): the mission's and the ground task's
+REWARD_NO_LOG_ERROR = tuple(RewardTerm(r.name, 0.0, r.doc, r.max_weight)
+                            if r.name == "log_error" else r for r in REWARD)
 
 TASK = TaskDef(
     name="pointing",
