@@ -187,7 +187,7 @@ def _run(name: str, reward: dict | None, steps: int, **task):
     for _ in range(steps):
         o, r, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
         rewards.append(r)
-        terms.append([info["reward_terms"][k] for k in ("state", "effort", "terminal")])
+        terms.append([info["reward_terms"][r.name] for r in t.reward])
         obs.append(o)
         if term or trunc:
             break
@@ -205,14 +205,19 @@ def test_reward_weight_zero_removes_the_term_exactly(name, task):
     assert np.all(t1[:, 0] != 0) and np.all(t1[:, 1] != 0)
     if name == "detumble":
         assert t1[-1, 2] == 1.0  # success reached
-    for i, term in enumerate(("state", "effort", "terminal")):
+    names = [r.name for r in TASKS[name].reward]  # every declared term (pointing: log_error)
+    for i, term in enumerate(names):
         r0, t0, o0 = _run(name, {term: 0.0}, 8, **task)
         np.testing.assert_array_equal(o0, o1)  # the weights do not touch the physics
         assert np.all(t0[:, i] == 0.0)
-        keep = [j for j in range(3) if j != i]
+        keep = [j for j in range(len(names)) if j != i]
         np.testing.assert_array_equal(t0[:, keep], t1[:, keep])
-        # the reward is the sum of the other two terms, bit for bit
-        np.testing.assert_array_equal(r0, t1[:, keep[0]] + t1[:, keep[1]])
+        # the reward is the sum of the other terms, bit for bit (in the order the step adds
+        # them: the kernel's state + effort + terminal, then the log-error term after it)
+        total = t1[:, keep[0]].copy()
+        for j in keep[1:]:
+            total = total + t1[:, j]
+        np.testing.assert_array_equal(r0, total)
     # a power-of-two weight scales its term exactly
     r2, t2, _ = _run(name, {"state": 2.0, "terminal": 4.0}, 8, **task)
     np.testing.assert_array_equal(t2[:, 0], 2.0 * t1[:, 0])
@@ -240,4 +245,7 @@ def test_effort_weight_is_the_alias_of_reward_effort():
     a = resolve("pointing", overrides={"task": {"effort_weight": 0.5}})
     b = resolve("pointing", overrides={"task": {"reward": {"effort": 0.5}}})
     assert a.reward_weights == b.reward_weights == {"state": 1.0, "effort": 0.5,
-                                                    "terminal": 1.0}
+                                                    "terminal": 1.0, "log_error": 0.02}
+    c = resolve("pointing", overrides={"task": {"reward_log_error_weight": 0.5}})
+    assert c.reward_weights["log_error"] == 0.5  # the log-error weight's old key, likewise
+    assert resolve("mission").reward_weights["log_error"] == 0.0
