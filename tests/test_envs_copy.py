@@ -21,6 +21,13 @@ from tests.test_envs import IDS, SINGLE, VECTOR  # the ids and their front ends,
 SHORT = {"task": {"max_episode_s": 6.0}}  # 6 (detumble) or 12 (pointing, mission) steps
 
 
+def _short(env_id: str) -> dict:
+    """SHORT for env_id: the ground task's pass must also fall inside the 6-s episode."""
+    if env_id == ENV_ID["ground_target"]:
+        return {"task": {**SHORT["task"], "pass_time_min_s": 2.0, "pass_time_max_s": 5.0}}
+    return SHORT
+
+
 def _pickle(env):
     return pickle.loads(pickle.dumps(env))
 
@@ -102,7 +109,7 @@ def _no_shared_memory(a_core, b_core):
 @pytest.mark.parametrize("when", ["before_reset", "after_reset", "mid_episode", "episode_over"])
 @pytest.mark.parametrize("env_id", IDS)
 def test_single_env_copies_continue_like_an_uncopied_twin(env_id, when, how):
-    env, twin = (SINGLE[env_id](overrides=SHORT) for _ in range(2))
+    env, twin = (SINGLE[env_id](overrides=_short(env_id)) for _ in range(2))
     acts = _actions(env, 40)
     prefix = {"before_reset": -1, "after_reset": 0, "mid_episode": 3,
               "episode_over": env.core.spec.max_episode_s / env.core.spec.control_period_s}
@@ -142,7 +149,7 @@ def test_vector_env_copies_continue_like_an_uncopied_twin(env_id, how):
     """A copy taken at every step of two episodes of 3 lanes (mid-episode, on the step an
     episode ends with its autoreset pending, on the autoreset step) steps like the twin, and
     the original after it too; the last copy outlives the original."""
-    venv, twin = (VECTOR[env_id](num_envs=3, overrides=SHORT) for _ in range(2))
+    venv, twin = (VECTOR[env_id](num_envs=3, overrides=_short(env_id)) for _ in range(2))
     steps = int(venv.core.spec.max_episode_s / venv.core.spec.control_period_s)
     acts = _actions(venv, 2 * steps + 6)
     for e in (venv, twin):
@@ -342,8 +349,8 @@ def test_single_env_snapshot_restores_bit_identically(env_id):
     """get_state mid-episode, pickled, set into another env (reset with another seed): both
     continue identically through the episode end and the next reset (the generator is in
     the snapshot); set into the original later, it rewinds it."""
-    env = SINGLE[env_id](overrides=SHORT)
-    other = SINGLE[env_id](overrides=SHORT)
+    env = SINGLE[env_id](overrides=_short(env_id))
+    other = SINGLE[env_id](overrides=_short(env_id))
     acts = _actions(env, 30)
     env.reset(seed=1)
     other.reset(seed=99)
@@ -364,8 +371,8 @@ def test_lane_snapshots_move_between_single_and_vector_envs(env_id):
     lane continues like the single env to the episode end, and its autoreset equals the
     single env's next reset (the generator travels in the snapshot); lane 0's snapshot set
     into a single env continues like the lane."""
-    venv = VECTOR[env_id](num_envs=3, overrides=SHORT)
-    single = SINGLE[env_id](overrides=SHORT)
+    venv = VECTOR[env_id](num_envs=3, overrides=_short(env_id))
+    single = SINGLE[env_id](overrides=_short(env_id))
     acts = _actions(venv.single_action_space, 40, seed=2)
     venv.reset(seed=40)
     single.reset(seed=7)
@@ -385,7 +392,7 @@ def test_lane_snapshots_move_between_single_and_vector_envs(env_id):
         venv.step(np.repeat(acts[t][None], 3, axis=0))
     snap = venv.get_state(0)
     assert not snap["episode_over"]
-    s2 = SINGLE[env_id](overrides=SHORT)
+    s2 = SINGLE[env_id](overrides=_short(env_id))
     s2.reset(seed=123)
     s2.set_state(snap)
     for a in acts[t + 1:t + 4]:
