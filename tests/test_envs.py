@@ -393,7 +393,10 @@ def test_pointing_targets_at_reset_are_the_episode_targets():
     built from the previous episode's Sun, i.e. none at the first reset, and jumped by
     80-170 deg at the first step): over 60 lanes of every kind, the initial true error is
     within initial_error_max_deg and the target then moves by no more than its own motion
-    (nadir: the orbit rate, 0.063 deg/s x 0.5 s; sun: < 1e-4 deg)."""
+    (nadir: the orbit rate, 0.063 deg/s x 0.5 s; sun: the target's secondary axis is the
+    osculating orbit normal (control/targets.py), which J2's out-of-plane acceleration turns at
+    ~a_J2 / v ~ 1.3e-6 rad/s, amplified by 1 / sin(Sun, normal) in the TRIAD: ~1e-4 deg per
+    step measured, bound 1e-3 deg, five orders below the old bug's 80 deg)."""
     from cubesat_env.envs import kernels as K
     from cubesat_env.envs.spec import TARGET_KINDS
     from cubesat_env.rotations import quat_angle, quat_error
@@ -408,7 +411,7 @@ def test_pointing_targets_at_reset_are_the_episode_targets():
     assert np.all(info["att_err_deg"] <= max_err + 1e-9)
     venv.step(np.zeros((n, core.act_dim), np.float32))
     jump_deg = np.degrees(quat_angle(quat_error(core.task[:, K.T_Q_REF:K.T_Q_REF + 4], q_ref0)))
-    bound = {"inertial": 1e-12, "nadir": 0.04, "sun": 1e-4}
+    bound = {"inertial": 1e-12, "nadir": 0.04, "sun": 1e-3}
     for k, name in enumerate(TARGET_KINDS):
         assert (kind == k).sum() >= 10, name
         assert jump_deg[kind == k].max() < bound[name], name

@@ -24,7 +24,9 @@ def test_core_builds_its_task_record(task, cls):
     assert type(core._record) is cls  # the class names the task, not the array shapes
     assert check_record(core._record, N=3) is core._record
     for f, a in zip(cls._fields, core._record):
-        assert a is getattr(core, f)  # the record holds the core's own arrays (no copies)
+        # the record holds the core's own arrays (no copies); its obs is the kernel's columns
+        # (obs_raw: Pointing's error features follow in Python, envs/error_terms.py)
+        assert a is getattr(core, "obs_raw" if f == "obs" else f)
 
 
 def test_wrong_dtype_is_refused_naming_the_field():
