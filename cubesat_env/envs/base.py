@@ -29,6 +29,7 @@ from gymnasium.vector.utils import batch_space
 from ..tasks import ENV_ID, TASKS
 from . import kernels as K
 from .core import OBS_BOUND, BatchCore, OwnsArrays
+from .curriculum import CurriculumControl
 from .spec import resolve
 
 __all__ = ["OBS_BOUND", "CubeSatEnv", "CubeSatVectorEnv", "check_action"]
@@ -96,7 +97,7 @@ def _check_render_mode(mode: str | None, modes: list[str]) -> str | None:
     return mode
 
 
-class CubeSatEnv(OwnsArrays, gym.Env):
+class CubeSatEnv(OwnsArrays, CurriculumControl, gym.Env):
     """Base of the single environments (see the task modules for the documentation).
 
     ``render_mode="rgb_array"``: ``render()`` returns the frame of
@@ -219,17 +220,6 @@ class CubeSatEnv(OwnsArrays, gym.Env):
         self.core.set_lane_state(0, state)
         self._needs_reset = over
 
-    def set_curriculum(self, changes: dict[str, Any] | None = None, **kw: Any) -> dict[str, Any]:
-        """Change the initial-condition ranges, domain randomisation or fault probabilities
-        of later episodes without recreating the env: ``changes`` maps curriculum keys
-        (``initial_rate_max_deg_s``, ``initial_error_max_deg``, ``faults.<kind>``, ...;
-        :mod:`cubesat_env.envs.curriculum`) to values, validated like the task configuration
-        (a ConfigError naming the key, and then nothing changes); they take effect at each
-        lane's next reset. Returns every curriculum key's value now."""
-        out = self.core.set_curriculum({**(changes or {}), **kw})
-        self.task_spec = self.core.spec
-        return out
-
     def _frame(self, k: int) -> np.ndarray:
         if self._renderer is None:
             self._renderer = make_renderer(self.task_spec)
@@ -274,7 +264,7 @@ def render_lane(renderer, core: BatchCore, k: int) -> np.ndarray:
     return renderer.render(scene_from_info(core.info(k), core.state.v_i[k]))
 
 
-class CubeSatVectorEnv(OwnsArrays, gym.vector.VectorEnv):
+class CubeSatVectorEnv(OwnsArrays, CurriculumControl, gym.vector.VectorEnv):
     """Native vector env: all lanes in one compiled call; next-step autoreset (as Gymnasium's
     CartPoleVectorEnv): the step after a lane's episode ends resets that lane, returns its
     first observation with reward 0 and ignores its action."""
@@ -432,17 +422,6 @@ class CubeSatVectorEnv(OwnsArrays, gym.vector.VectorEnv):
         if not self._started:
             raise RuntimeError("set_state: call reset() first (or pass every lane's snapshot)")
         self._set_lane(index, state)
-
-    def set_curriculum(self, changes: dict[str, Any] | None = None, **kw: Any) -> dict[str, Any]:
-        """Change the initial-condition ranges, domain randomisation or fault probabilities
-        of later episodes without recreating the env: ``changes`` maps curriculum keys
-        (``initial_rate_max_deg_s``, ``initial_error_max_deg``, ``faults.<kind>``, ...;
-        :mod:`cubesat_env.envs.curriculum`) to values, validated like the task configuration
-        (a ConfigError naming the key, and then nothing changes); they take effect at each
-        lane's next reset. Returns every curriculum key's value now."""
-        out = self.core.set_curriculum({**(changes or {}), **kw})
-        self.task_spec = self.core.spec
-        return out
 
     def _set_lane(self, k: int, snap: dict[str, Any]) -> None:
         over = _episode_over(snap)

@@ -100,3 +100,20 @@ def current(spec: TaskConfig) -> dict[str, Any]:
     for e in (f.entries if f is not None else ()):
         d[f"faults.{e.kind}"] = e.probability
     return d
+
+
+class CurriculumControl:
+    """``set_curriculum`` for a front end holding a :class:`~.core.BatchCore` as ``core``
+    and its :class:`TaskConfig` as ``task_spec`` (the single env, the native vector env and
+    the SB3 adapter)."""
+
+    def set_curriculum(self, changes: dict[str, Any] | None = None, **kw: Any) -> dict[str, Any]:
+        """Change the initial-condition ranges, domain randomisation or fault probabilities
+        of later episodes without recreating the env: ``changes`` maps curriculum keys
+        (``initial_rate_max_deg_s``, ``initial_error_max_deg``, ``faults.<kind>``, ...;
+        :mod:`cubesat_env.envs.curriculum`) to values, validated like the task configuration
+        (a ConfigError naming the key, and then nothing changes); they take effect at each
+        lane's next reset. Returns every curriculum key's value now."""
+        out = self.core.set_curriculum({**(changes or {}), **kw})
+        self.task_spec = self.core.spec
+        return out

@@ -17,13 +17,14 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from ..tasks import ENV_IDS, TASK_OF
 from .base import OBS_BOUND, check_action
 from .core import BatchCore, OwnsArrays
+from .curriculum import CurriculumControl
 from .spec import resolve
 
 #: env id -> task name (the registry's, cubesat_env.tasks)
 TASKS = TASK_OF
 
 
-class CubeSatSB3VecEnv(OwnsArrays, VecEnv):
+class CubeSatSB3VecEnv(OwnsArrays, CurriculumControl, VecEnv):
     """num_envs lanes of one task id in a single compiled step."""
 
     def __init__(self, env_id: str = ENV_IDS[0], num_envs: int = 1, seed: int | None = None,
@@ -112,17 +113,6 @@ class CubeSatSB3VecEnv(OwnsArrays, VecEnv):
         self.core.set_lane_state(index, state)
         if over:
             self.core.reset_lanes(np.array([index]), [None])
-
-    def set_curriculum(self, changes: dict[str, Any] | None = None, **kw: Any) -> dict[str, Any]:
-        """Change the initial-condition ranges, domain randomisation or fault probabilities
-        of later episodes without recreating the env: ``changes`` maps curriculum keys
-        (``initial_rate_max_deg_s``, ``initial_error_max_deg``, ``faults.<kind>``, ...;
-        :mod:`cubesat_env.envs.curriculum`) to values, validated like the task configuration
-        (a ConfigError naming the key, and then nothing changes); they take effect at each
-        lane's next reset. Returns every curriculum key's value now."""
-        out = self.core.set_curriculum({**(changes or {}), **kw})
-        self.task_spec = self.core.spec
-        return out
 
     def close(self) -> None:
         pass
