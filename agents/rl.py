@@ -78,6 +78,17 @@ def load_yaml(text: str):
     """yaml.safe_load with every number spelling read as a number (see _Loader)."""
     return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
 
+
+def read_yaml_file(path: Path, source: str, what: str, loads=load_yaml) -> Any:
+    """The parsed YAML of the file ``path`` (``loads``: a text -> data parser); ConfigError
+    naming ``source`` if the file is missing ("no such <what>") or not valid YAML."""
+    try:
+        return loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{source}: no such {what}") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{source}: not valid YAML: {e}") from None
+
 # ---------------------------------------------------------------------------------------------
 # value checks: each returns the normalised value or raises ValueError(message)
 
@@ -388,12 +399,7 @@ def load_hyperparams_file(algo: str, path: str | Path | None = None) -> tuple[di
     {PROJECT_ENTRY: {"default" or env id: validated dict}}."""
     path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yaml"
     source = str(path)
-    try:
-        data = load_yaml(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{source}: no such hyperparameter file") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{source}: not valid YAML: {e}") from None
+    data = read_yaml_file(path, source, "hyperparameter file")
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: expected a mapping of env id -> hyperparameters")
     out: dict[str, Any] = {}

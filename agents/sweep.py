@@ -47,7 +47,7 @@ import yaml
 # cubesat_env first: it sets OMP_WAIT_POLICY=PASSIVE before torch or numba load OpenMP
 import cubesat_env  # noqa: F401
 from agents._cli import run_cli
-from agents.rl import ConfigError, resolve_hyperparams
+from agents.rl import ConfigError, read_yaml_file, resolve_hyperparams
 from agents.train import EVAL_KEYS, TASK_SHORT
 from cubesat_env._layout import config_dir
 from cubesat_env.tasks import ENV_IDS
@@ -108,12 +108,7 @@ def load_sweep(path: str | Path, overrides: dict | None = None) -> dict:
     top-level keys (num_samples, seeds, ...) and hyperparams keys (``hyperparams.<k>``)."""
     path = Path(path)
     source = str(path)
-    try:
-        spec = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{source}: no such sweep file") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{source}: not valid YAML: {e}") from None
+    spec = read_yaml_file(path, source, "sweep file", loads=yaml.safe_load)
     if not isinstance(spec, dict):
         raise ConfigError(f"{source}: expected a mapping")
     spec = copy.deepcopy(spec)
