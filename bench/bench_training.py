@@ -2,15 +2,17 @@
 """Training speed as time-to-solve: PPO configurations side by side on Detumble-v0.
 
 Each run trains PPO (train.py's model and env construction: the SB3 adapter, RolloutStats,
-VecMonitor, VecNormalize) and, every ``--eval-every`` env steps at a rollout's end, pauses its
-clock and evaluates the deterministic policy on ``--eval-episodes`` seeded episodes starting at
+VecMonitor, VecNormalize) and, every ``--eval-every`` env steps at a rollout's end (and at the
+last rollout), pauses its clock and evaluates the deterministic policy on ``--eval-episodes``
+seeded episodes starting at
 ``--eval-seed`` (default 0-31: the tuning seeds, disjoint from the benchmark's 1000-1099). The
 run is solved at the first evaluation whose median detumble time (failed episodes counted as
 infinitely slow) is at or below ``--target-orbits`` (default: the tuned B-dot's median on the
-tuning seeds, from configs/baselines/tuned.yaml). Reported per run: env steps and training wall
-time to solve (evaluations excluded), end-to-end env-steps/s, and the shares of the wall time
-spent in the env (``CubeSatSB3VecEnv.step_wait``) and in PPO's gradient updates
-(``model.train``); the rest is SB3's rollout loop (policy forward, VecNormalize, buffer).
+tuning seeds, from configs/baselines/tuned.yaml). Reported per run: env steps, training wall
+time and the process's CPU time (all threads) to solve (evaluations excluded), end-to-end
+env-steps/s, and the shares of the wall time spent in the env (``CubeSatSB3VecEnv.step_wait``)
+and in PPO's gradient updates (``model.train``); the rest is SB3's rollout loop (policy
+forward, VecNormalize, buffer).
 
 Configurations run interleaved (seed 0 of each, then seed 1 of each, ...) in one process, so
 they share the machine's load; the ratio of the wall-time medians is the figure.
@@ -174,46 +176,54 @@ def train_to_solve(overrides: dict, seed: int, target: float, eval_every: int,
 
     class Solve(BaseCallback):
         def _on_training_start(self) -> None:
-            self.t0 = time.perf_counter()
-            self.paused = 0.0
+            self.t0, self.c0 = time.perf_counter(), time.process_time()
+            self.paused = self.cpu_paused = 0.0
             self.next_eval = eval_every
             self.solved = False
 
         def wall(self) -> float:
             return time.perf_counter() - self.t0 - self.paused
 
+        def cpu(self) -> float:
+            """The process's CPU seconds (all threads: torch's and the env's) outside the
+            evaluations."""
+            return time.process_time() - self.c0 - self.cpu_paused
+
         def _on_step(self) -> bool:
             return not self.solved
 
         def _on_rollout_end(self) -> None:
             n = self.model.num_timesteps
-            if n < self.next_eval:
+            if n < self.next_eval and n < max_steps:  # and always at the last rollout
                 return
             self.next_eval = (n // eval_every + 1) * eval_every
-            t = time.perf_counter()
-            wall = t - self.t0 - self.paused
+            t, c = time.perf_counter(), time.process_time()
+            wall, cpu = t - self.t0 - self.paused, c - self.c0 - self.cpu_paused
             vn = self.model.get_env()
             agent = RLAgent(self.model, ENV_ID, "ppo", label, vn.obs_rms if vn.norm_obs
                             else None, vn.clip_obs, vn.epsilon, {})
             res = run_episodes(ENV_ID, agent, eval_episodes, eval_seed, venv=eval_env)
             med = median_inf(res["detumble_orbits"])
-            evals.append({"steps": n, "wall_s": wall, "median_orbits": med,
+            evals.append({"steps": n, "wall_s": wall, "cpu_s": cpu, "median_orbits": med,
                           "success_rate": float(np.mean(res["success"])),
                           "env_s": clock["env"], "train_s": clock["train"]})
             self.solved = med <= target
             self.paused += time.perf_counter() - t
-            print(f"  [{label} seed {seed}] {n:>9} steps {wall:7.1f} s: median "
+            self.cpu_paused += time.process_time() - c
+            print(f"  [{label} seed {seed}] {n:>9} steps {wall:7.1f} s ({cpu:.0f} s CPU): median "
                   f"{med:.3f} orbits (target {target:.3f}), success "
                   f"{evals[-1]['success_rate']:.0%}", flush=True)
 
     cb = Solve()
     model.learn(max_steps, callback=cb)
     last = evals[-1] if evals else {"steps": model.num_timesteps, "wall_s": cb.wall(),
-                                    "env_s": clock["env"], "train_s": clock["train"]}
+                                    "cpu_s": cb.cpu(), "env_s": clock["env"],
+                                    "train_s": clock["train"]}
     return {"config": label, "seed": seed, "solved": bool(cb.solved),
             "steps_to_solve": last["steps"] if cb.solved else math.nan,
             "wall_to_solve_s": last["wall_s"] if cb.solved else math.nan,
-            "steps": last["steps"], "wall_s": last["wall_s"],
+            "cpu_to_solve_s": last["cpu_s"] if cb.solved else math.nan,
+            "steps": last["steps"], "wall_s": last["wall_s"], "cpu_s": last["cpu_s"],
             "steps_per_s": last["steps"] / last["wall_s"],
             "env_share": last["env_s"] / last["wall_s"],
             "train_share": last["train_s"] / last["wall_s"],
@@ -236,8 +246,8 @@ def summary(rows: list[dict], names: list[str]) -> str:
         return f"{f.format(statistics.median(xs))} ({f.format(min(xs))}-{f.format(max(xs))})"
 
     names = list(dict.fromkeys(names))  # a name repeated in --configs: one row
-    out = ["| config | solved | steps to solve | wall to solve [s] | env-steps/s | env share "
-           "| update share |", "|---|---|---|---|---|---|---|"]
+    out = ["| config | solved | steps to solve | wall to solve [s] | CPU to solve [s] "
+           "| env-steps/s | env share | update share |", "|---|---|---|---|---|---|---|---|"]
     walls = {}
     for name in names:
         r = [x for x in rows if x["config"] == name]
@@ -245,6 +255,7 @@ def summary(rows: list[dict], names: list[str]) -> str:
         out.append(f"| {name} | {sum(x['solved'] for x in r)}/{len(r)} | "
                    f"{fmt([x['steps_to_solve'] for x in r], '{:.3g}')} | "
                    f"{fmt(walls[name], '{:.0f}')} | "
+                   f"{fmt([x.get('cpu_to_solve_s', math.nan) for x in r], '{:.0f}')} | "
                    f"{fmt([x['steps_per_s'] for x in r], '{:.0f}')} | "
                    f"{fmt([x['env_share'] for x in r], '{:.1%}')} | "
                    f"{fmt([x['train_share'] for x in r], '{:.1%}')} |")
@@ -314,8 +325,9 @@ def main(argv: list[str] | None = None) -> None:
                 Path(args.json).write_text(json.dumps({"target_orbits": target, "runs": rows},
                                                       indent=1, default=float) + "\n")
             print(f"{name} seed {seed}: " + (
-                f"solved at {r['steps_to_solve']} steps, {r['wall_to_solve_s']:.0f} s"
-                if r["solved"] else f"not solved in {r['steps']} steps, {r['wall_s']:.0f} s")
+                f"solved at {r['steps_to_solve']} steps, {r['wall_to_solve_s']:.0f} s "
+                f"({r['cpu_to_solve_s']:.0f} s CPU)" if r["solved"] else
+                f"not solved in {r['steps']} steps, {r['wall_s']:.0f} s ({r['cpu_s']:.0f} s CPU)")
                 + f"; {r['steps_per_s']:.0f} env-steps/s, env {r['env_share']:.1%}, updates "
                 f"{r['train_share']:.1%}; load {la:.1f} -> {r['load_end']:.1f}", flush=True)
     print(summary(rows, args.configs))
