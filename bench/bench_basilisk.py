@@ -389,6 +389,7 @@ def ours_timings(sc: Scenario, quick: bool) -> dict[str, float]:
     import gymnasium as gym
 
     from cubesat_env.envs.core import BatchCore
+    from cubesat_env.tasks import TASKS
 
     res = {}
     state, params, models, out = ours_setup(sc)
@@ -403,7 +404,7 @@ def ours_timings(sc: Scenario, quick: bool) -> dict[str, float]:
         u[0] = sc.torque(k * DT_S)
         S.sim_step(state, params, models, z3, u, z3, mdot, DT_S, D.RK4, out, ok)
     res["ours_sim_step_s_per_sim_s"] = (time.perf_counter() - t0) / (n * DT_S)
-    env = gym.make("CubeSat/Pointing-v0")
+    env = gym.make(TASKS["pointing"].env_id)
     period = env.unwrapped.task_spec.control_period_s
     env.reset(seed=0)
     a = np.zeros(env.action_space.shape, dtype=np.float32)

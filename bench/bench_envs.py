@@ -18,9 +18,9 @@ import gymnasium as gym
 import numpy as np
 
 import cubesat_env  # noqa: F401
-from cubesat_env.envs import DetumbleVectorEnv, PointingVectorEnv
+from cubesat_env.tasks import TASKS
 
-IDS = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv}
+IDS = {TASKS[t].env_id: TASKS[t].front_end(vector=True) for t in ("detumble", "pointing")}
 
 
 def steps_per_s(step, reset, seconds: float) -> float:

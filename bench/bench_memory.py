@@ -9,7 +9,7 @@ subprocesses at 2 and 64 lanes fill the cache for the serial and the threaded ke
 compilation memory is not counted). The increments over
 the bare interpreter and over the imports are reported too.
 
-    python bench/bench_memory.py [--lanes 1 8192] [--ids ID ...] [--json PATH]
+    python bench/bench_memory.py [--lanes 1 8192] [--ids TASK ...] [--json PATH]
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _timing import add_json_option, emit, progress_printer  # noqa: E402  (bench/ helper)
 
-IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0")
+IDS = ("detumble", "pointing")  # task names (cubesat_env.tasks), resolved in the child
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 _PEAK = ("import resource, sys; r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss; "
@@ -30,8 +30,8 @@ _PEAK = ("import resource, sys; r = resource.getrusage(resource.RUSAGE_SELF).ru_
 _IMPORTS = "import numpy, numba, gymnasium, cubesat_env; import cubesat_env.envs\n"
 _ENV = """
 import numpy as np
-from cubesat_env.envs import DetumbleVectorEnv, PointingVectorEnv
-cls = DetumbleVectorEnv if {env_id!r} == "CubeSat/Detumble-v0" else PointingVectorEnv
+from cubesat_env.tasks import TASKS
+cls = TASKS[{task!r}].front_end(vector=True)
 venv = cls(num_envs={n})
 venv.reset(seed=0)
 a = np.zeros((venv.num_envs, venv.single_action_space.shape[0]), np.float32)
@@ -60,18 +60,18 @@ def run(lanes=(1, 8192), ids=IDS, progress: bool = True) -> dict:
     """Peak RSS [MiB] per case, with increments over the bare interpreter and the imports."""
     say = progress_printer(progress)
     say("[memory] warm-up (fills the numba cache) ...")
-    for env_id in ids:  # the serial and the threaded (N >= PARALLEL_MIN_LANES) kernels
-        peak_kib(_IMPORTS + _ENV.format(env_id=env_id, n=2))
+    for task in ids:  # the serial and the threaded (N >= PARALLEL_MIN_LANES) kernels
+        peak_kib(_IMPORTS + _ENV.format(task=task, n=2))
         peak_kib(_IMPORTS + "from cubesat_env.envs.core import PARALLEL_MIN_LANES as N\n"
-                 + _ENV.format(env_id=env_id, n="N"))
+                 + _ENV.format(task=task, n="N"))
     bare = peak_kib("pass") / 1024
     imports = peak_kib(_IMPORTS) / 1024
     res = {"bare_mib": bare, "imports_mib": imports, "cases": {}}
-    for env_id in ids:
+    for task in ids:
         for n in lanes:
-            say(f"[memory] {env_id} N = {n} ...")
-            p = peak_kib(_IMPORTS + _ENV.format(env_id=env_id, n=int(n))) / 1024
-            res["cases"][f"{env_id} N={n}"] = {"env_id": env_id, "n": int(n), "peak_mib": p,
+            say(f"[memory] {task} N = {n} ...")
+            p = peak_kib(_IMPORTS + _ENV.format(task=task, n=int(n))) / 1024
+            res["cases"][f"{task} N={n}"] = {"task": task, "n": int(n), "peak_mib": p,
                                                "over_bare_mib": p - bare,
                                                "over_imports_mib": p - imports}
     return res
@@ -84,8 +84,8 @@ def report(res: dict) -> str:
            f"{'per lane [KiB]':>15}"]
     base = {}
     for name, c in res["cases"].items():
-        base.setdefault(c["env_id"], c)
-        b = base[c["env_id"]]
+        base.setdefault(c["task"], c)
+        b = base[c["task"]]
         per_lane = ((c["peak_mib"] - b["peak_mib"]) * 1024 / (c["n"] - b["n"])
                     if c["n"] > b["n"] else float("nan"))
         out.append(f"  {name:<28} {c['peak_mib']:>10.1f} {c['over_bare_mib']:>10.1f} "
@@ -96,7 +96,8 @@ def report(res: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--lanes", type=int, nargs="+", default=[1, 8192], help="lane counts")
-    ap.add_argument("--ids", nargs="+", default=list(IDS), choices=IDS, help="env ids")
+    ap.add_argument("--ids", nargs="+", default=list(IDS), choices=IDS,
+                    help="task names (cubesat_env.tasks)")
     add_json_option(ap)
     args = ap.parse_args(argv)
     if any(n < 1 for n in args.lanes):

@@ -15,13 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from cubesat_env.envs import DetumbleVectorEnv, MissionVectorEnv, PointingVectorEnv
+from cubesat_env.tasks import TASKS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_throughput import calls_per_s  # noqa: E402  (bench/ helper)
 
-IDS = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv,
-       "CubeSat/Mission-v0": MissionVectorEnv}
+IDS = {TASKS[t].env_id: TASKS[t].front_end(vector=True)
+       for t in ("detumble", "pointing", "mission")}
 FAULTS = {"gyro_bias_jump": {"probability": 1.0, "onset_s": 1e6, "magnitude_deg_s": 0.1},
           "sensor_dropout": {"probability": 1.0, "onset_s": 1e6, "duration_s": 10,
                              "sensor": "gyro"}}

@@ -22,11 +22,12 @@ import gymnasium as gym
 import numpy as np
 
 import cubesat_env  # noqa: F401  (registers the ids)
+from cubesat_env.tasks import TASKS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_throughput import calls_per_s  # noqa: E402  (bench/ helper)
 
-IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0", "CubeSat/Mission-v0")
+IDS = tuple(TASKS[t].env_id for t in ("detumble", "pointing", "mission"))
 
 
 def rates(env_id: str, seconds: float) -> tuple[float, float]:

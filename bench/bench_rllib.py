@@ -24,7 +24,9 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-ENV = "CubeSat/Detumble-v0"
+from cubesat_env.tasks import TASKS  # noqa: E402
+
+ENV = TASKS["detumble"].env_id
 
 
 def _timed(fn):

@@ -33,7 +33,7 @@ from _timing import add_json_option, emit, progress_printer  # noqa: E402  (benc
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-IDS = ("CubeSat/Detumble-v0", "CubeSat/Pointing-v0")
+IDS = ("detumble", "pointing")  # task names (cubesat_env.tasks): this process imports nothing
 CONFIGS = {
     "package": {},
     "gomp-default": {"OMP_WAIT_POLICY": None},
@@ -58,11 +58,13 @@ def _child(config: str, lanes: int, seconds: float, ids=IDS) -> dict:
 
     import cubesat_env  # noqa: F401,F811
     from cubesat_env.envs.core import BatchCore
+    from cubesat_env.tasks import TASKS
 
     res = {"config": config, "lanes": lanes, "threads": numba.get_num_threads(),
            "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"), "ids": {}}
     cores = {}
-    for env_id in ids:
+    for task in ids:
+        env_id = TASKS[task].env_id
         spec = gym.make(env_id).unwrapped.task_spec
         pair = []
         for parallel in (False, True):

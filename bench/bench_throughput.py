@@ -27,13 +27,13 @@ import numpy as np
 
 import cubesat_env  # noqa: F401  (registers the ids)
 from cubesat_env import dynamics as D
-from cubesat_env.envs import DetumbleVectorEnv, PointingVectorEnv
 from cubesat_env.envs.core import BatchCore
+from cubesat_env.tasks import TASKS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import add_json_option, emit, progress_printer, seconds_per_call, with_resets  # noqa: E402  (bench/ helper)
 
-IDS = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv}
+IDS = {TASKS[t].env_id: TASKS[t].front_end(vector=True) for t in ("detumble", "pointing")}
 LANES = (1, 64, 1024, 8192)
 
 

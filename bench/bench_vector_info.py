@@ -16,15 +16,15 @@ from pathlib import Path
 
 import numpy as np
 
-from cubesat_env.envs import DetumbleVectorEnv, MissionVectorEnv, PointingVectorEnv
 from cubesat_env.envs import kernels as K
+from cubesat_env.tasks import TASKS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import seconds_per_call  # noqa: E402  (bench/ helper)
 from bench_throughput import calls_per_s  # noqa: E402
 
-IDS = {"CubeSat/Detumble-v0": DetumbleVectorEnv, "CubeSat/Pointing-v0": PointingVectorEnv,
-       "CubeSat/Mission-v0": MissionVectorEnv}
+IDS = {TASKS[t].env_id: TASKS[t].front_end(vector=True)
+       for t in ("detumble", "pointing", "mission")}
 
 
 def five_key_infos(self) -> dict:
@@ -44,7 +44,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--lanes", type=int, nargs="+", default=[1024])
     ap.add_argument("--seconds", type=float, default=1.0, help="timing budget per figure [s]")
-    ap.add_argument("--ids", nargs="+", default=["CubeSat/Pointing-v0"], choices=list(IDS),
+    ap.add_argument("--ids", nargs="+", default=[TASKS["pointing"].env_id], choices=list(IDS),
                     metavar="ID")
     args = ap.parse_args(argv)
     for env_id in args.ids:

@@ -177,7 +177,7 @@ def main(argv=None) -> int:
     thr, thr_txt = _run_json(sys.executable, "bench_throughput.py", q)
     thd, thd_txt = _run_json(sys.executable, "bench_threads.py", q)
     mem, mem_txt = _run_json(sys.executable, "bench_memory.py",
-                             ["--ids", "CubeSat/Pointing-v0"] if args.quick else [])
+                             ["--ids", "pointing"] if args.quick else [])
     if args.no_basilisk:
         bsk, bsk_txt = {"skipped": "--no-basilisk"}, ""
     else:
