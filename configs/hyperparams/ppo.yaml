@@ -28,6 +28,8 @@ default: &default
 # Default budget: 3M steps, a few minutes on a quiet 2-core machine; beats the energy-optimal
 # B-dot's median detumble time, reaches the tuned B-dot's (0.321 orbits on seeds 0-31) only at
 # about 3M steps and stays above its energy (docs/training.md, bench/bench_training.py).
+# gamma 0.98 with lr 1e-3 gets ~40 % of the tuning episodes inside that time by ~0.9M steps
+# (3 seeds) but stalls below the median there, so it is not the default.
 CubeSat/Detumble-v0:
   <<: *default
   n_envs: 128             # lanes of the batched core
