@@ -29,7 +29,8 @@ default: &default
 # B-dot's median detumble time, reaches the tuned B-dot's (0.321 orbits on seeds 0-31) only at
 # about 3M steps and stays above its energy (docs/training.md, bench/bench_training.py).
 # gamma 0.98 with lr 1e-3 gets ~40 % of the tuning episodes inside that time by ~0.9M steps
-# (3 seeds) but stalls below the median there, so it is not the default.
+# (3 seeds) but stalls below the median there (seed 0 solves at 2.62M against 3.01M), so it is
+# not the default.
 CubeSat/Detumble-v0:
   <<: *default
   n_envs: 128             # lanes of the batched core
