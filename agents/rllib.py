@@ -42,7 +42,7 @@ import yaml
 # cubesat_env first: it sets OMP_WAIT_POLICY=PASSIVE before torch or numba load OpenMP
 import cubesat_env  # noqa: F401
 from agents._cli import run_cli
-from agents._ray import init_ray, warm_kernels
+from agents._ray import start_ray
 from agents.rl import ConfigError, parse_overrides, resolve_hyperparams
 from agents.train import EVAL_KEYS, TASK_SHORT
 from cubesat_env.tasks import ENV_IDS, env_id_arg
@@ -233,8 +233,7 @@ def main(argv: list[str] | None = None) -> Path:
                    "minibatch_size": cfg.minibatch_size, "num_epochs": cfg.num_epochs,
                    "rollout_fragment_length": cfg.get_rollout_fragment_length()}},
         sort_keys=False))
-    warm_kernels(args.env, env_kwargs)
-    init_ray(args.address, args.num_cpus)
+    start_ray(args.env, env_kwargs, args.address, args.num_cpus)
     algo = cfg.build_algo()
 
     from agents.evaluate import evaluate

@@ -470,7 +470,7 @@ def main(argv: list[str] | None = None) -> Path:
         raise SystemExit("give a sweep file or --resume SWEEP_DIR (one of them)")
     from ray import tune
 
-    from agents._ray import init_ray, warm_kernels
+    from agents._ray import start_ray
     if args.resume:
         sweep_dir = Path(args.resume).resolve()
         if not (sweep_dir / "sweep.yaml").exists():
@@ -509,8 +509,7 @@ def main(argv: list[str] | None = None) -> Path:
         (sweep_dir / "sweep.yaml").write_text(yaml.safe_dump(spec, sort_keys=False))
 
     hp, _ = resolve_hyperparams(spec["algo"], spec["env"], _nest(spec["hyperparams"]))
-    warm_kernels(spec["env"], hp.get("env_kwargs", {}))
-    init_ray(args.address, args.num_cpus)
+    start_ray(spec["env"], hp.get("env_kwargs", {}), args.address, args.num_cpus)
     trainable = _trainable(spec)
     if args.resume:
         tuner = tune.Tuner.restore(str(sweep_dir / "tune"), trainable=trainable,

@@ -10,8 +10,15 @@ numba's kernel cache (``cache=True``; :func:`configure_numba_cache`, before numb
 - Source checkout (editable install or PYTHONPATH, ``pyproject.toml`` beside the package):
   ``<checkout>/.numba_cache/main`` (:func:`checkout_cache_dir`; the test session seeds each
   pytest-xdist worker's own cache from it, tests/conftest.py).
-- Installed package, or a checkout that is not writable: a per-user cache directory,
-  :func:`user_cache_dir`, so nothing is written into site-packages.
+- Installed package, a checkout that is not writable, or ``CUBESAT_ENV_NUMBA_CACHE=user``
+  (what ``agents._ray`` sets on a cluster's workers): a per-user folder keyed on the package's
+  source, :func:`tree_cache_dir` (``<user cache>/src-<hash of every .py>``), so nothing is
+  written into site-packages and every copy of the same source shares one cache. numba keys
+  its cache folders on the source file's absolute path, so a copy at a new path (Ray ships the
+  checkout to a new ``working_dir`` each job) would compile cold; for this cache the package's
+  own locator (:mod:`cubesat_env._cache_locator`, named in ``NUMBA_CACHE_LOCATOR_CLASSES``,
+  numba >= 0.68) keys it on the path inside the package instead. The folder changes with any
+  source change, so a kernel never loads code compiled against an older callee.
 
 Both set ``NUMBA_CACHE_DIR`` for the process (numba's one public switch; it then also applies
 to other numba code in this process and its children). ``NUMBA_CACHE_DIR`` set by the user
@@ -20,6 +27,7 @@ always wins. Nothing here imports numba.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 from importlib import resources
@@ -28,6 +36,13 @@ from pathlib import Path
 PACKAGE_DIR = Path(__file__).resolve().parent
 #: written into the cache folder by ``python -m cubesat_env.compile`` when it has finished
 COMPILED_STAMP = ".compiled-ahead"
+#: ``user`` always uses the per-user, source-keyed cache (:func:`tree_cache_dir`); unset or
+#: ``auto``: the checkout's cache when writable, else that one
+CACHE_MODE_VAR = "CUBESAT_ENV_NUMBA_CACHE"
+CACHE_MODES = ("auto", "user")
+#: numba's locators, after the package's own (numba.core.caching.CacheImpl._locator_classes)
+LOCATORS = ("cubesat_env._cache_locator.PackageCacheLocator,UserProvidedCacheLocator,"
+            "InTreeCacheLocator,UserWideCacheLocator,IPythonCacheLocator,ZipCacheLocator")
 
 
 def user_cache_dir(environ=None) -> Path:
@@ -54,6 +69,23 @@ def checkout_cache_dir(package_dir: Path = PACKAGE_DIR) -> Path:
     return package_dir.parent / ".numba_cache" / "main"
 
 
+def source_key(package_dir: Path = PACKAGE_DIR) -> str:
+    """16 hex digits of the SHA-256 of every ``.py`` file of the package (relative paths and
+    contents, in path order): equal for two copies of the same source, different after any
+    edit. About 10 ms for the package's ~90 files."""
+    h = hashlib.sha256()
+    files = sorted(p for p in package_dir.rglob("*.py") if "__pycache__" not in p.parts)
+    for p in files:
+        h.update(p.relative_to(package_dir).as_posix().encode() + b"\0")
+        h.update(p.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+def tree_cache_dir(package_dir: Path = PACKAGE_DIR, environ=None) -> Path:
+    """The per-user cache of this source: ``user_cache_dir() / "src-<source_key>"``."""
+    return user_cache_dir(environ) / f"src-{source_key(package_dir)}"
+
+
 def config_dir() -> Path:
     """The folder of the default configurations (``<section>s/<name>.yaml``,
     ``hyperparams/<algo>.yaml``): installed package data, else the checkout's configs/."""
@@ -65,13 +97,21 @@ def config_dir() -> Path:
 
 def configure_numba_cache(package_dir: Path = PACKAGE_DIR, environ=None) -> str | None:
     """Set ``NUMBA_CACHE_DIR`` (in ``environ``, default ``os.environ``) unless already set;
-    returns the directory set, or None (left alone)."""
+    returns the directory set, or None (left alone). For the per-user cache also names the
+    package's locator in ``NUMBA_CACHE_LOCATOR_CLASSES`` (unless that is set). ValueError for
+    an unknown ``CUBESAT_ENV_NUMBA_CACHE``."""
     env = os.environ if environ is None else environ
+    mode = env.get(CACHE_MODE_VAR) or "auto"
+    if mode not in CACHE_MODES:
+        raise ValueError(f"{CACHE_MODE_VAR}={mode!r}: expected one of {', '.join(CACHE_MODES)}")
     if env.get("NUMBA_CACHE_DIR"):
         return None
-    path = user_cache_dir(env)
-    if is_source_checkout(package_dir) and os.access(package_dir.parent, os.W_OK):
+    if (mode == "auto" and is_source_checkout(package_dir)
+            and os.access(package_dir.parent, os.W_OK)):
         path = checkout_cache_dir(package_dir)
+    else:
+        path = tree_cache_dir(package_dir, env)
+        env.setdefault("NUMBA_CACHE_LOCATOR_CLASSES", LOCATORS)
     env["NUMBA_CACHE_DIR"] = str(path)
     if environ is None and "numba" in sys.modules:  # imported before us: re-read its config
         from numba.core import config

@@ -27,7 +27,8 @@ REPO = Path(cubesat_env.__file__).resolve().parents[1]
 
 def _clean_env(**extra: str) -> dict:
     env = {k: v for k, v in os.environ.items()
-           if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+           if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME",
+                        "CUBESAT_ENV_NUMBA_CACHE", "NUMBA_CACHE_LOCATOR_CLASSES")}
     env.update(extra)
     return env
 
@@ -89,8 +90,9 @@ def test_installed_layout_reads_package_data_and_caches_per_user(installed, tmp_
     assert Path(got["configs"]) == pkg / "configs"
     assert (Path(got["configs"]) / "spacecraft" / "3U.yaml").is_file()
     assert got["u"] == uniform_k(seed_states(7, 1)[0])  # the same kernel, compiled there
-    assert Path(got["cache"]) == cache_home / "cubesat-env" / "numba"
-    assert list(Path(got["cache"]).rglob("rng.uniform_k*.nbi"))
+    assert Path(got["cache"]) == (cache_home / "cubesat-env" / "numba"
+                                  / f"src-{_layout.source_key(pkg)}")
+    assert list((Path(got["cache"]) / "cubesat_env").glob("rng.uniform_k*.nbi"))
     assert not list(installed.rglob("*.nbi")), "numba wrote into the installed package"
 
 
@@ -104,12 +106,88 @@ def test_configure_rules(tmp_path):
     env = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
     site = tmp_path / "site"
     (site / "cubesat_env").mkdir(parents=True)
-    user = str(tmp_path / "xdg" / "cubesat-env" / "numba")
-    assert configure(site / "cubesat_env", env) == user
-    assert env["NUMBA_CACHE_DIR"] == user
+    user = tmp_path / "xdg" / "cubesat-env" / "numba"
+    key = _layout.source_key(site / "cubesat_env")
+    assert configure(site / "cubesat_env", env) == str(user / f"src-{key}")
+    assert env["NUMBA_CACHE_DIR"] == str(user / f"src-{key}")
+    assert env["NUMBA_CACHE_LOCATOR_CLASSES"] == _layout.LOCATORS
     env = {"NUMBA_CACHE_DIR": "/somewhere"}  # the user's choice wins
     assert configure(site / "cubesat_env", env) is None
     assert env == {"NUMBA_CACHE_DIR": "/somewhere"}
+    env = {"XDG_CACHE_HOME": str(tmp_path / "xdg"), "CUBESAT_ENV_NUMBA_CACHE": "user"}
+    assert configure(checkout / "cubesat_env", env) == str(user / f"src-{key}")  # same source
+    env = {"CUBESAT_ENV_NUMBA_CACHE": "users"}
+    with pytest.raises(ValueError, match="CUBESAT_ENV_NUMBA_CACHE='users'"):
+        configure(checkout / "cubesat_env", env)
+
+
+def test_source_key_follows_the_content_not_the_path(tmp_path):
+    a, b = tmp_path / "a" / "cubesat_env", tmp_path / "b" / "cubesat_env"
+    for d in (a, b):
+        (d / "envs").mkdir(parents=True)
+        (d / "__init__.py").write_text("x = 1\n")
+        (d / "envs" / "k.py").write_text("y = 2\n")
+    (b / "__pycache__").mkdir()
+    (b / "__pycache__" / "junk.py").write_text("ignored")
+    assert _layout.source_key(a) == _layout.source_key(b)
+    (b / "envs" / "k.py").write_text("y = 3\n")
+    assert _layout.source_key(a) != _layout.source_key(b)
+
+
+def test_cluster_workers_of_another_checkout_copy_share_the_cache(tmp_path):
+    """The runtime_env agents._ray gives a cluster's workers (issue 19): Ray unpacks the
+    checkout (pyproject.toml included) at a new path each job. Before: that copy was a
+    writable source checkout, cached in <copy>/.numba_cache/main, a new folder every job."""
+    pytest.importorskip("agents")
+    from agents._ray import runtime_env
+    worker = runtime_env("auto")
+    assert worker["working_dir"] == str(REPO)
+    assert worker["env_vars"]["CUBESAT_ENV_NUMBA_CACHE"] == "user"
+    assert "CUBESAT_ENV_NUMBA_CACHE" not in runtime_env(None)["env_vars"]  # embedded
+    dirs = []
+    for job in ("job1", "job2"):
+        copy = tmp_path / job / "working_dir"
+        (copy / "cubesat_env").mkdir(parents=True)
+        (copy / "pyproject.toml").write_text("")
+        (copy / "cubesat_env" / "k.py").write_text("y = 2\n")
+        env = {"XDG_CACHE_HOME": str(tmp_path / "xdg"), **worker["env_vars"]}
+        dirs.append(_layout.configure_numba_cache(copy / "cubesat_env", env))
+    assert dirs[0] == dirs[1]
+    assert Path(dirs[0]).parent == tmp_path / "xdg" / "cubesat-env" / "numba"
+
+
+_HITS = textwrap.dedent("""
+    import json
+    import cubesat_env
+    from cubesat_env.rng import seed_states, uniform_k
+    u = uniform_k(seed_states(7, 1)[0])
+    print(json.dumps({"pkg": cubesat_env.__file__, "u": u,
+                      "hits": sum(uniform_k.stats.cache_hits.values()),
+                      "misses": sum(uniform_k.stats.cache_misses.values())}))
+""")
+
+
+def test_a_copy_of_the_source_at_another_path_loads_the_kernels_from_the_cache(tmp_path):
+    """Two copies of the same source at different paths (two Ray jobs' working_dir; an
+    installed package reinstalled elsewhere) share the per-user cache: the second compiles
+    nothing. Before: numba keyed the cache folder on the source's absolute path, so the
+    second copy compiled every kernel again (hits 0, misses 1 here)."""
+    ignore = shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc")
+    runs = []
+    for job in ("job1", "job2"):
+        copy = tmp_path / job / "working_dir"
+        shutil.copytree(REPO / "cubesat_env", copy / "cubesat_env", ignore=ignore)
+        shutil.copy(REPO / "pyproject.toml", copy / "pyproject.toml")
+        r = subprocess.run([sys.executable, "-c", _HITS], cwd=copy, capture_output=True,
+                           text=True, timeout=600,
+                           env=_clean_env(PYTHONPATH=str(copy), CUBESAT_ENV_NUMBA_CACHE="user",
+                                          XDG_CACHE_HOME=str(tmp_path / "xdg")))
+        assert r.returncode == 0, r.stderr
+        runs.append(json.loads(r.stdout.strip().splitlines()[-1]))
+        assert Path(runs[-1]["pkg"]).parent == copy / "cubesat_env"
+    assert (runs[0]["hits"], runs[0]["misses"]) == (0, 1)  # compiled in job 1
+    assert (runs[1]["hits"], runs[1]["misses"]) == (1, 0)  # loaded in job 2
+    assert runs[0]["u"] == runs[1]["u"]
 
 
 def _notice_run(module_dir: Path, cache: Path) -> str:
