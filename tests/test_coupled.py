@@ -229,3 +229,64 @@ def test_task_steps_converge_at_fourth_order_with_every_disturbance(task, action
     q_ref, n_ref = _task_run(task, 128, periods, action)
     errors = [_angle(_task_run(task, n, periods, action)[0], q_ref) for n in (2, 4, 8, 16)]
     _check_fourth_order(errors, n_ref)
+
+
+# ------------------------------------------------------------------------------------------
+# the hold of the field, density and solar pressure over the control period
+# ------------------------------------------------------------------------------------------
+
+
+def _detumble_core(period, seeds):
+    spec = resolve("detumble", overrides={"task": {
+        "physics_dt_s": 0.1, "control_period_s": period, "observation_source": "truth",
+        "max_episode_s": 1e4}})
+    core = BatchCore(spec, len(seeds), parallel=False)
+    core.reset_lanes(np.arange(len(seeds)), list(seeds))
+    return core
+
+
+def test_field_hold_over_the_control_period_is_within_its_physical_bound():
+    """Detumble's kernel evaluates the field, density and solar pressure once per control
+    period (T = 1 s) and holds them over its ten 0.1-s substeps; the same run with the period
+    set to the substep refreshes them every substep (nothing else changes: with the
+    disturbances off and a zero command the two runs are bit-identical). In substep k the two
+    torques differ by at most |m| |B(t_k) - B(0)| (the held field against that substep's; |m|
+    the coils' commanded dipole plus the residual dipole) plus the density and pressure terms,
+    so after the period the rates differ by at most dt sum_k dtau_k / lambda_min(J_eff), times
+    the Gronwall factor (e^{LT} - 1) / (LT) of Euler's equations with
+    L = (2 |J| |omega| + |h_w|) / lambda_min(J_eff). Figures over 100 s and one orbit:
+    docs/environment.md, "Torques inside the step"."""
+    seeds, cmd, dt, period = [0, 1, 2, 3], np.array([0.5, -0.3, 0.8]), 0.1, 1.0
+    held = _detumble_core(period, seeds)
+    ref = _detumble_core(dt, seeds)
+    n = len(seeds)
+    b0, rho0, p0 = ref.out.mag_i.copy(), ref.out.rho_kg_m3.copy(), ref.out.pressure_n_m2.copy()
+    w0 = np.linalg.norm(ref.state.omega_bi_b, axis=1)
+    db, drho, dp = np.zeros(n), np.zeros(n), np.zeros(n)  # sums over substeps 1..9
+    a = np.tile(cmd, (n, 1))
+    for _ in range(9):  # the environment of substeps 1..9 (substep 0 uses b0 in both runs)
+        ref.step(a)
+        db += np.linalg.norm(ref.out.mag_i - b0, axis=1)
+        drho += np.abs(ref.out.rho_kg_m3 - rho0)
+        dp += np.abs(ref.out.pressure_n_m2 - p0)
+    ref.step(a)
+    held.step(a)
+    assert held.state.t_s == pytest.approx(ref.state.t_s)
+    dw = np.linalg.norm(held.state.omega_bi_b - ref.state.omega_bi_b, axis=1)
+    p, mtq = held.params, held.mtq
+    for k in range(n):
+        j = p.inertia_b[k]
+        j_eff = j - sum(js * np.outer(ax, ax) for js, ax in zip(p.wheel_inertia[k],
+                                                               p.wheel_axis_b[k]))
+        lam = np.linalg.eigvalsh(j_eff).min()
+        m = np.abs(cmd) @ mtq.max_dipole_am2[k] + np.linalg.norm(p.m_res_b[k])
+        arm = np.linalg.norm(p.cop_b[k], axis=1)
+        v = np.linalg.norm(held.state.v_i[k]) + 7.3e-5 * np.linalg.norm(held.state.r_i[k])
+        impulse = dt * (m * db[k] + 0.5 * drho[k] * v * v * (p.cd[k] * p.area_m2[k]) @ arm
+                        + 3.0 * dp[k] * p.area_m2[k] @ arm)  # SRP: |k_s|, |k_n| <= p A each
+        w_max = 1.1 * max(w0[k], np.linalg.norm(held.state.omega_bi_b[k]))
+        h_w = np.linalg.norm(p.wheel_inertia[k] * held.state.wheel_rate[k])
+        lip = (2.0 * np.linalg.norm(j, 2) * w_max + h_w) / lam
+        bound = impulse / lam * np.expm1(lip * period) / (lip * period)
+        assert 0.0 < dw[k] <= bound, (k, dw[k], bound, impulse)
+    # measured: dw 1.9e-7 .. 5.2e-7 rad/s after the period, dw / bound 0.04 .. 0.12
