@@ -16,7 +16,7 @@ import pytest
 
 from cubesat_env import dynamics as D
 from cubesat_env import simulator as S
-from cubesat_env.constants import MU_EARTH_M3_S2, WGS84_A_M
+from cubesat_env.constants import MU_EARTH_M3_S2, OMEGA_EARTH_RAD_S, WGS84_A_M
 from cubesat_env.coupled import HELD_ROWS, coupled_step_k, held_dipole_k, held_fill_k
 from cubesat_env.disturbances import box_facets, disturbance_torque_force
 from cubesat_env.envs.core import BatchCore
@@ -190,23 +190,28 @@ def test_held_fill_and_dipole_rows():
 # ------------------------------------------------------------------------------------------
 
 
-def _task_run(task, n_sub, periods, action):
-    """True attitude after `periods` control periods of a constant action, physics_dt_s =
-    period / n_sub, every disturbance on, a tumbling start, frictionless wheels (the wheel
-    model holds its net torque over a substep: the drive's discrete update) and coils without
-    lag (tau_s = 0: the constant command is a constant dipole from t = 0; with the 20 ms lag
-    the first substep's transient enters as its exact mean, an O(dt) term of its own)."""
+def _task_core(task, n_sub, disturbances="all"):
+    """A one-lane task core, physics_dt_s = period / n_sub, the given disturbances, a
+    tumbling start (seed 7), frictionless wheels (the wheel model holds its net torque over a
+    substep: the drive's discrete update) and coils without lag (tau_s = 0: the constant
+    command is a constant dipole from t = 0; with the 20 ms lag the first substep's transient
+    enters as its exact mean, an O(dt) term of its own)."""
     period = {"detumble": 1.0, "pointing": 0.5, "mission": 0.5}[task]
     task_over = {"physics_dt_s": period / n_sub, "observation_source": "truth",
-                 "max_episode_s": 1e4}
+                 "max_episode_s": 1e4, "environment": {"disturbances": disturbances}}
     if task == "pointing":
         task_over["initial_rate_max_deg_s"] = 5.0
     sc_over = {"reaction_wheels": {"coulomb_nm": 0.0, "viscous_nms": 0.0},
                "magnetorquers": {"tau_s": 0.0}}
     spec = resolve(task, overrides={"task": task_over, "spacecraft": sc_over})
-    assert spec.models["disturbances"] == "all"
     core = BatchCore(spec, 1, parallel=False)
     core.reset_lanes(np.arange(1), [7])
+    return core
+
+
+def _task_run(task, n_sub, periods, action, disturbances="all"):
+    """True attitude after `periods` control periods of a constant action (:func:`_task_core`)."""
+    core = _task_core(task, n_sub, disturbances)
     a = np.array([action], dtype=np.float64)
     for _ in range(periods):
         core.step(a)
@@ -214,20 +219,74 @@ def _task_run(task, n_sub, periods, action):
     return core.state.q_bi[0].copy(), n_sub * periods
 
 
+def _task_errors(task, periods, action, disturbances="all"):
+    q_ref, n_ref = _task_run(task, 128, periods, action, disturbances)
+    return [_angle(_task_run(task, n, periods, action, disturbances)[0], q_ref)
+            for n in (2, 4, 8, 16)], n_ref
+
+
+WHEELS_AND_COILS = [0.02, -0.015, 0.01, 0.5, -0.3, 0.8]
+
+
 @pytest.mark.parametrize("task, action", [
     ("detumble", [0.5, -0.3, 0.8]),  # constant coil command
     ("pointing", [0.02, -0.015, 0.01]),  # constant wheel torques
-    pytest.param("mission", [0.02, -0.015, 0.01, 0.5, -0.3, 0.8],  # wheels and coils
-                 marks=pytest.mark.xfail(strict=True, reason=(
-                     "open (issue 15): Mission's error ratios measured 16.1 / 17.7 / 7.7 over "
-                     "n_sub 2-4-8-16 (errors 7.1e-7 .. 3.2e-10 rad after 60 s, 100x above the "
-                     "rounding floor): a lower-order term of ~3e-10 rad remains in the "
-                     "wheels-and-coils step, not yet identified"))),
+    pytest.param("mission", WHEELS_AND_COILS, marks=pytest.mark.xfail(strict=True, reason=(
+        "the flat-plate drag (and SRP) torque is not smooth: max(n_f . u, 0) has a kink when a "
+        "facet turns edge-on to the flow, and RK4 is second order in a step that contains "
+        "one; Mission's finer steps (0.03 s, 15 deg/s) reach that term: ratios 16.1 / 17.7 / "
+        "7.7. Without drag it is fourth order (test below), and so is drag up to the first "
+        "crossing (test below). Detumble and Pointing have the same kinks, below their "
+        "truncation error at these steps"))),
 ])
 def test_task_steps_converge_at_fourth_order_with_every_disturbance(task, action):
     periods = {"detumble": 60, "pointing": 120, "mission": 120}[task]
-    q_ref, n_ref = _task_run(task, 128, periods, action)
-    errors = [_angle(_task_run(task, n, periods, action)[0], q_ref) for n in (2, 4, 8, 16)]
+    errors, n_ref = _task_errors(task, periods, action)
+    _check_fourth_order(errors, n_ref)
+
+
+def test_mission_converges_at_fourth_order_with_wheels_coils_and_the_smooth_torques():
+    """Mission's wheels-and-coils step with gravity gradient, the residual dipole and the
+    coils' m x B in every stage (every torque that is smooth in the attitude) over 60 s.
+    Measured: errors 7.1e-7, 4.4e-8, 2.8e-9, 1.7e-10 rad, ratios 16.1 / 16.0 / 16.0; with
+    drag added (every disturbance): 7.1e-7 .. 3.2e-10 rad, ratios 16.1 / 17.7 / 7.7 (the
+    xfail above); drag alone: ratios 15.0 / 57.4 / 0.5."""
+    errors, n_ref = _task_errors("mission", 120, WHEELS_AND_COILS,
+                                 ["gravity_gradient", "residual_dipole"])
+    _check_fourth_order(errors, n_ref)
+
+
+def _first_edge_on_period(task, periods, action, disturbances):
+    """Index of the first control period (of the n_sub = 128 run) at whose end a facet's
+    n_f . u (u the air-relative velocity in body axes) has changed sign since the start, or
+    `periods` if none: the drag torque is smooth in the attitude up to there."""
+    core = _task_core(task, 128, disturbances)
+    normals = core.params.normal_b[0]
+    a = np.array([action], dtype=np.float64)
+
+    def signs():
+        r, v = core.state.r_i[0], core.state.v_i[0]
+        v_rel = v - np.cross([0.0, 0.0, OMEGA_EARTH_RAD_S], r)
+        return np.sign(normals @ quat_rotate(core.state.q_bi[0], v_rel))
+
+    start = signs()
+    for k in range(periods):
+        core.step(a)
+        if np.any(signs() != start):
+            return k
+    return periods
+
+
+def test_mission_drag_converges_at_fourth_order_until_a_facet_turns_edge_on():
+    """The cause of the xfail above: Mission (wheels and coils commanded) with drag as the only
+    disturbance converges at fourth order over the periods before the first facet turns
+    edge-on to the flow (a kink of max(n_f . u, 0)), found in the reference run. Measured:
+    17 periods (8.5 s), errors 1.4e-8 .. 3.5e-12 rad, ratios 16.0 / 16.0 / 16.0; the same
+    over 19 and 23 periods (a crossing inside): 15.9 / 16.5 / 13.5 and 15.7 / 17.3 / 10.2;
+    over 120 periods with a zero command: 15.0 / 57.4 / 0.5."""
+    k = _first_edge_on_period("mission", 120, WHEELS_AND_COILS, ["aero"])
+    assert 4 <= k < 120, k
+    errors, n_ref = _task_errors("mission", k, WHEELS_AND_COILS, ["aero"])
     _check_fourth_order(errors, n_ref)
 
 
