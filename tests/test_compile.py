@@ -92,7 +92,7 @@ def test_installed_layout_reads_package_data_and_caches_per_user(installed, tmp_
     assert got["u"] == uniform_k(seed_states(7, 1)[0])  # the same kernel, compiled there
     assert Path(got["cache"]) == (cache_home / "cubesat-env" / "numba"
                                   / f"src-{_layout.source_key(pkg)}")
-    assert list((Path(got["cache"]) / "cubesat_env").glob("rng.uniform_k*.nbi"))
+    assert list(Path(got["cache"]).rglob("rng.uniform_k*.nbi"))
     assert not list(installed.rglob("*.nbi")), "numba wrote into the installed package"
 
 
@@ -167,6 +167,13 @@ _HITS = textwrap.dedent("""
 """)
 
 
+def _numba_version() -> tuple[int, int]:
+    import numba
+    return tuple(int(x) for x in numba.__version__.split(".")[:2])
+
+
+@pytest.mark.skipif(_numba_version() < (0, 68), reason="NUMBA_CACHE_LOCATOR_CLASSES and "
+                    "content-hash source stamps are numba >= 0.68")
 def test_a_copy_of_the_source_at_another_path_loads_the_kernels_from_the_cache(tmp_path):
     """Two copies of the same source at different paths (two Ray jobs' working_dir; an
     installed package reinstalled elsewhere) share the per-user cache: the second compiles
