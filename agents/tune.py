@@ -41,7 +41,7 @@ from .benchmark import ENVS, run_episodes
 TUNED_PATH = Path(__file__).resolve().parent.parent / "configs" / "baselines" / "tuned.yaml"
 
 #: (default small grid, full grid) per swept parameter
-BDOT_GAINS = ((1.0, 2.0, 4.0, 7.0, 10.0, 15.0, 25.0, 50.0),
+BDOT_GAINS = ((1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 7.0, 10.0, 15.0, 25.0, 50.0),
               (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0, 10.0, 13.0, 16.0, 20.0, 25.0, 35.0, 50.0,
                100.0))
 BDOT_SATS = (("scale", "sign"), ("scale", "clip", "sign"))

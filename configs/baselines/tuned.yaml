@@ -11,63 +11,100 @@ bdot:
     - 31
     env_kwargs: {}
     success_tol: 0.05
-    commit: 00724c2
-    date: 2026-12-18 03:48 UTC
+    commit: f178045
+    date: 2026-12-18 10:01 UTC
     points:
     - gain_scale: 1.0
       saturation: scale
       success_rate: 1.0
-      detumble_orbits_median: 0.8596122753124675
-      detumble_orbits_p95: 1.056116470747882
-      mtq_energy_j_median: 87.20465526954446
+      detumble_orbits_median: 0.8597003503406757
+      detumble_orbits_p95: 1.0560548182281364
+      mtq_energy_j_median: 87.27755443132054
+      energy_j_median: 87.27755443132054
+    - gain_scale: 1.5
+      saturation: scale
+      success_rate: 1.0
+      detumble_orbits_median: 0.560597554545477
+      detumble_orbits_p95: 0.7486465472729001
+      mtq_energy_j_median: 119.55229055485803
+      energy_j_median: 119.55229055485803
     - gain_scale: 2.0
       saturation: scale
       success_rate: 1.0
-      detumble_orbits_median: 0.4342979640948542
-      detumble_orbits_p95: 0.532299047982168
-      mtq_energy_j_median: 143.8055034897412
+      detumble_orbits_median: 0.434209889066646
+      detumble_orbits_p95: 0.5322197804567805
+      mtq_energy_j_median: 143.93353650679836
+      energy_j_median: 143.93353650679836
+    - gain_scale: 2.5
+      saturation: scale
+      success_rate: 1.0
+      detumble_orbits_median: 0.3695628183617944
+      detumble_orbits_p95: 0.47357942667573133
+      mtq_energy_j_median: 165.4917090938029
+      energy_j_median: 165.4917090938029
+    - gain_scale: 3.0
+      saturation: scale
+      success_rate: 1.0
+      detumble_orbits_median: 0.347103686168692
+      detumble_orbits_p95: 0.4688145676496653
+      mtq_energy_j_median: 188.73204546570153
+      energy_j_median: 188.73204546570153
     - gain_scale: 4.0
       saturation: scale
       success_rate: 1.0
       detumble_orbits_median: 0.3213857779318846
-      detumble_orbits_p95: 0.48036120384776615
-      mtq_energy_j_median: 226.15535201310206
+      detumble_orbits_p95: 0.48012340127160386
+      mtq_energy_j_median: 226.266562685822
+      energy_j_median: 226.266562685822
+    - gain_scale: 5.0
+      saturation: scale
+      success_rate: 1.0
+      detumble_orbits_median: 0.33741543306578514
+      detumble_orbits_p95: 0.49713949672143676
+      mtq_energy_j_median: 261.4765084877766
+      energy_j_median: 261.4765084877766
     - gain_scale: 7.0
       saturation: scale
       success_rate: 1.0
       detumble_orbits_median: 0.3588176649203886
-      detumble_orbits_p95: 0.5162341628369842
-      mtq_energy_j_median: 297.7700752666573
+      detumble_orbits_p95: 0.5156088301367057
+      mtq_energy_j_median: 297.8764157324499
+      energy_j_median: 297.8764157324499
     - gain_scale: 10.0
       saturation: scale
       success_rate: 1.0
-      detumble_orbits_median: 0.37625652050562103
-      detumble_orbits_p95: 0.674531411035662
-      mtq_energy_j_median: 353.3066371223206
+      detumble_orbits_median: 0.3825098475084064
+      detumble_orbits_p95: 0.6738091958043544
+      mtq_energy_j_median: 353.3573672052087
+      energy_j_median: 353.3573672052087
     - gain_scale: 15.0
       saturation: scale
       success_rate: 1.0
-      detumble_orbits_median: 0.36489484186675747
-      detumble_orbits_p95: 0.7599906109061217
-      mtq_energy_j_median: 400.561662601295
+      detumble_orbits_median: 0.37519962016712205
+      detumble_orbits_p95: 0.7590482081042935
+      mtq_energy_j_median: 400.4845280156376
+      energy_j_median: 400.4845280156376
     - gain_scale: 25.0
       saturation: scale
       success_rate: 1.0
-      detumble_orbits_median: 0.39633762693710084
-      detumble_orbits_p95: 0.9949131336459727
-      mtq_energy_j_median: 423.8626941468146
+      detumble_orbits_median: 0.3951926515703936
+      detumble_orbits_p95: 0.9944815660077524
+      mtq_energy_j_median: 424.35014942363125
+      energy_j_median: 424.35014942363125
     - gain_scale: 50.0
       saturation: scale
       success_rate: 1.0
-      detumble_orbits_median: 0.5234298926415978
-      detumble_orbits_p95: 1.4364508650595447
-      mtq_energy_j_median: 573.5324490944977
+      detumble_orbits_median: 0.5303878198700491
+      detumble_orbits_p95: 1.4362923300087698
+      mtq_energy_j_median: 573.7188028049793
+      energy_j_median: 573.7188028049793
     - gain_scale: 1.0
       saturation: sign
       success_rate: 0.375
-      detumble_orbits_median: 0.22996389865172673
-      detumble_orbits_p95: 2.0986077346319476
-      mtq_energy_j_median: 14847.861
+      detumble_orbits_median: 0.24801927943441687
+      detumble_orbits_p95: 1.9314237160870578
+      mtq_energy_j_median: 14848.719000000001
+      energy_j_median: 14848.719000000001
 pd:
   params:
     wn_rad_s: 0.3
