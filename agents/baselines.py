@@ -1,6 +1,10 @@
 """Classical baseline agents built on ``cubesat_env.control``, with SB3's ``predict`` signature
 (``predict(obs, state=None, episode_start=None, deterministic=True) -> (action, state)``), so one
-evaluation loop serves baselines and trained policies. Observations may be batched (N, obs)."""
+evaluation loop serves baselines and trained policies. Observations may be batched (N, obs).
+
+Every agent reads the observation through the env's declared layout (``spec.obs_layout``: field
+name -> columns, :mod:`cubesat_env.tasks`), never through fixed column numbers, so an optional
+field (the error features, the power fields) cannot shift what it reads."""
 
 from __future__ import annotations
 
@@ -32,6 +36,17 @@ def _fraction_of_limit(u: np.ndarray, u_max: np.ndarray) -> np.ndarray:
     return u / scale / u_max
 
 
+def obs_fields(spec: TaskConfig, names: tuple[str, ...]) -> dict[str, slice]:
+    """The columns of the named observation fields of the env configured by ``spec``
+    (``spec.obs_layout``); ValueError naming a field this task does not observe."""
+    lay = spec.obs_layout
+    missing = [n for n in names if n not in lay]
+    if missing:
+        raise ValueError(f"the {spec.task} observation has no field(s) {missing} (its fields: "
+                         f"{list(lay)})")
+    return {n: lay[n] for n in names}
+
+
 #: B-dot saturation forms of :class:`BDotAgent`
 BDOT_SATURATIONS = ("scale", "clip", "sign")
 
@@ -60,11 +75,13 @@ class BDotAgent:
         self.gain = gain_scale * float(bdot_gain_optimal(n, np.radians(o.inc_deg), j_min))
         self.limit = np.asarray(sc.magnetorquers.dipole_limit_am2, dtype=np.float64)
         self.rate_scale = np.radians(spec.params["rate_scale_deg_s"])
+        self.cols = obs_fields(spec, ("mag_b", "omega_bi_b"))
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True
                 ) -> tuple[np.ndarray, Any]:
         obs = np.asarray(obs, dtype=np.float64)
-        omega, mag = obs[..., 3:6] * self.rate_scale, obs[..., :3] * MAG_SCALE_T
+        c = self.cols
+        omega, mag = obs[..., c["omega_bi_b"]] * self.rate_scale, obs[..., c["mag_b"]] * MAG_SCALE_T
         if self.saturation == "sign":
             return np.sign(np.cross(omega, mag)).astype(np.float32), state
         m = bdot_rate(omega, mag, self.gain, max_dipole_am2=self.limit,
@@ -103,6 +120,7 @@ class QuaternionPDAgent:
         self.coulomb = np.broadcast_to(np.asarray(w.coulomb_nm, float), self.u_max.shape)
         self.viscous = np.broadcast_to(np.asarray(w.viscous_nms, float), self.u_max.shape)
         self.eps = np.broadcast_to(np.asarray(w.omega_eps_rad_s, float), self.u_max.shape)
+        self.cols = obs_fields(spec, ("q_br", "omega_br_b", "omega_ri_b", "wheel_rate"))
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True
                 ) -> tuple[np.ndarray, Any]:
@@ -110,16 +128,17 @@ class QuaternionPDAgent:
         return self._command(obs, 0.0).astype(np.float32), state
 
     def _command(self, obs: np.ndarray, tau_ff: np.ndarray | float) -> np.ndarray:
-        """Wheel commands (..., W) of the PD on the pointing observation obs (..., 10 + W,
-        then any further columns: the error features, a ground target's) with the extra body
+        """Wheel commands (..., W) of the PD on the observation obs (its fields q_br,
+        omega_br_b, omega_ri_b and wheel_rate, by the declared layout) with the extra body
         feed-forward torque tau_ff (..., 3) [N m] added."""
-        wheel = obs[..., 10:10 + self.axes.shape[0]] * self.w_max
+        c = self.cols
+        wheel = obs[..., c["wheel_rate"]] * self.w_max
         friction = self.coulomb * np.tanh(wheel / np.maximum(self.eps, 1e-12)) + (
             self.viscous * wheel)
-        q_err = obs[..., :4]
+        q_err = obs[..., c["q_br"]]
         sign = np.where(q_err[..., :1] >= 0, 1.0, -1.0)
-        w_err = obs[..., 4:7] * self.rate_scale
-        w_ref = obs[..., 7:10] * self.rate_scale
+        w_err = obs[..., c["omega_br_b"]] * self.rate_scale
+        w_ref = obs[..., c["omega_ri_b"]] * self.rate_scale
         # rate command -Kd^-1 Kp q_v, capped in magnitude; tau = -Kd (w_err - w_c)
         w_c = -(self.kd_inv_kp @ (sign * q_err[..., 1:])[..., None])[..., 0]
         norm = np.linalg.norm(w_c, axis=-1, keepdims=True)
@@ -151,14 +170,14 @@ class GroundTrackPD(QuaternionPDAgent):
         super().__init__(spec, wn_rad_s, zeta, max_rate_deg_s)
         self.n_w = self.axes.shape[0]
         self.alpha_scale = self.rate_scale / ALPHA_TIME_S
+        self.alpha_cols = obs_fields(spec, ("alpha_ri_b",))["alpha_ri_b"]
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True
                 ) -> tuple[np.ndarray, Any]:
         obs = np.asarray(obs, dtype=np.float64)
-        base = 10 + self.n_w
-        alpha_b = obs[..., base:base + 3] * self.alpha_scale
+        alpha_b = obs[..., self.alpha_cols] * self.alpha_scale
         tau_ff = (self.inertia @ alpha_b[..., None])[..., 0]
-        return self._command(obs[..., :base], tau_ff).astype(np.float32), state
+        return self._command(obs, tau_ff).astype(np.float32), state
 
 
 class ModeManagerAgent:
@@ -192,6 +211,8 @@ class ModeManagerAgent:
                                sun_acquired_rad=np.radians(sun_acquired_deg), dwell_s=dwell_s)
         self._mode_state: np.ndarray | None = None
         self.modes = np.zeros(0, dtype=np.int64)
+        self.cols = obs_fields(spec, ("omega_br_b", "omega_ri_b", "wheel_rate", "mag_b",
+                                      "sun_hat_b", "sun_fraction"))
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True
                 ) -> tuple[np.ndarray, Any]:
@@ -203,19 +224,18 @@ class ModeManagerAgent:
         if episode_start is not None:
             restart = np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (rows,))
             self._mode_state[restart] = make_mode_state(int(restart.sum()))
-        nw = self.n_w
-        base = 10 + nw
-        omega = (batch[:, 4:7] + batch[:, 7:10]) * self.rate_scale
-        mag_b = batch[:, base:base + 3] * MAG_SCALE_T
-        sun_b = batch[:, base + 6:base + 9]
+        c = self.cols
+        omega = (batch[:, c["omega_br_b"]] + batch[:, c["omega_ri_b"]]) * self.rate_scale
+        mag_b = batch[:, c["mag_b"]] * MAG_SCALE_T
+        sun_b = batch[:, c["sun_hat_b"]]
         sun_b = sun_b / np.linalg.norm(sun_b, axis=1, keepdims=True)  # float32 obs -> unit
-        sun_visible = batch[:, base + 9] > 0.5
+        sun_visible = batch[:, c["sun_fraction"]][:, 0] > 0.5
         sun_err = np.arccos(np.clip(sun_b[:, 2], -1.0, 1.0))
         self.modes = mode_manager_step(self._mode_state, self.dt, np.linalg.norm(omega, axis=1),
                                        sun_err, sun_visible, np.ones(rows, dtype=bool),
                                        **self.thresholds)
-        # pointing wheels (the PD law on the pointing part of the observation)
-        wheels, _ = self.pd.predict(batch[:, :base])
+        # pointing wheels (the PD law, reading its own fields of the observation)
+        wheels, _ = self.pd.predict(batch)
         wheels = np.asarray(wheels, dtype=np.float64)
         # sun acquisition wheels
         tau, _ = sun_acquisition_torque(sun_b, omega, self.pd.kp, self.pd.kd, (0.0, 0.0, 1.0),
@@ -224,7 +244,7 @@ class ModeManagerAgent:
                                         self.pd.u_max)
         # coils: B-dot while detumbling, momentum dumping otherwise
         dipole = bdot_rate(omega, mag_b, self.bdot_gain, max_dipole_am2=self.m_max)
-        h_w = (batch[:, 10:base] * self.pd.w_max * self.pd.js) @ self.pd.axes
+        h_w = (batch[:, c["wheel_rate"]] * self.pd.w_max * self.pd.js) @ self.pd.axes
         dump = momentum_dump(mag_b, h_w, self.dump_gain, max_dipole_am2=self.m_max)
         det = (self.modes == MODE_DETUMBLE)[:, None]
         acq = (self.modes == MODE_SUN_ACQUISITION)[:, None]

@@ -4,7 +4,7 @@ fault and with one fault of each kind that applies to the task (probability 1, o
 early in the episode), through :func:`agents.benchmark.benchmark` with a ``faults:`` override.
 
     python -m agents.fault_benchmark [--tasks detumble pointing mission] [--episodes 8]
-                                     [--seed 0] [--no-progress]
+                                     [--seed 0] [--no-progress] [--cases CASE ...]
 
 Prints one Markdown table per task (docs/benchmark.md, "Under faults").
 """
@@ -81,14 +81,21 @@ def _fmt(v: Any) -> str:
     return f"{v:.3g}"
 
 
-def run(task: str, episodes: int, seed: int, progress: bool) -> str:
-    """The Markdown table of one task's cases."""
+def run(task: str, episodes: int, seed: int, progress: bool,
+        cases: list[str] | None = None) -> str:
+    """The Markdown table of one task's cases (``cases``: the case names to run, default all)."""
+    unknown = sorted(set(cases or ()) - set(CASES[task]))
+    if unknown:
+        raise ValueError(f"--cases: {unknown} are not cases of {task} (its cases: "
+                         f"{list(CASES[task])})")
     cols = COLUMNS[task]
     lines = [f"{ENV_IDS[task]}, {AGENTS[task]}, {episodes} episodes (seeds {seed}.."
              f"{seed + episodes - 1}):", "",
              "| fault | success | failed | " + " | ".join(h for _, h in cols) + " |",
              "|---" * (3 + len(cols)) + "|"]
     for case, faults in CASES[task].items():
+        if cases and case not in cases:
+            continue
         kw = {} if faults is None else {"overrides": {"spacecraft": {"faults": faults}}}
         res = benchmark(ENV_IDS[task], [AGENTS[task]], episodes, seed, kw, progress=progress)
         row = next(iter(res["rows"].values()))
@@ -106,11 +113,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0, help="episode k uses seed S + k")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
     ap.add_argument("--show-cases", action="store_true", help="print the fault sections")
+    ap.add_argument("--cases", nargs="+", default=None, metavar="CASE",
+                    help="run only these cases (their names as in --show-cases, e.g. 'none')")
     args = ap.parse_args(argv)
     if args.show_cases:
         print(json.dumps({t: CASES[t] for t in args.tasks}, indent=1))
     for task in args.tasks:
-        print(run(task, args.episodes, args.seed, not args.no_progress), flush=True)
+        print(run(task, args.episodes, args.seed, not args.no_progress, args.cases), flush=True)
         print()
 
 

@@ -55,6 +55,7 @@ def run_episodes(seeds: list[int], agent_factory=None, observation_source: str |
         agent = factory(spec)
         core = venv.core
         thr = spec.params["success_error_deg"]
+        w_ref_cols = spec.obs_layout["omega_ri_b"]
         js = np.broadcast_to(np.asarray(spec.spacecraft.wheels.inertia_kgm2, float),
                              (core.n_wheels,))
         axes = np.asarray(spec.spacecraft.wheels.axes_b, float)
@@ -91,7 +92,7 @@ def run_episodes(seeds: list[int], agent_factory=None, observation_source: str |
                 d = h_vec[new_peak] / np.maximum(h[new_peak, None], 1e-300)
                 h_cap[new_peak] = np.abs(d @ (axes.T * (js * w_max))).sum(axis=1)
             el_peak = np.where(live, np.maximum(el_peak, info["elevation_deg"]), el_peak)
-            w_ref = np.linalg.norm(obs[:, 7:10], axis=1) * spec.params["rate_scale_deg_s"]
+            w_ref = np.linalg.norm(obs[:, w_ref_cols], axis=1) * spec.params["rate_scale_deg_s"]
             rate_peak = np.where(live & vis, np.maximum(rate_peak, w_ref), rate_peak)
             t_acq = np.where(live & np.isnan(t_acq) & (err < thr), t, t_acq)
             t_rise = np.where(live & np.isnan(t_rise) & vis, t, t_rise)

@@ -13,14 +13,16 @@ independently at each reset:
       star_tracker_loss:  {probability: 0.2, onset_s: [0, 600], duration_s: [60, 600]}
       sensor_dropout:     {probability: 0.2, onset_s: [0, 600], duration_s: [10, 100],
                            sensor: magnetometer}
+      sample_dropout:     {probability: 1.0, onset_s: 0, sensor: gyro,
+                           sample_probability: [0.05, 0.2]}
 
 Keys of every entry: ``probability`` in [0, 1] (the chance the fault happens in an episode);
 ``onset_s`` [s] a number or a range ``[lo, hi]`` drawn uniformly; ``duration_s`` [s] (the same
 form; default ``.inf``: permanent); ``unit`` (which wheel, coil or star-tracker head, from 0;
 default: drawn uniformly). Kind-specific ranges, drawn uniformly: ``fraction`` (torque limit
 kept, [0, 1]), ``factor`` (friction multiplier, [1, 1e4]), ``magnitude_deg_s`` (bias jump, in
-a uniformly random direction, [0, 30]); ``sensor`` names the sensor of a dropout (gyro,
-magnetometer, star_tracker, fine_sun).
+a uniformly random direction, [0, 30]), ``sample_probability`` (per-sample dropout, [0, 1]);
+``sensor`` names the sensor of a dropout (gyro, magnetometer, star_tracker, fine_sun).
 
 Effects (on the lane's own parameter arrays, so the numba kernels need no fault code):
 
@@ -37,6 +39,13 @@ Effects (on the lane's own parameter arrays, so the numba kernels need no fault 
 * ``star_tracker_loss`` (one head, or every head if ``unit`` is ``all``) and
   ``sensor_dropout``: the sensor is disabled over the window: every sample inside it is
   invalid (the noise streams still advance, so the noise after the window is unchanged).
+* ``sample_dropout`` (at most one entry per sensor): inside its window each sample of the
+  sensor (each head's, for the star tracker) is lost independently with probability
+  ``sample_probability``, drawn per control period from the lane's own named stream for that
+  sensor (seeded at reset from the lane's reset generator: one draw per entry), so lane k of a
+  vector env equals a single env seeded s + k and no other random draw changes. The flight
+  software sees one sample per sensor and control period (the one at its end), so a lost
+  sample is a lost control period's reading; the first samples at t = 0 are never lost.
 
 Timing: a fault takes effect at the first control-step boundary at or after its onset and a
 window ends at the first boundary at or after onset + duration (the control period is the
@@ -61,6 +70,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from .rng import stream_states
+
 __all__ = [
     "FAULT_KINDS",
     "SENSORS",
@@ -83,6 +94,7 @@ FAULT_KINDS: dict[str, tuple[str, dict[str, tuple[float, float]]]] = {
     "gyro_bias_jump": ("gyro", {"magnitude_deg_s": (0.0, 30.0)}),
     "star_tracker_loss": ("head", {}),
     "sensor_dropout": ("sensor", {}),
+    "sample_dropout": ("sensor", {"sample_probability": (0.0, 1.0)}),
 }
 #: Most dropout windows per sensor and lane (entries beyond it are refused by the schema).
 MAX_WINDOWS = 4
@@ -179,8 +191,14 @@ class FaultConfig:
             for i, e in enumerate(items):
                 w = f"{where}.{kind}[{i}]" if isinstance(raw, list) else f"{where}.{kind}"
                 entries.append(FaultSpec.from_dict(kind, e, w))
-        per_sensor = {}
+        per_sensor, per_sample = {}, {}
         for e in entries:
+            if e.kind == "sample_dropout":
+                if e.sensor in per_sample:
+                    raise ValueError(f"{where}.sample_dropout: two entries for the {e.sensor}; "
+                                     "at most one per sensor")
+                per_sample[e.sensor] = e
+                continue
             s = "star_tracker" if e.kind == "star_tracker_loss" else e.sensor
             if s is not None:
                 per_sensor[s] = per_sensor.get(s, 0) + 1
@@ -221,6 +239,16 @@ class FaultState(NamedTuple):
     head_mask: NDArray[np.float64]  # (N, MAX_WINDOWS, H) which heads a star-tracker window hits
     next_s: NDArray[np.float64]  # (N,) time of the lane's next fault event
     n_active: NDArray[np.float64]  # (N,) faults in effect since the lane's last event
+    # per-sample dropout (sample_dropout), one column per sensor of SENSORS
+    sample_p: NDArray[np.float64]  # (N, S) per-sample loss probability (0: none)
+    sample_start_s: NDArray[np.float64]  # (N, S) its window
+    sample_end_s: NDArray[np.float64]  # (N, S)
+    sample_rng: NDArray[np.uint64]  # (N, S, 4) the lane's stream of each sensor's draws
+    sample_t_s: NDArray[np.float64]  # (N,) control-period start of the last draws (NaN: none)
+    sample_drawn: NDArray[np.float64]  # (N, S) samples drawn this episode (heads counted)
+    sample_lost: NDArray[np.float64]  # (N, S) of which lost
+    sensor_on: NDArray[np.float64]  # (N, S) 1 where the windows leave the sensor on
+    head_on: NDArray[np.float64]  # (N, H) the same per star-tracker head
 
 
 def fault_state(n: int, n_wheels: int, n_coils: int, n_heads: int) -> FaultState:
@@ -232,7 +260,10 @@ def fault_state(n: int, n_wheels: int, n_coils: int, n_heads: int) -> FaultState
                       np.ones((n, n_wheels)), np.full((n, n_coils), inf), np.full(n, inf),
                       np.zeros((n, 3)), np.zeros(n), np.full((n, s, MAX_WINDOWS), inf),
                       np.full((n, s, MAX_WINDOWS), inf), np.zeros((n, MAX_WINDOWS, n_heads)),
-                      np.full(n, inf), np.zeros(n))
+                      np.full(n, inf), np.zeros(n), np.zeros((n, s)), np.full((n, s), inf),
+                      np.full((n, s), inf), np.zeros((n, s, 4), dtype=np.uint64),
+                      np.full(n, np.nan), np.zeros((n, s)), np.zeros((n, s)), np.ones((n, s)),
+                      np.ones((n, n_heads)))
 
 
 def _clear_lane(st: FaultState, k: int) -> None:
@@ -242,7 +273,11 @@ def _clear_lane(st: FaultState, k: int) -> None:
                         ("gyro_jump_s", np.inf), ("gyro_jump_rad_s", 0.0),
                         ("gyro_jump_done", 0.0),
                         ("dropout_start_s", np.inf), ("dropout_end_s", np.inf),
-                        ("head_mask", 0.0), ("next_s", np.inf), ("n_active", 0.0)):
+                        ("head_mask", 0.0), ("next_s", np.inf), ("n_active", 0.0),
+                        ("sample_p", 0.0), ("sample_start_s", np.inf),
+                        ("sample_end_s", np.inf), ("sample_rng", 0), ("sample_t_s", np.nan),
+                        ("sample_drawn", 0.0), ("sample_lost", 0.0), ("sensor_on", 1.0),
+                        ("head_on", 1.0)):
         getattr(st, name)[k] = value
 
 
@@ -265,12 +300,21 @@ def sample_lane(cfg: FaultConfig, gen: np.random.Generator, st: FaultState, k: i
         direction = gen.normal(size=3)  # bias-jump direction (drawn for every entry)
         unit_u = gen.random()
         params = {name: gen.uniform(lo, hi) for name, (lo, hi) in e.params}
+        # the stream of a per-sample dropout (drawn whatever the probability)
+        stream = int(gen.integers(2**63)) if e.kind == "sample_dropout" else 0
         if u[0] >= e.probability:
             continue
         onset = e.onset_s[0] + u[1] * (e.onset_s[1] - e.onset_s[0])
         dur = e.duration_s[0] if math.isinf(e.duration_s[1]) else (
             e.duration_s[0] + u[2] * (e.duration_s[1] - e.duration_s[0]))
         target = FAULT_KINDS[e.kind][0]
+        if e.kind == "sample_dropout":
+            s = SENSORS.index(e.sensor)
+            st.sample_p[k, s] = params["sample_probability"]
+            st.sample_start_s[k, s] = onset
+            st.sample_end_s[k, s] = onset + dur
+            st.sample_rng[k, s] = stream_states(stream, 1)[0]
+            continue
         if target == "wheel":
             j = _unit(unit_u, e.unit, n_w)
             if j < 0:
@@ -315,7 +359,8 @@ def _next_event(st: FaultState, k: int, t: float) -> float:
     """The earliest fault event of lane k after time t (inf: none)."""
     times = np.concatenate([st.wheel_stuck_s[k], st.wheel_torque_s[k], st.wheel_friction_s[k],
                             st.coil_open_s[k], st.gyro_jump_s[k:k + 1],
-                            st.dropout_start_s[k].ravel(), st.dropout_end_s[k].ravel()])
+                            st.dropout_start_s[k].ravel(), st.dropout_end_s[k].ravel(),
+                            st.sample_start_s[k], st.sample_end_s[k]])
     later = times[times > t]
     return float(later.min()) if later.size else math.inf
 
@@ -325,6 +370,8 @@ def active_count(st: FaultState, k: int, t: float) -> int:
     n = sum(int(np.count_nonzero(a[k] <= t)) for a in (
         st.wheel_stuck_s, st.wheel_torque_s, st.wheel_friction_s, st.coil_open_s))
     n += int(st.gyro_jump_s[k] <= t)
+    n += int(np.count_nonzero((st.sample_p[k] > 0) & (st.sample_start_s[k] <= t)
+                              & (t < st.sample_end_s[k])))
     return n + int(np.count_nonzero((st.dropout_start_s[k] <= t) & (t < st.dropout_end_s[k])))
 
 

@@ -45,6 +45,19 @@ def _faults(**kinds):
      "spacecraft.faults.gyro_bias_jump.magnitude_deg_s"),
     ({"star_tracker_loss": {"probability": 0.1, "onset_s": 0, "duration_s": [-1, 2]}},
      "spacecraft.faults.star_tracker_loss.duration_s"),
+    ({"sample_dropout": {"probability": 1, "onset_s": 0, "sensor": "gyro",
+                         "sample_probability": 1.5}},
+     "spacecraft.faults.sample_dropout.sample_probability"),
+    ({"sample_dropout": {"probability": 1, "onset_s": 0, "sensor": "gyro",
+                         "sample_probability": [-0.1, 0.5]}},
+     "spacecraft.faults.sample_dropout.sample_probability"),
+    ({"sample_dropout": {"probability": 1, "onset_s": 0, "sensor": "gyro"}},
+     "spacecraft.faults.sample_dropout.sample_probability"),
+    ({"sample_dropout": [{"probability": 1, "onset_s": 0, "sensor": "gyro",
+                          "sample_probability": 0.1},
+                         {"probability": 1, "onset_s": 5, "sensor": "gyro",
+                          "sample_probability": 0.2}]},
+     "spacecraft.faults.sample_dropout"),
 ])
 def test_fault_config_errors_name_the_key(faults, key):
     with pytest.raises(ConfigError) as e:
@@ -365,3 +378,93 @@ def test_fault_benchmark_help(capsys):
         for faults in cases.values():
             if faults is not None:
                 resolve(task, overrides={"spacecraft": {"faults": faults}})
+
+
+# ------------------------------------------------------------------------------ per-sample dropout
+def _sample(sensor, p, **kw):
+    return {"sample_dropout": {"probability": 1.0, "onset_s": 0, "sensor": sensor,
+                               "sample_probability": p, **kw}}
+
+
+def test_sample_dropout_fraction_is_binomial_and_invalidates_the_samples():
+    """Gyro samples lost with probability 0.3, 16 lanes x 150 periods = 2400 draws: the lost
+    fraction within 5 binomial standard deviations of 0.3 (sd = sqrt(p (1 - p) / n) = 0.0094),
+    every lost sample is an invalid gyro sample of that period and every other one is valid
+    (the gyro has no other invalidity), and info counts them."""
+    p, lanes, steps = 0.3, 16, 150
+    ov = _faults(**_sample("gyro", p))
+    ov["task"]["max_episode_s"] = float(steps + 10)
+    vec = DetumbleVectorEnv(num_envs=lanes, overrides=ov)
+    vec.reset(seed=21)
+    act = np.zeros((lanes, 3))
+    invalid = 0
+    for _ in range(steps):
+        lost_before = vec.core.faults.sample_lost[:, 0].copy()
+        _, _, _, _, info = vec.step(act)
+        lost_now = vec.core.faults.sample_lost[:, 0] - lost_before
+        np.testing.assert_array_equal(~vec.core.gyro_valid, lost_now == 1)
+        invalid += int(np.count_nonzero(~vec.core.gyro_valid))
+    drawn = vec.core.faults.sample_drawn[:, 0].sum()
+    assert drawn == lanes * steps and invalid == vec.core.faults.sample_lost[:, 0].sum()
+    np.testing.assert_array_equal(info["samples_lost"]["gyro"], vec.core.faults.sample_lost[:, 0])
+    frac, n = invalid / drawn, drawn
+    assert abs(frac - p) < 5 * math.sqrt(p * (1 - p) / n), frac
+    assert info["faults_active"].tolist() == [1] * lanes
+
+
+def test_star_tracker_sample_dropout_per_head():
+    """Each star-tracker head's sample is lost independently (p = 0.5, 2 heads, 80 periods):
+    the lost fraction of the draws within 5 binomial sd, and a lost head never has a fix."""
+    p = 0.5
+    ov = {"spacecraft": {"faults": _sample("star_tracker", p)},
+          "task": {"max_episode_s": 60.0}}
+    env = PointingEnv(overrides=ov)
+    env.reset(seed=3)
+    act = np.zeros(env.action_space.shape)
+    for _ in range(80):
+        env.step(act)
+        lost = env.core._heads_lost_now[0]
+        assert not np.any(env.core.st_valid[lost])
+    st = env.core.faults
+    s = 2  # SENSORS.index("star_tracker")
+    drawn, lost = st.sample_drawn[0, s], st.sample_lost[0, s]
+    assert drawn == 80 * env.core.n_heads
+    assert abs(lost / drawn - p) < 5 * math.sqrt(p * (1 - p) / drawn)
+
+
+def test_sample_dropout_determinism_and_zero_probability():
+    """Lane k of a vector env equals a single env seeded s + k (observations and fault state);
+    a per-sample probability of 0 leaves the episode bit-identical to the fault-free env (its
+    stream is the lane's own); a snapshot continues bit-identically."""
+    ov = _faults(**_sample("magnetometer", [0.2, 0.6]))
+    vec = DetumbleVectorEnv(num_envs=3, overrides=ov)
+    vec.reset(seed=50)
+    act = np.tile([0.5, -0.5, 0.2], (3, 1))
+    for _ in range(12):
+        v_obs, *_ = vec.step(act)
+    for k in range(3):
+        env = DetumbleEnv(overrides=ov)
+        env.reset(seed=50 + k)
+        for _ in range(12):
+            o, *_ = env.step(act[k])
+        np.testing.assert_array_equal(o, v_obs[k])
+        for name, a in env.core.faults._asdict().items():
+            np.testing.assert_array_equal(a[0], getattr(vec.core.faults, name)[k], err_msg=name)
+    assert vec.core.faults.sample_lost[:, 1].sum() > 0
+    zero = DetumbleEnv(overrides=_faults(**_sample("magnetometer", 0.0)))
+    base = DetumbleEnv(overrides={"task": dict(SHORT)})
+    np.testing.assert_array_equal(zero.reset(seed=8)[0], base.reset(seed=8)[0])
+    for (o1, r1, *_), (o2, r2, *_) in zip(_run(zero, 10, act[0]), _run(base, 10, act[0])):
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2
+    env = DetumbleEnv(overrides=ov)
+    env.reset(seed=2)
+    _run(env, 3, act[0])
+    snap = env.get_state()
+    a = _run(env, 6, act[0])
+    other = DetumbleEnv(overrides=ov)
+    other.reset(seed=99)
+    other.set_state(snap)
+    for (o1, r1, *_), (o2, r2, *_) in zip(a, _run(other, 6, act[0])):
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2

@@ -123,7 +123,7 @@ class CubeSatEnv(OwnsArrays, CurriculumControl, gym.Env):
         self.core = BatchCore(self.task_spec, 1)
         if self._step_limit is not None:
             self.core.tp[K.TP_MAX_T] = np.inf
-        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.core.obs_dim,), np.float32)
+        self.observation_space = spaces.Box(*self.core.obs_bounds(), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (self.core.act_dim,), np.float32)
         self._action_shape = (1, self.core.act_dim)
         self._single_shape = (self.core.act_dim,)
@@ -296,8 +296,7 @@ class CubeSatVectorEnv(OwnsArrays, CurriculumControl, gym.vector.VectorEnv):
                                   else task_horizon_steps(self.task_spec))
         self._renderer = None
         self.num_envs = num_envs
-        self.single_observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.core.obs_dim,),
-                                                   np.float32)
+        self.single_observation_space = spaces.Box(*self.core.obs_bounds(), dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (self.core.act_dim,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)

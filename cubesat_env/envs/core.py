@@ -86,6 +86,14 @@ _TRANSIENT = ("_entry", "_args", "_packed_args", "_record", "episode_return", "e
 SNAPSHOT_FORMAT = "cubesat_env.lane_state/1"
 
 
+def _check_obs_layout(spec: TaskConfig, obs_dim: int) -> None:
+    """The declared layout (``spec.obs_layout``) tiles the observation the core builds."""
+    stop = max((sl.stop for sl in spec.obs_layout.values()), default=0)
+    if stop != obs_dim:
+        raise RuntimeError(f"task {spec.task!r}: the declared observation layout has {stop} "
+                           f"columns, the core builds {obs_dim} (cubesat_env.tasks)")
+
+
 class BatchCore:
     """N lanes of one task (``spec.task``: a name of :data:`cubesat_env.tasks.TASKS`)."""
 
@@ -171,6 +179,10 @@ class BatchCore:
             self.dipole_b, self.torque_b = z((n, 3)), z((n, 3))
             self.act_dim, self.obs_dim = k, 9
             self.obs_kernel_dim, self.n_features = 9, 0
+        # the power fields after everything else (task.power.observe: envs/power_faults.py)
+        self.n_power_obs = power_faults.n_obs_fields(spec)
+        self.obs_dim += self.n_power_obs
+        _check_obs_layout(spec, self.obs_dim)
         self.mtm_p = magnetometer_params(
             sc.sensors.get("magnetometer", MagnetometerConfig(enabled=False)), n)
         self.mtm_s = magnetometer_state(n)
@@ -182,9 +194,9 @@ class BatchCore:
         self.task = z((n, K.TASK_SIZE))
         self.tp = self._task_params()
         # obs_raw: what the kernels write; obs: the observation (the same array without
-        # error features)
+        # error features and power fields)
         self.obs_raw = z((n, self.obs_kernel_dim), dtype=np.float32)
-        self.obs = (z((n, self.obs_dim), dtype=np.float32) if self.n_features
+        self.obs = (z((n, self.obs_dim), dtype=np.float32) if self.obs_dim > self.obs_kernel_dim
                     else self.obs_raw)
         self.reward = z(n)
         self.log_error = z(n)  # the log-error reward term of the last step (pointing tasks)
@@ -199,6 +211,17 @@ class BatchCore:
         self._nominal_noise()
         power_faults.init(self)
         self._derived()
+
+    def obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) (obs_dim,) float32 of the observation space: +-OBS_BOUND, the power
+        fields [0, 1] (state of charge) and [0, OBS_BOUND] (generated power)."""
+        low = np.full(self.obs_dim, -OBS_BOUND, dtype=np.float32)
+        high = np.full(self.obs_dim, OBS_BOUND, dtype=np.float32)
+        if self.n_power_obs:
+            lay = self.spec.obs_layout
+            low[lay["battery_soc"]], high[lay["battery_soc"]] = 0.0, 1.0
+            low[lay["solar_power"]] = 0.0
+        return low, high
 
     def _env_models(self) -> S.EnvModels:
         """The model selection of the spec (its field-model coefficients are the module's

@@ -8,7 +8,9 @@
   control period the battery integrates the generated power (panels, from the period-end
   attitude, Sun direction and illuminated fraction) against the load (``base_load_w`` plus the
   actuators' mean electrical power over the period), both held over the period; optional
-  termination on depletion and a reward term.
+  termination on depletion, the reward term ``depletion`` (task key ``reward.depletion``) and
+  the observation fields ``battery_soc`` and ``solar_power`` (``power.observe``), written after
+  every other column.
 
 Every per-lane array lives on the core (``faults``, ``battery``), so snapshots, copies and
 pickles carry it; the configuration (``fault_cfg``, ``power_cfg``) and the nominal parameters
@@ -26,6 +28,7 @@ from .. import faults as F
 from ..constants import AU_M
 from ..power import battery_step_k, solar_power_k
 from ..radiation import SOLAR_IRRADIANCE_1AU_W_M2
+from ..rng import uniform_k
 from . import kernels as K
 
 if TYPE_CHECKING:
@@ -33,7 +36,15 @@ if TYPE_CHECKING:
 
 #: BatchCore attributes of these stages that are not per-lane state.
 SHARED = frozenset({"fault_cfg", "_fault_nominal", "power_cfg", "power_opts", "_power_arrays",
-                    "_all_lanes"})
+                    "_all_lanes", "n_power_obs", "_solar_ref_w", "_sample_dropout"})
+
+
+def n_obs_fields(spec: Any) -> int:
+    """Observation columns of the power fields (``tasks.POWER_OBS``): 2 with
+    ``task.power.observe``, else 0."""
+    from ..tasks import POWER_OBS
+
+    return len(POWER_OBS.fields) if spec.power.get("observe") else 0
 
 
 class BatteryLanes(NamedTuple):
@@ -60,14 +71,27 @@ def init(core: BatchCore) -> None:
         core._fault_nominal = _lane_params(core, 0)
     else:
         core._fault_nominal = None
+    # per-sample dropout: configured for some sensor (the draws then run every step)
+    core._sample_dropout = core.faults is not None and any(
+        e.kind == "sample_dropout" for e in sc.faults.entries)
+    # this period's lost samples (per lane: they hold until the next period's draws)
+    core._lost_now = np.zeros((n, len(F.SENSORS)), dtype=np.bool_) if core._sample_dropout \
+        else None
+    core._heads_lost_now = (np.zeros((n, core.n_heads if core.is_pointing else 0),
+                                     dtype=np.bool_) if core._sample_dropout else None)
     opts = core.spec.power
     core.power_opts = opts
     core.power_cfg = sc.power if opts.get("enabled") else None
     core.battery = None
+    core.depletion = None  # the depletion reward term of the last step (weighted), (N,)
     core._power_arrays = None
+    core._solar_ref_w = 1.0
     core._all_lanes = np.arange(n)
     if core.power_cfg is not None:
         core.battery = BatteryLanes(*(np.zeros(n) for _ in range(6)))
+        core.depletion = np.zeros(n)
+        # the observation's scale of the generated power: every panel facing the Sun at 1 AU
+        core._solar_ref_w = SOLAR_IRRADIANCE_1AU_W_M2 * float(np.sum(core.power_cfg.area_eff_m2))
         cfg, b = core.power_cfg, core.power_cfg.battery
         c = b.capacity_j
         core._power_arrays = (cfg.normal_b, cfg.area_eff_m2, np.array([
@@ -114,19 +138,29 @@ def reset_lane(core: BatchCore, k: int, gen: np.random.Generator) -> None:
         core.battery.energy_j[k] = b.initial_soc * b.capacity_j
         for arr in core.battery[1:]:
             arr[k] = 0.0
+        core.depletion[k] = 0.0
 
 
 def after_reset(core: BatchCore, lanes: np.ndarray) -> None:
     """The generated power at t = 0 of the reset lanes (the battery unchanged)."""
     if core.battery is not None:
-        _power(core, np.asarray(lanes, dtype=np.int64), 0.0)
+        idx = np.asarray(lanes, dtype=np.int64)
+        _power(core, idx, 0.0)
+        observe(core, idx)
 
 
 # ------------------------------------------------------------------------------ step
 def apply_lane(core: BatchCore, k: int, t: float) -> None:
     """Lane k's parameters at time t from the nominal ones and its faults."""
     st = core.faults
-    _write_lane(core, k, F.effective_lane(st, k, t, core._fault_nominal))
+    d = F.effective_lane(st, k, t, core._fault_nominal)
+    _write_lane(core, k, d)
+    for s, name in enumerate(F.SENSORS):  # what the windows leave on (per-sample draws: on top)
+        if name == "star_tracker":
+            if name in d:
+                st.head_on[k] = d[name]
+        elif name in d:
+            st.sensor_on[k, s] = float(d[name])
     if st.gyro_jump_s[k] <= t and not st.gyro_jump_done[k]:
         core.gyro_s.bias_rad_s[k] += st.gyro_jump_rad_s[k]
         st.gyro_jump_done[k] = 1.0
@@ -135,12 +169,66 @@ def apply_lane(core: BatchCore, k: int, t: float) -> None:
 
 
 def before_step(core: BatchCore) -> None:
-    """Faults due by the start of this control period take effect."""
+    """Faults due by the start of this control period take effect; then the per-sample
+    dropouts of the period's samples are drawn (once per period: a second call at the same
+    time changes nothing)."""
     if core.faults is None:
         return
     t = core.state.t_s
     for k in np.flatnonzero(core.faults.next_s <= t):
         apply_lane(core, int(k), float(t[k]))
+    if core._sample_dropout:
+        _sample_dropouts(core)
+
+
+_GYRO, _MTM, _ST, _FS = (F.SENSORS.index(x)
+                         for x in ("gyro", "magnetometer", "star_tracker", "fine_sun"))
+
+
+@njit(cache=True)
+def _draw_sample_losses(t_s, p, start_s, end_s, rng, last_t_s, drawn, lost, lost_now,
+                        heads_lost_now, st_col):
+    """Per lane n and sensor s inside its sample-dropout window at the period start t_s[n]:
+    one uniform per sample (per head for column st_col) from the lane's stream rng[n, s];
+    lost_now (N, S) / heads_lost_now (N, H) flag this period's lost samples. Lanes already
+    drawn at t_s[n] (last_t_s) keep their flags."""
+    n_heads = heads_lost_now.shape[1]
+    for n in range(t_s.shape[0]):
+        t = t_s[n]
+        if last_t_s[n] == t:
+            continue
+        last_t_s[n] = t
+        for s in range(p.shape[1]):
+            lost_now[n, s] = False
+            if s == st_col:
+                for h in range(n_heads):
+                    heads_lost_now[n, h] = False
+            if not (p[n, s] > 0.0 and start_s[n, s] <= t < end_s[n, s]):
+                continue
+            for h in range(n_heads if s == st_col else 1):
+                gone = uniform_k(rng[n, s]) < p[n, s]
+                drawn[n, s] += 1.0
+                if gone:
+                    lost[n, s] += 1.0
+                if s == st_col:
+                    heads_lost_now[n, h] = gone
+                else:
+                    lost_now[n, s] = gone
+
+
+def _sample_dropouts(core: BatchCore) -> None:
+    """This period's per-sample losses into the sensors' enabled flags (on top of what the
+    windows leave on, FaultState.sensor_on / head_on)."""
+    st = core.faults
+    _draw_sample_losses(core.state.t_s, st.sample_p, st.sample_start_s, st.sample_end_s,
+                        st.sample_rng, st.sample_t_s, st.sample_drawn, st.sample_lost,
+                        core._lost_now, core._heads_lost_now, _ST)
+    on, lost = st.sensor_on > 0.5, core._lost_now
+    core.gyro_p.enabled[:] = on[:, _GYRO] & ~lost[:, _GYRO]
+    core.mtm_p.enabled[:] = on[:, _MTM] & ~lost[:, _MTM]
+    if core.is_pointing:
+        core.fs_p.enabled[:] = on[:, _FS] & ~lost[:, _FS]
+        core.st_p.enabled[:] = ((st.head_on > 0.5) & ~core._heads_lost_now).ravel()
 
 
 def after_step(core: BatchCore) -> None:
@@ -150,12 +238,30 @@ def after_step(core: BatchCore) -> None:
         return
     _power(core, core._all_lanes, core.spec.control_period_s)
     depleted = core.battery.unmet_j > 0
-    w = core.power_opts.get("depletion_penalty", 0.0)
-    if w:
-        core.reward[depleted] -= w
-        core.stats[depleted, 0] -= w
+    w = core.spec.reward_weights.get("depletion", 0.0)  # task.reward.depletion
+    if w != 0.0:  # weight 0: the term stays 0 and the reward is untouched
+        np.multiply(depleted, -w, out=core.depletion)
+        core.reward += core.depletion
+        core.stats[:, 0] += core.depletion
     if core.power_opts.get("terminate_on_depletion"):
         core.terminated |= depleted
+    observe(core, None)
+
+
+def observe(core: BatchCore, lanes: np.ndarray | None) -> None:
+    """The power fields of the lanes' observation (None: all), after the other columns:
+    ``battery_soc`` = E / C and ``solar_power`` = P_gen / (S0 sum_k eta_k A_k)
+    (``tasks.POWER_OBS``); the kernel's columns are copied in first when no error features
+    did it."""
+    if not core.n_power_obs:
+        return
+    sl = slice(None) if lanes is None else lanes
+    if not core.n_features:
+        core.obs[sl, :core.obs_kernel_dim] = core.obs_raw[sl]
+    bl = core.battery
+    i = core.obs_dim - core.n_power_obs
+    core.obs[sl, i] = bl.energy_j[sl] / core.power_cfg.battery.capacity_j
+    core.obs[sl, i + 1] = bl.solar_power_w[sl] / core._solar_ref_w
 
 
 _FLUX_AU2 = SOLAR_IRRADIANCE_1AU_W_M2 * AU_M * AU_M
@@ -196,8 +302,12 @@ def info_lane(core: BatchCore, k: int, d: dict[str, Any]) -> None:
         d["load_power_w"] = float(bl.load_power_w[k])
         d["battery_power_w"] = float(bl.battery_power_w[k])
         d["power_depleted"] = bool(bl.unmet_j[k] > 0)
+        d["reward_terms"]["depletion"] = float(core.depletion[k])
     if core.faults is not None:
         d["faults_active"] = int(core.faults.n_active[k])
+        if core._sample_dropout:
+            d["samples_lost"] = {name: int(core.faults.sample_lost[k, s])
+                                 for s, name in enumerate(F.SENSORS)}
 
 
 def info_batch(core: BatchCore, d: dict[str, Any]) -> None:
@@ -209,5 +319,9 @@ def info_batch(core: BatchCore, d: dict[str, Any]) -> None:
         d["load_power_w"] = bl.load_power_w.copy()
         d["battery_power_w"] = bl.battery_power_w.copy()
         d["power_depleted"] = bl.unmet_j > 0
+        d["reward_terms"]["depletion"] = core.depletion.copy()
     if core.faults is not None:
         d["faults_active"] = core.faults.n_active.astype(np.int64)
+        if core._sample_dropout:
+            d["samples_lost"] = {name: core.faults.sample_lost[:, s].astype(np.int64)
+                                 for s, name in enumerate(F.SENSORS)}

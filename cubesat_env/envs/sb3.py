@@ -33,7 +33,7 @@ class CubeSatSB3VecEnv(OwnsArrays, CurriculumControl, VecEnv):
             raise ValueError(f"unknown env id {env_id!r}; known: {sorted(TASKS)}")
         self.task_spec = resolve(TASKS[env_id], **env_kwargs)
         self.core = BatchCore(self.task_spec, num_envs)
-        obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.core.obs_dim,), np.float32)
+        obs_space = spaces.Box(*self.core.obs_bounds(), dtype=np.float32)
         act_space = spaces.Box(-1.0, 1.0, (self.core.act_dim,), np.float32)
         self.render_mode = None
         super().__init__(num_envs, obs_space, act_space)

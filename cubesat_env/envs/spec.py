@@ -108,8 +108,25 @@ class TaskConfig:
     targets: tuple[str, ...] = ("inertial",)
     sources: dict[str, str] = field(default_factory=dict)
     reward_weights: dict[str, float] = field(default_factory=dict)  # term name -> weight
-    #: the task's ``power:`` options: enabled, terminate_on_depletion, depletion_penalty
+    #: the task's ``power:`` options: enabled, terminate_on_depletion, observe
     power: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def obs_switches(self) -> dict[str, bool]:
+        """The optional observation groups' keys (``TaskDef.obs_groups``) -> on."""
+        return {"obs_error_features": bool(self.params.get("obs_error_features", False)),
+                "power.observe": bool(self.power.get("observe", False))}
+
+    @property
+    def obs_layout(self) -> dict[str, slice]:
+        """name -> slice of every field of this env's observation (the task's declared
+        fields, then the optional groups switched on), for its spacecraft's wheel and coil
+        counts: what the baselines read (never fixed column numbers)."""
+        td, sc = self.task_def, self.spacecraft
+        n_w = (sc.wheels.axes_b.shape[0]
+               if sc.wheels is not None and "reaction_wheels" in td.actuators else 0)
+        n_c = sc.magnetorquers.n_coils if "magnetorquers" in td.actuators else 0
+        return td.obs_layout(n_w, n_c, self.obs_switches)
 
     @property
     def n_substeps(self) -> int:
@@ -264,6 +281,28 @@ def _effort_alias(data: dict | None, source: str) -> dict | None:
     return out
 
 
+#: the old spelling of the depletion term's weight, still accepted: task.power.<key>
+DEPLETION_ALIAS = "depletion_penalty"
+
+
+def _depletion_alias(data: dict | None, source: str) -> dict | None:
+    """A task mapping with ``power.depletion_penalty`` (the old key) moved to
+    ``reward.depletion``, before the file and the overrides merge; ConfigError if one mapping
+    spells both."""
+    if not isinstance(data, dict) or not isinstance(data.get("power"), dict) or (
+            DEPLETION_ALIAS not in data["power"]):
+        return data
+    reward = data.get("reward", {})
+    if not isinstance(reward, dict):
+        return data  # the reward section's own check names it
+    if "depletion" in reward:
+        raise ConfigError(f"{source}: task.power.{DEPLETION_ALIAS}: given twice, with "
+                          f"task.reward.depletion ({DEPLETION_ALIAS} is its old name): keep one")
+    power = dict(data["power"])
+    out = dict(data, power=power, reward=dict(reward, depletion=power.pop(DEPLETION_ALIAS)))
+    return out
+
+
 def _reward_weights(t: Section, task: TaskDef) -> dict[str, float]:
     """The weight of each reward term: the task's ``reward:`` mapping (term name -> weight in
     [0, max_weight]) over the declared defaults."""
@@ -359,8 +398,8 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
     sc, sc_src = _load("spacecraft", spacecraft)
     orb, orb_src = _load("orbit", orbit)
     tk, tk_src = _load("task", tdef.config if task_config is None else task_config)
-    tk = _effort_alias(tk, tk_src)
-    task_over = _effort_alias(overrides.get("task"), "<kwargs>")
+    tk = _depletion_alias(_effort_alias(tk, tk_src), tk_src)
+    task_over = _depletion_alias(_effort_alias(overrides.get("task"), "<kwargs>"), "<kwargs>")
     sc, orb, tk = (deep_merge(d, o) for d, o in
                    ((sc, overrides.get("spacecraft")), (orb, overrides.get("orbit")),
                     (tk, task_over)))
@@ -419,6 +458,9 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
                                           f"{e}") from None
     models = _models(t.sub("environment"))
     power = _power_options(t.sub("power"), sc_spec, sc_src)
+    if weights.get("depletion", 0.0) != 0.0 and not power["enabled"]:
+        raise t.error("reward.depletion", f"= {weights['depletion']:g} needs task.power.enabled "
+                                          "(no battery, no depletion)")
     t.finish()
     if src != "truth":
         missing = [x for x in tdef.sensors if x not in sc_spec.sensors]
@@ -435,13 +477,19 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
 def _power_options(s: Section, sc: SpacecraftSpec, sc_source: str) -> dict[str, Any]:
     """The task's ``power:`` section: the power stage (``enabled``, default false: no
     battery, no power keys in ``info``), ``terminate_on_depletion`` (a step whose load the
-    battery could not meet ends the episode) and ``depletion_penalty`` (reward subtracted on
-    such a step)."""
+    battery could not meet ends the episode) and ``observe`` (the state of charge and the
+    generated power as observation fields, ``tasks.POWER_OBS``). The depletion reward is the
+    task's reward term ``reward.depletion`` (its old key ``power.depletion_penalty`` is moved
+    there by :func:`_depletion_alias`)."""
     opts = {"enabled": s.flag("enabled", False),
             "terminate_on_depletion": s.flag("terminate_on_depletion", False),
-            "depletion_penalty": s.number("depletion_penalty", 0.0, lo=0.0, hi=100.0)}
+            "observe": s.flag("observe", False)}
     s.finish()
     if opts["enabled"] and sc.power is None:
         raise ConfigError(f"{sc_source}: spacecraft.power: the task's power.enabled needs a "
                           "power section in the spacecraft")
+    for key in ("observe", "terminate_on_depletion"):
+        if opts[key] and not opts["enabled"]:
+            raise s.error(key, "needs task.power.enabled: true (no battery to observe or "
+                               "deplete)")
     return opts

@@ -15,7 +15,18 @@ from __future__ import annotations
 
 from importlib import import_module
 
-from ._def import PER_COIL, PER_WHEEL, ObsField, RewardTerm, Rule, TaskDef, load
+from ._def import (
+    DEPLETION,
+    PER_COIL,
+    PER_WHEEL,
+    POWER_OBS,
+    ObsField,
+    ObsGroup,
+    RewardTerm,
+    Rule,
+    TaskDef,
+    load,
+)
 
 #: the task modules, in registration order
 _MODULES = ("detumble", "pointing", "mission", "ground_target")
@@ -32,8 +43,8 @@ TASK_OF: dict[str, str] = {t.env_id: t.name for t in TASKS.values()}
 #: env id -> registered max_episode_steps
 MAX_EPISODE_STEPS: dict[str, int] = {t.env_id: t.max_episode_steps for t in TASKS.values()}
 
-__all__ = ["ENV_ID", "ENV_IDS", "MAX_EPISODE_STEPS", "PER_COIL", "PER_WHEEL", "TASKS",
-           "TASK_OF", "ObsField", "RewardTerm", "Rule", "TaskDef", "by_env_id", "env_id_arg",
+__all__ = ["DEPLETION", "ENV_ID", "ENV_IDS", "MAX_EPISODE_STEPS", "PER_COIL", "PER_WHEEL", "POWER_OBS",
+           "TASKS", "TASK_OF", "ObsField", "ObsGroup", "RewardTerm", "Rule", "TaskDef", "by_env_id", "env_id_arg",
            "get", "load", "register_gym"]
 
 

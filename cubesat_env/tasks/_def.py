@@ -35,6 +35,27 @@ class ObsField:
 
 
 @dataclass(frozen=True)
+class ObsGroup:
+    """Observation fields a task key switches on, appended after the task's own fields in
+    declaration order: ``key`` the task key ("obs_error_features", "power.observe" for
+    ``task.power.observe``), ``default`` its default."""
+
+    key: str
+    default: bool
+    fields: tuple[ObsField, ...]
+
+
+#: the power fields every task may add (``task.power.observe``; needs ``task.power.enabled``;
+#: written by :mod:`cubesat_env.envs.power_faults`, docs/power.md)
+POWER_OBS = ObsGroup("power.observe", False, (
+    ObsField("battery_soc", 1, "1", "-", "battery state of charge E / C, in [soc_min, soc_max]"),
+    ObsField("solar_power", 1, "solar_power_ref_w = S0 x sum_k eta_k A_k", "W",
+             "generated power of the last control period over the power of every panel facing "
+             "the Sun at 1 AU (in [0, ~1.04])"),
+))
+
+
+@dataclass(frozen=True)
 class RewardTerm:
     """A term of the per-step reward: ``weight x value``; the weight is the task key
     ``reward.<name>`` (default ``weight``, range [0, max_weight])."""
@@ -43,6 +64,11 @@ class RewardTerm:
     weight: float
     doc: str
     max_weight: float = 100.0
+
+
+#: the battery-depletion term every task declares (weight 0: off; needs task.power.enabled)
+DEPLETION = RewardTerm("depletion", 0.0, "-1 on a control step whose load the battery could not "
+                       "meet (task.power.enabled; old key task.power.depletion_penalty)")
 
 
 @dataclass(frozen=True)
@@ -72,7 +98,8 @@ class TaskDef:
     U(initial_rate_min_deg_s, initial_rate_max_deg_s) about a random axis) or "near_target"
     (within initial_error_max_deg of the drawn target, rate up to initial_rate_max_deg_s);
     ``end_on_success``: reaching success terminates the episode (else it only sets
-    ``info["success"]``)."""
+    ``info["success"]``); ``obs``: the fields every episode observes, ``obs_optional`` the
+    groups of fields a task key appends (:attr:`obs_groups`: these, then the power fields)."""
 
     name: str
     env_id: str
@@ -94,6 +121,8 @@ class TaskDef:
     start: str = "tumbling"
     end_on_success: bool = False
     extra: dict[str, Any] = field(default_factory=dict)
+    #: optional observation fields after ``obs`` (the power fields are added to every task)
+    obs_optional: tuple[ObsGroup, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.baselines:
@@ -125,10 +154,29 @@ class TaskDef:
         """Default weight of each reward term."""
         return {t.name: t.weight for t in self.reward}
 
-    def obs_layout(self, n_wheels: int = 0, n_coils: int = 0) -> dict[str, slice]:
-        """name -> slice of each observation field for a spacecraft with these counts."""
+    @property
+    def obs_groups(self) -> tuple[ObsGroup, ...]:
+        """The optional observation groups in observation order: the task's, then the power
+        fields."""
+        return self.obs_optional + (POWER_OBS,)
+
+    def obs_fields(self, switches: dict[str, bool] | None = None) -> tuple[ObsField, ...]:
+        """The observation's fields in order: ``obs``, then each group of :attr:`obs_groups`
+        that ``switches`` (group key -> on; a missing key: the group's default) turns on."""
+        switches = switches or {}
+        out = self.obs
+        for g in self.obs_groups:
+            if switches.get(g.key, g.default):
+                out = out + g.fields
+        return out
+
+    def obs_layout(self, n_wheels: int = 0, n_coils: int = 0,
+                   switches: dict[str, bool] | None = None) -> dict[str, slice]:
+        """name -> slice of each observation field for a spacecraft with these counts and the
+        optional groups of ``switches`` (:meth:`obs_fields`; a configured env's own layout:
+        ``TaskConfig.obs_layout``)."""
         out, i = {}, 0
-        for f in self.obs:
+        for f in self.obs_fields(switches):
             size = {PER_WHEEL: n_wheels, PER_COIL: n_coils}.get(f.size, f.size)
             if not isinstance(size, int):
                 raise ValueError(f"task {self.name!r}: obs field {f.name!r}: size {f.size!r}")
@@ -136,9 +184,11 @@ class TaskDef:
             i += size
         return out
 
-    def obs_dim(self, n_wheels: int = 0, n_coils: int = 0) -> int:
+    def obs_dim(self, n_wheels: int = 0, n_coils: int = 0,
+                switches: dict[str, bool] | None = None) -> int:
         """Length of the observation vector."""
-        return sum(s.stop - s.start for s in self.obs_layout(n_wheels, n_coils).values())
+        return sum(s.stop - s.start
+                   for s in self.obs_layout(n_wheels, n_coils, switches).values())
 
     def baseline_class(self, name: str | None = None) -> type:
         """The class of baseline ``name`` (default: the task's own), imported now (the agents

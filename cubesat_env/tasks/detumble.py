@@ -4,7 +4,7 @@ compiled step is the detumble lane function of :mod:`cubesat_env.envs.kernels`."
 
 from __future__ import annotations
 
-from ._def import ObsField, RewardTerm, Rule, TaskDef
+from ._def import DEPLETION, ObsField, RewardTerm, Rule, TaskDef
 
 #: the numeric task keys: name -> (default, lo, hi)
 NUMBERS: dict[str, tuple[float, float, float]] = {
@@ -39,6 +39,7 @@ TASK = TaskDef(
         RewardTerm("state", 1.0, "-|omega| / rate_scale x period / 100"),
         RewardTerm("effort", 0.01, "-mean(a^2) x period / 100 (a: coil commands in [-1, 1])"),
         RewardTerm("terminal", 1.0, "+1 on success, -1 on failure"),
+        DEPLETION,
     ),
     rules=(
         Rule("detumbled", "success", ("success_rate_deg_s", "success_dwell_s"),

@@ -6,7 +6,7 @@ detumble's tumbling start; success ends the episode. Front ends:
 from __future__ import annotations
 
 from . import detumble, pointing
-from ._def import ObsField, Rule, TaskDef
+from ._def import ObsField, ObsGroup, Rule, TaskDef
 
 #: pointing's numbers from detumble's tumbling start, failing above 60 deg/s
 NUMBERS: dict[str, tuple[float, float, float]] = {
@@ -40,6 +40,8 @@ TASK = TaskDef(
                  "axes of the observed attitude"),
         ObsField("sun_fraction", 1, "1", "-", "illuminated fraction of the Sun (0 in umbra)"),
     ),
+    obs_optional=(ObsGroup("obs_error_features", FLAGS["obs_error_features"],
+                           pointing.ERROR_FEATURES),),
     reward=pointing.REWARD_NO_LOG_ERROR,
     rules=(
         Rule("settled", "success", ("success_error_deg", "success_dwell_s"),

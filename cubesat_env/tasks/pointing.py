@@ -4,7 +4,7 @@ lane function of :mod:`cubesat_env.envs.kernels` (shared with the mission task).
 
 from __future__ import annotations
 
-from ._def import PER_WHEEL, ObsField, RewardTerm, Rule, TaskDef
+from ._def import DEPLETION, PER_WHEEL, ObsField, ObsGroup, RewardTerm, Rule, TaskDef
 
 #: The error-shaping keys' ranges, both ends inclusive (cubesat_env.envs.limits re-exports
 #: them): the weight keeps the term (at most ``weight x |log10(floor_deg)| x period / 10`` per
@@ -48,7 +48,7 @@ OBS = (
     ObsField("wheel_rate", PER_WHEEL, "reaction_wheels.max_speed_rad_s", "rad/s",
              "wheel speeds (tachometers, exact)"),
 )
-#: the error features after them (obs_error_features: on in Pointing, off in Mission)
+#: the error features after them (task key obs_error_features: on in Pointing, off in Mission)
 ERROR_FEATURES = (
     ObsField("q_br_v_amplified", 3, "1 / obs_attitude_error_gain", "-",
              "clip(obs_attitude_error_gain x q_br vector part, -1, 1)"),
@@ -64,6 +64,7 @@ REWARD = (
     RewardTerm("log_error", 0.02, "-log10(err_deg + reward_log_error_floor_deg) x period / 10 "
                "(sharp near zero error; envs/error_terms.py; old key reward_log_error_weight)",
                ERROR_TERM_RANGES["reward_log_error_weight"][1]),
+    DEPLETION,
 )
 #: the reward with the log-error term off (weight 0): the mission's and the ground task's
 REWARD_NO_LOG_ERROR = tuple(RewardTerm(r.name, 0.0, r.doc, r.max_weight)
@@ -80,7 +81,8 @@ TASK = TaskDef(
     actuators=("reaction_wheels",),
     sensors=("gyro", "star_tracker"),
     targets=True,
-    obs=OBS + ERROR_FEATURES,
+    obs=OBS,
+    obs_optional=(ObsGroup("obs_error_features", FLAGS["obs_error_features"], ERROR_FEATURES),),
     reward=REWARD,
     rules=(
         Rule("settled", "success", ("success_error_deg", "success_dwell_s"),
