@@ -1,7 +1,10 @@
 """How the classical controllers degrade under each fault: B-dot (Detumble-v0), the quaternion
 PD (Pointing-v0) and the mode manager (Mission-v0), each on the same seeded episodes without a
 fault and with one fault of each kind that applies to the task (probability 1, onset drawn
-early in the episode), through :func:`agents.benchmark.benchmark` with a ``faults:`` override.
+early in the episode; per-sample dropouts from t = 0), through the benchmark's
+:func:`agents.benchmark.run_episodes` with a ``faults:`` override; the last column is the
+estimator's error (info's ``est_att_err_deg`` / ``est_rate_err_deg_s``: median over each
+episode's steps, then over the episodes).
 
     python -m agents.fault_benchmark [--tasks detumble pointing mission] [--episodes 8]
                                      [--seed 0] [--no-progress] [--cases CASE ...]
@@ -17,7 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from .benchmark import benchmark
+from cubesat_env.tasks import by_env_id
+
+from .benchmark import make_agent, run_episodes, summarize
+
+
+def task_front_end(env_id: str) -> type:
+    """The native vector env class of ``env_id``."""
+    return by_env_id(env_id).front_end(vector=True)
 
 ENV_IDS = {"detumble": "CubeSat/Detumble-v0", "pointing": "CubeSat/Pointing-v0",
            "mission": "CubeSat/Mission-v0"}
@@ -36,6 +46,11 @@ CASES: dict[str, dict[str, dict[str, Any] | None]] = {
             "sensor": "magnetometer"}},
         "gyro dropout 600 s": {"sensor_dropout": {"probability": 1.0, "onset_s": [0, 600],
                                                   "duration_s": 600, "sensor": "gyro"}},
+        "magnetometer samples lost 50 %": {"sample_dropout": {
+            "probability": 1.0, "onset_s": 0, "sensor": "magnetometer",
+            "sample_probability": 0.5}},
+        "gyro samples lost 50 %": {"sample_dropout": {
+            "probability": 1.0, "onset_s": 0, "sensor": "gyro", "sample_probability": 0.5}},
     },
     "pointing": {
         "none": None,
@@ -50,6 +65,14 @@ CASES: dict[str, dict[str, dict[str, Any] | None]] = {
                                                         "magnitude_deg_s": 0.5}},
         "star_tracker_loss (all heads) 300 s": {"star_tracker_loss": {
             "probability": 1.0, "onset_s": [0, 60], "duration_s": 300, "unit": "all"}},
+        "star-tracker samples lost 50 % (each head)": {"sample_dropout": {
+            "probability": 1.0, "onset_s": 0, "sensor": "star_tracker",
+            "sample_probability": 0.5}},
+        "star-tracker samples lost 90 % (each head)": {"sample_dropout": {
+            "probability": 1.0, "onset_s": 0, "sensor": "star_tracker",
+            "sample_probability": 0.9}},
+        "gyro samples lost 50 %": {"sample_dropout": {
+            "probability": 1.0, "onset_s": 0, "sensor": "gyro", "sample_probability": 0.5}},
     },
     "mission": {
         "none": None,
@@ -62,6 +85,11 @@ CASES: dict[str, dict[str, dict[str, Any] | None]] = {
             "probability": 1.0, "onset_s": [0, 600], "duration_s": 600, "unit": "all"}},
     },
 }
+
+#: task -> (info key, header) of the estimator's error column (observation_source "estimate")
+ESTIMATOR = {"detumble": ("est_rate_err_deg_s", "MEKF rate error median [deg/s]"),
+             "pointing": ("est_att_err_deg", "MEKF error median [deg]"),
+             "mission": ("est_att_err_deg", "MEKF error median [deg]")}
 
 #: task -> (metric, header) columns after success / failure
 COLUMNS = {
@@ -81,6 +109,32 @@ def _fmt(v: Any) -> str:
     return f"{v:.3g}"
 
 
+class _Recording:
+    """A vector env that keeps one info key's values of every step (T, N): the estimator's
+    error, which the benchmark's metrics do not carry."""
+
+    def __init__(self, venv: Any, key: str):
+        self._venv, self.key, self.history = venv, key, []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._venv, name)
+
+    def step(self, action: np.ndarray) -> tuple:
+        out = self._venv.step(action)
+        v = out[4].get(self.key)  # absent unless the source is "estimate"
+        self.history.append(np.full(self._venv.num_envs, np.nan) if v is None
+                            else np.array(v, dtype=np.float64))
+        return out
+
+
+def estimator_error(history: list[np.ndarray], steps: np.ndarray) -> float:
+    """Median over episodes of each episode's median estimator error over its own steps
+    (history (T, N), steps (N,) the steps of each lane's episode)."""
+    h = np.array(history)
+    per = [np.median(h[:s, k]) for k, s in enumerate(steps) if s > 0]
+    return float(np.median(per)) if per else float("nan")
+
+
 def run(task: str, episodes: int, seed: int, progress: bool,
         cases: list[str] | None = None) -> str:
     """The Markdown table of one task's cases (``cases``: the case names to run, default all)."""
@@ -91,16 +145,22 @@ def run(task: str, episodes: int, seed: int, progress: bool,
     cols = COLUMNS[task]
     lines = [f"{ENV_IDS[task]}, {AGENTS[task]}, {episodes} episodes (seeds {seed}.."
              f"{seed + episodes - 1}):", "",
-             "| fault | success | failed | " + " | ".join(h for _, h in cols) + " |",
-             "|---" * (3 + len(cols)) + "|"]
+             "| fault | success | failed | " + " | ".join(h for _, h in cols) + " | "
+             + ESTIMATOR[task][1] + " |",
+             "|---" * (4 + len(cols)) + "|"]
     for case, faults in CASES[task].items():
         if cases and case not in cases:
             continue
         kw = {} if faults is None else {"overrides": {"spacecraft": {"faults": faults}}}
-        res = benchmark(ENV_IDS[task], [AGENTS[task]], episodes, seed, kw, progress=progress)
-        row = next(iter(res["rows"].values()))
+        env_id = ENV_IDS[task]
+        venv = _Recording(task_front_end(env_id)(num_envs=episodes, **kw), ESTIMATOR[task][0])
+        agent = make_agent(AGENTS[task], env_id, venv.core.spec)[1]
+        res = run_episodes(env_id, agent, episodes, seed, kw, progress=progress, desc=case,
+                           venv=venv)
+        row = summarize(res)
+        est = estimator_error(venv.history, res["steps"])
         lines.append(f"| {case} | {row['success_rate']:.0%} | {row['failed_rate']:.0%} | "
-                     + " | ".join(_fmt(row.get(k)) for k, _ in cols) + " |")
+                     + " | ".join(_fmt(row.get(k)) for k, _ in cols) + f" | {_fmt(est)} |")
         print(lines[-1], flush=True)
     return "\n".join(lines)
 

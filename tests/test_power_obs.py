@@ -89,7 +89,7 @@ def test_power_fields_are_declared_last_and_hold_soc_and_generated_power(name):
     o1, _ = off.reset(seed=7)
     o2, info = on.reset(seed=7)
     act = np.full(on.action_space.shape, 0.3, dtype=np.float32)
-    for step in range(6):
+    for _ in range(6):
         np.testing.assert_array_equal(o2[:dim], o1)
         assert o2 in on.observation_space
         assert o2[dim] == np.float32(info["battery_soc"])

@@ -15,7 +15,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from ..tasks import ENV_IDS, TASK_OF
-from .base import OBS_BOUND, check_action
+from .base import check_action
 from .core import BatchCore, OwnsArrays
 from .curriculum import CurriculumControl
 from .spec import resolve

@@ -43,9 +43,9 @@ TASK_OF: dict[str, str] = {t.env_id: t.name for t in TASKS.values()}
 #: env id -> registered max_episode_steps
 MAX_EPISODE_STEPS: dict[str, int] = {t.env_id: t.max_episode_steps for t in TASKS.values()}
 
-__all__ = ["DEPLETION", "ENV_ID", "ENV_IDS", "MAX_EPISODE_STEPS", "PER_COIL", "PER_WHEEL", "POWER_OBS",
-           "TASKS", "TASK_OF", "ObsField", "ObsGroup", "RewardTerm", "Rule", "TaskDef", "by_env_id", "env_id_arg",
-           "get", "load", "register_gym"]
+__all__ = ["DEPLETION", "ENV_ID", "ENV_IDS", "MAX_EPISODE_STEPS", "PER_COIL", "PER_WHEEL",
+           "POWER_OBS", "TASKS", "TASK_OF", "ObsField", "ObsGroup", "RewardTerm", "Rule",
+           "TaskDef", "by_env_id", "env_id_arg", "get", "load", "register_gym"]
 
 
 def get(name: str) -> TaskDef:
