@@ -226,7 +226,7 @@ def test_reward_weight_zero_removes_the_term_exactly(name, task):
 
 def test_reward_weight_config_errors_name_the_key():
     with pytest.raises(ConfigError, match=r"task\.reward\.stat: unknown reward term.*"
-                                          r"\['state', 'effort', 'terminal'\]"):
+                                          r"\['state', 'effort', 'terminal', 'depletion'\]"):
         resolve("detumble", overrides={"task": {"reward": {"stat": 1.0}}})
     with pytest.raises(ConfigError, match=r"task\.reward\.effort: = -1 is outside"):
         resolve("pointing", overrides={"task": {"reward": {"effort": -1.0}}})
@@ -241,11 +241,12 @@ def test_reward_weight_config_errors_name_the_key():
 
 def test_effort_weight_is_the_alias_of_reward_effort():
     assert resolve("detumble").reward_weights == {"state": 1.0, "effort": 0.01,
-                                                  "terminal": 1.0}
+                                                  "terminal": 1.0, "depletion": 0.0}
     a = resolve("pointing", overrides={"task": {"effort_weight": 0.5}})
     b = resolve("pointing", overrides={"task": {"reward": {"effort": 0.5}}})
     assert a.reward_weights == b.reward_weights == {"state": 1.0, "effort": 0.5,
-                                                    "terminal": 1.0, "log_error": 0.02}
+                                                    "terminal": 1.0, "log_error": 0.02,
+                                                    "depletion": 0.0}
     c = resolve("pointing", overrides={"task": {"reward_log_error_weight": 0.5}})
     assert c.reward_weights["log_error"] == 0.5  # the log-error weight's old key, likewise
     assert resolve("mission").reward_weights["log_error"] == 0.0

@@ -302,7 +302,8 @@ def info_lane(core: BatchCore, k: int, d: dict[str, Any]) -> None:
         d["load_power_w"] = float(bl.load_power_w[k])
         d["battery_power_w"] = float(bl.battery_power_w[k])
         d["power_depleted"] = bool(bl.unmet_j[k] > 0)
-        d["reward_terms"]["depletion"] = float(core.depletion[k])
+    # every task declares the term (0 without the power stage)
+    d["reward_terms"]["depletion"] = 0.0 if core.depletion is None else float(core.depletion[k])
     if core.faults is not None:
         d["faults_active"] = int(core.faults.n_active[k])
         if core._sample_dropout:
@@ -319,7 +320,8 @@ def info_batch(core: BatchCore, d: dict[str, Any]) -> None:
         d["load_power_w"] = bl.load_power_w.copy()
         d["battery_power_w"] = bl.battery_power_w.copy()
         d["power_depleted"] = bl.unmet_j > 0
-        d["reward_terms"]["depletion"] = core.depletion.copy()
+    d["reward_terms"]["depletion"] = (np.zeros(core.n) if core.depletion is None
+                                      else core.depletion.copy())
     if core.faults is not None:
         d["faults_active"] = core.faults.n_active.astype(np.int64)
         if core._sample_dropout:
