@@ -633,7 +633,7 @@ class BatchCore:
                                        p["obs_rate_error_gain_s_deg"], p["rate_scale_deg_s"],
                                        feats)
             self.obs[sl, :kd] = raw
-            self.obs[sl, kd:] = feats
+            self.obs[sl, kd:kd + self.n_features] = feats
 
     def _numerical_failure(self) -> None:
         """Lanes whose physics went non-finite this step (``ok`` False): the kernel kept their
