@@ -1,5 +1,6 @@
-"""Reinforcement-learning agents (stable-baselines3 PPO / SAC): the hyperparameter files and
-loading trained policies from run folders (written by ``train.py``).
+"""Reinforcement-learning agents (stable-baselines3 PPO / SAC, sb3-contrib TQC: agents.algos):
+the hyperparameter files and loading trained policies from run folders (written by
+``train.py``), including frame-stacked policies and residual agents (agents.residual).
 
 Hyperparameter files (``configs/hyperparams/<algo>.yaml``) are rl-baselines3-zoo files that
 rl-zoo3 reads as they are: an env id (of the task registry, :mod:`cubesat_env.tasks`) or
@@ -36,9 +37,10 @@ import yaml
 from cubesat_env.config import CONFIG_DIR, ConfigError
 from cubesat_env.tasks import ENV_IDS as REGISTERED_IDS
 
+from .algos import ALGOS, OFF_POLICY, algo_class
+
 #: configs/hyperparams of the source checkout, or the installed package's copy of it
 HYPERPARAMS_DIR = CONFIG_DIR / "hyperparams"
-ALGOS = ("ppo", "sac")
 #: the env ids an entry may name: the task registry's
 ENV_IDS = REGISTERED_IDS
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "gelu", "silu")
@@ -318,6 +320,8 @@ _COMMON = {
     "env_kwargs": _env_kwargs,
     "use_sde": _bool,
     "sde_sample_freq": _num(-1, 1e9, integer=True),
+    # rl-zoo3's key: VecFrameStack of the last frame_stack (normalised) observations
+    "frame_stack": _num(1, 64, integer=True),
 }
 #: the train.py entry (project-only settings; rl-zoo3 would pass them to the constructor)
 PROJECT_SCHEMA = {
@@ -357,8 +361,17 @@ SCHEMAS: dict[str, dict[str, Any]] = {
             "target_update_interval": _num(1, 1e9, integer=True),
             "target_entropy": lambda v: v if v == "auto" else _num(-1e6, 1e6)(v)},
 }
+#: TQC (sb3-contrib): SAC's keys, quantile critics (n_quantiles, n_critics per policy) and
+#: the quantiles dropped per critic from the target (top_quantiles_to_drop_per_net)
+SCHEMAS["tqc"] = {**SCHEMAS["sac"],
+                  "policy_kwargs": _literal_or_mapping(_dict_of({
+                      **_POLICY_COMMON, "use_expln": _bool,
+                      "n_critics": _num(1, 10, integer=True),
+                      "n_quantiles": _num(1, 1000, integer=True)})),
+                  "top_quantiles_to_drop_per_net": _num(0, 1000, integer=True)}
 #: keys handled by train.py, not passed to the SB3 constructor
-TRAIN_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", *PROJECT_SCHEMA)
+TRAIN_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "frame_stack",
+              *PROJECT_SCHEMA)
 _MERGED = ("policy_kwargs", "normalize", "env_kwargs")
 
 
@@ -499,7 +512,7 @@ def activation_fn(name: str):
 
 
 def sb3_kwargs(algo: str, hp: dict) -> dict:
-    """Constructor kwargs for PPO/SAC from resolved hyperparameters."""
+    """Constructor kwargs for PPO/SAC/TQC from resolved hyperparameters."""
     kw = {k: v for k, v in hp.items() if k not in TRAIN_KEYS}
     pk = dict(kw.pop("policy_kwargs", {}) or {})
     if "activation" in pk:  # the name before rl-zoo3's activation_fn (older run folders)
@@ -510,7 +523,7 @@ def sb3_kwargs(algo: str, hp: dict) -> dict:
     for k in ("learning_rate", "clip_range", "clip_range_vf"):
         if k in kw and kw[k] is not None:
             kw[k] = lin_schedule(kw[k])
-    if algo == "sac" and isinstance(kw.get("train_freq"), list):
+    if algo in OFF_POLICY and isinstance(kw.get("train_freq"), list):
         kw["train_freq"] = tuple(kw["train_freq"])
     kw.setdefault("policy", "MlpPolicy")
     return kw
@@ -534,21 +547,54 @@ def run_env_kwargs(cfg: dict) -> dict:
 class RLAgent:
     """A trained SB3 policy acting on raw observations.
 
-    Attributes: ``env_id``, ``algo`` ("ppo"/"sac"), ``name`` (run folder name), ``model`` (the
-    SB3 model), ``env_kwargs`` (the run's env kwargs with its observation source pinned: build
-    evaluation envs with these), ``obs_mean`` / ``obs_var`` (VecNormalize statistics, or None),
-    ``clip_obs``.
+    Attributes: ``env_id``, ``algo`` ("ppo"/"sac"/"tqc"), ``kind`` (``algo``, or
+    ``residual_<algo>`` for a residual agent), ``label`` (the kind, and the base controller of
+    a residual agent), ``name`` (run folder name), ``model`` (the SB3 model), ``env_kwargs``
+    (the run's env kwargs with its observation source pinned: build evaluation envs with
+    these), ``obs_mean`` / ``obs_var`` (VecNormalize statistics, or None), ``clip_obs``,
+    ``frame_stack`` (observations the policy sees at once, newest last, as SB3's
+    VecFrameStack: zeros before an episode's first; the stack is predict's ``state``),
+    ``residual`` (the run's residual entry, agents.residual, or None) and ``base`` (its base
+    controller).
     """
 
     def __init__(self, model, env_id: str, algo: str, name: str, obs_rms=None,
-                 clip_obs: float = 10.0, epsilon: float = 1e-8, env_kwargs: dict | None = None):
+                 clip_obs: float = 10.0, epsilon: float = 1e-8, env_kwargs: dict | None = None,
+                 frame_stack: int = 1, residual: dict | None = None, spec=None):
         self.model, self.env_id, self.algo, self.name = model, env_id, algo, name
         self.env_kwargs = dict(env_kwargs or {})
         self.obs_mean = None if obs_rms is None else np.asarray(obs_rms.mean, np.float64)
         self.obs_var = None if obs_rms is None else np.asarray(obs_rms.var, np.float64)
         self.clip_obs, self.epsilon = float(clip_obs), float(epsilon)
-        self.obs_dim = int(model.observation_space.shape[0])
+        self.frame_stack = int(frame_stack)
+        self.obs_dim = int(model.observation_space.shape[0]) // self.frame_stack
         self.act_dim = int(model.action_space.shape[0])
+        self.residual, self.base = residual, None
+        self.kind, self.label = algo, algo
+        if residual is not None:
+            from .residual import build_base
+            if spec is None:
+                from cubesat_env.envs.sb3 import TASKS
+                from cubesat_env.envs.spec import resolve
+                spec = resolve(TASKS[env_id], **self.env_kwargs)
+            self.base = build_base(residual, spec)
+            self.kind = f"residual_{algo}"
+            self.label = f"{self.kind} on {residual['base']} (scale {residual['scale']:g})"
+
+    def _stacked(self, x: np.ndarray, state, episode_start) -> np.ndarray:
+        """The frame stack (N, frame_stack * obs_dim) after adding the normalised x (N,
+        obs_dim): lanes starting an episode (episode_start, or no state yet) start from
+        zeros, as VecFrameStack does."""
+        n, d = x.shape
+        if state is None or np.shape(state) != (n, d * self.frame_stack):
+            stack = np.zeros((n, d * self.frame_stack), np.float32)
+        else:
+            stack = np.array(state, np.float32)
+            if episode_start is not None:
+                stack[np.asarray(episode_start, bool).reshape(n)] = 0.0
+        stack[:, :-d] = stack[:, d:]
+        stack[:, -d:] = x
+        return stack
 
     def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
         """VecNormalize's transform: clip((obs - mean) / sqrt(var + eps), +-clip_obs)."""
@@ -565,12 +611,21 @@ class RLAgent:
         if obs.shape[-1:] != (self.obs_dim,) or obs.ndim not in (1, 2):
             raise ValueError(f"{self.name}: observation must have shape ({self.obs_dim},) or "
                              f"(N, {self.obs_dim}), got {obs.shape}")
-        action, state = self.model.predict(self.normalize_obs(obs), state, episode_start,
+        x = self.normalize_obs(obs)
+        if self.frame_stack > 1:
+            single = x.ndim == 1
+            state = self._stacked(x.reshape(-1, self.obs_dim), state, episode_start)
+            action, _ = self.model.predict(state[0] if single else state, None, None,
                                            deterministic)
+        else:
+            action, state = self.model.predict(x, state, episode_start, deterministic)
+        if self.base is not None:
+            from .residual import combine
+            action = combine(self.base.predict(obs)[0], action, self.residual["scale"])
         return np.asarray(action, dtype=np.float32), state
 
     def __repr__(self) -> str:
-        return f"RLAgent({self.name!r}, env_id={self.env_id!r}, algo={self.algo!r})"
+        return f"RLAgent({self.name!r}, env_id={self.env_id!r}, kind={self.label!r})"
 
 
 def _vecnormalize_for(model_path: Path) -> Path | None:
@@ -600,8 +655,7 @@ def load_agent(path: str | Path, device: str = "cpu") -> RLAgent:
         raise FileNotFoundError(f"{model_path}: no config.yaml in the run folder {run_dir}")
     cfg = yaml.safe_load(cfg_path.read_text())
     algo, env_id = cfg["algo"], cfg["env_id"]
-    from stable_baselines3 import PPO, SAC
-    model = {"ppo": PPO, "sac": SAC}[algo].load(str(model_path), device=device)
+    model = algo_class(algo).load(str(model_path), device=device)
     vn_path = _vecnormalize_for(model_path)
     obs_rms, clip_obs, eps = None, 10.0, 1e-8
     if vn_path is not None:
@@ -610,4 +664,5 @@ def load_agent(path: str | Path, device: str = "cpu") -> RLAgent:
         if vn.norm_obs:
             obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
     return RLAgent(model, env_id, algo, run_dir.name, obs_rms, clip_obs, eps,
-                   run_env_kwargs(cfg))
+                   run_env_kwargs(cfg), int(cfg["hyperparams"].get("frame_stack", 1)),
+                   cfg.get("residual"))

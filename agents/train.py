@@ -1,10 +1,17 @@
-"""Train a stable-baselines3 agent (PPO or SAC) on a CubeSat task.
+"""Train a stable-baselines3 agent (PPO, SAC or sb3-contrib's TQC) on a CubeSat task.
 
     python train.py --env detumble --algo ppo
     python train.py --env pointing --algo sac --total-steps 200000 --n-envs 16
     python train.py --env detumble --algo ppo --hyperparams n_steps=256 \\
         policy_kwargs.net_arch=[32,32] learning_rate=lin_3e-4 --env-kwargs spacecraft=6U
     python train.py --resume runs/detumble_ppo_20250101-120000
+    python train.py --env pointing --algo ppo --residual pd_tuned --residual-scale 0.25
+    python train.py --env pointing --algo ppo --hyperparams frame_stack=4
+
+Residual agents (--residual BASE): the action is clip(BASE(obs) + scale * policy(obs), -1, 1),
+BASE a classical baseline of the task (agents.residual); the run folder is
+<task>_residual_<algo>_<stamp> and the agent is labelled residual_<algo>. frame_stack (a
+hyperparameter, rl-zoo3's key): the policy sees the last N normalised observations.
 
 --env: an env id of the task registry (cubesat_env.tasks; ``--help`` lists them) or its task's
 name (detumble, pointing, mission).
@@ -56,8 +63,11 @@ import yaml
 import cubesat_env  # noqa: F401
 from agents._cli import run_cli
 from agents.rl import (
+    ALGOS,
+    OFF_POLICY,
     PROJECT_SCHEMA,
     ConfigError,
+    algo_class,
     check_entry,
     merge,
     parse_overrides,
@@ -99,7 +109,14 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--env", default=ENV_IDS[0], type=env_id_arg, choices=sorted(TASK_SHORT),
                     help="env id or task name: " + ", ".join(sorted(TASK_SHORT))
                     + " (default %(default)s)")
-    ap.add_argument("--algo", default="ppo", choices=["ppo", "sac"])
+    ap.add_argument("--algo", default="ppo", choices=list(ALGOS),
+                    help="ppo, sac (stable-baselines3) or tqc (sb3-contrib)")
+    ap.add_argument("--residual", default=None, metavar="BASELINE",
+                    help="train a residual agent on this baseline of the task (e.g. pd_tuned): "
+                    "action = clip(BASELINE(obs) + scale * policy(obs), -1, 1)")
+    ap.add_argument("--residual-scale", type=float, default=0.25, metavar="S",
+                    help="the residual's scale, a fraction of the actuator limits in (0, 2] "
+                    "(default %(default)s)")
     ap.add_argument("--seed", type=int, default=0, help="training seed: lane k starts from "
                     "seed + k; also seeds the SB3 model (default %(default)s)")
     ap.add_argument("--n-envs", type=int, default=None, help="lanes of the batched core "
@@ -141,13 +158,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _make_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, normalize: dict,
-              gamma: float, vecnormalize_path: Path | None = None):
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+              gamma: float, vecnormalize_path: Path | None = None, frame_stack: int = 1,
+              residual: dict | None = None):
+    """The training VecEnv: the SB3 adapter (under ResidualVecEnv for a residual run),
+    VecMonitor, RolloutStats, VecNormalize when configured, then VecFrameStack when
+    frame_stack > 1 (rl-zoo3's order: the stack holds normalised observations)."""
+    from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
     from agents.train_stats import RolloutStats
     from cubesat_env.envs.sb3 import CubeSatSB3VecEnv
-    venv = RolloutStats(VecMonitor(CubeSatSB3VecEnv(env_id, num_envs=n_envs, seed=seed,
-                                                    **env_kwargs)))
+    venv = CubeSatSB3VecEnv(env_id, num_envs=n_envs, seed=seed, **env_kwargs)
+    if residual is not None:
+        from agents.residual import ResidualVecEnv
+        venv = ResidualVecEnv(venv, residual)
+    venv = RolloutStats(VecMonitor(venv))
     # VecNormalize's kwargs (rl-zoo3's form); {obs, reward} in run folders written before
     kw = dict(normalize or {})
     for old, new in (("obs", "norm_obs"), ("reward", "norm_reward")):
@@ -159,6 +183,8 @@ def _make_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, normalize: 
     elif kw and (kw.get("norm_obs", True) or kw.get("norm_reward", True)):
         venv = VecNormalize(venv, **{"norm_obs": True, "norm_reward": True, **kw,
                                      "gamma": gamma})
+    if frame_stack > 1:
+        venv = VecFrameStack(venv, int(frame_stack))
     return venv
 
 
@@ -270,7 +296,8 @@ class _Runner:
         return RLAgent(self.model, self.env_id, self.cfg["algo"], self.run_dir.name,
                        None if vn is None else vn.obs_rms,
                        10.0 if vn is None else vn.clip_obs, 1e-8 if vn is None else vn.epsilon,
-                       self.env_kwargs)
+                       self.env_kwargs, int(self.cfg["hyperparams"].get("frame_stack", 1)),
+                       self.cfg.get("residual"))
 
     def log(self, evaluate: bool) -> dict:
         eps = list(self.model.ep_info_buffer or [])
@@ -323,7 +350,7 @@ class _Runner:
         self.model.save(str(path))
         if hasattr(self.venv, "obs_rms"):
             self.venv.save(str(path.with_name(path.stem + "_vecnormalize.pkl")))
-        if self.cfg["algo"] == "sac" and hasattr(self.model, "save_replay_buffer"):
+        if self.cfg["algo"] in OFF_POLICY and hasattr(self.model, "save_replay_buffer"):
             self.model.save_replay_buffer(str(ck / "replay_buffer.pkl"))
         (ck / "latest.txt").write_text(path.name + "\n")
         return path
@@ -399,7 +426,8 @@ def _resume_conflicts(given: dict, cfg: dict) -> tuple[list[str], dict]:
     that may change (train.py settings and n_timesteps)."""
     hp, out, free = cfg["hyperparams"], [], {}
     same = {"env": cfg["env_id"], "algo": cfg["algo"], "seed": cfg["seed"],
-            "n_envs": hp["n_envs"]}
+            "n_envs": hp["n_envs"],
+            "residual": (cfg.get("residual") or {}).get("base")}
     for dest, have in same.items():
         if dest in given and given[dest] != have:
             out.append(f"--{dest.replace('_', '-')} {given[dest]} (the run's: {have})")
@@ -436,10 +464,6 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
     if args.curriculum is not None:  # checked before anything is built
         from agents.curriculum import Schedule
         schedule = Schedule.load(args.curriculum)
-
-    def algos():  # imported late: config errors come before loading torch
-        from stable_baselines3 import PPO, SAC
-        return {"ppo": PPO, "sac": SAC}
 
     if args.resume:
         run_dir = Path(args.resume)
@@ -484,10 +508,12 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
         seed = int(cfg["seed"]) + 7919 * len(cfg["resumed_from"])
         venv = _make_env(cfg["env_id"], int(hp["n_envs"]), seed, run_env_kwargs(cfg),
                          hp.get("normalize", {}), hp.get("gamma", 0.99),
-                         vn_path if vn_path.exists() else None)
-        model = algos()[cfg["algo"]].load(str(model_path), env=venv, device=args.device,
+                         vn_path if vn_path.exists() else None,
+                         int(hp.get("frame_stack", 1)), cfg.get("residual"))
+        model = algo_class(cfg["algo"]).load(str(model_path), env=venv, device=args.device,
                                         tensorboard_log=args.tensorboard)
-        if cfg["algo"] == "sac" and (run_dir / "checkpoints" / "replay_buffer.pkl").exists():
+        if cfg["algo"] in OFF_POLICY and (run_dir / "checkpoints" /
+                                          "replay_buffer.pkl").exists():
             model.load_replay_buffer(str(run_dir / "checkpoints" / "replay_buffer.pkl"))
         rows = list(csv.DictReader(open(run_dir / "metrics.csv"))) if (
             run_dir / "metrics.csv").exists() else []
@@ -513,19 +539,26 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
         cfg = {"env_id": args.env, "algo": args.algo, "seed": args.seed, "hyperparams": hp,
                "env_kwargs": env_kwargs, "hyperparams_sources": sources,
                "env_spec": _spec_summary(args.env, env_kwargs)}
+        kind = args.algo
+        if args.residual is not None:
+            from agents.residual import resolve_base
+            cfg["residual"] = resolve_base(args.residual, args.env, args.residual_scale)
+            kind = f"residual_{args.algo}"
         stamp = args.name or _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        run_dir = Path(args.out) / f"{TASK_SHORT[args.env]}_{args.algo}_{stamp}"
+        run_dir = Path(args.out) / f"{TASK_SHORT[args.env]}_{kind}_{stamp}"
         if run_dir.exists() and any(run_dir.iterdir()):
             raise SystemExit(f"{run_dir} exists and is not empty (use --resume or --name)")
         (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
         _threads(hp)
         venv = _make_env(args.env, int(hp["n_envs"]), args.seed, run_env_kwargs(cfg),
-                         hp.get("normalize", {}), hp.get("gamma", 0.99))
+                         hp.get("normalize", {}), hp.get("gamma", 0.99), None,
+                         int(hp.get("frame_stack", 1)), cfg.get("residual"))
         if schedule is not None:  # every point valid for this env, before the model is built
             from agents.curriculum import check_schedule
             check_schedule(schedule, venv)
-        model = algos()[args.algo](env=venv, seed=args.seed, device=args.device, verbose=0,
-                                 tensorboard_log=args.tensorboard, **sb3_kwargs(args.algo, hp))
+        model = algo_class(args.algo)(env=venv, seed=args.seed, device=args.device, verbose=0,
+                                      tensorboard_log=args.tensorboard,
+                                      **sb3_kwargs(args.algo, hp))
         wall_offset = 0.0
         (run_dir / "args.json").write_text(json.dumps(vars(args), indent=2) + "\n")
     if schedule is not None:  # saved with the run: a resumed run keeps it (or a new flag's)

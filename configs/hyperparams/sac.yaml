@@ -27,9 +27,16 @@ CubeSat/Detumble-v0:
   <<: *default
   n_envs: 32
 
+# Pointing: 32 lanes, one gradient step of 512 samples per collection of 32 transitions
+# (update-to-data 1/32 per transition, i.e. one update per 32 env steps); replay buffer 300k
+# transitions (~250 episodes of 1,200 steps, ~50 MB). Measured against PPO in
+# docs/training.md ("Comparisons").
 CubeSat/Pointing-v0:
   <<: *default
-  n_timesteps: 400000
+  n_envs: 32
+  n_timesteps: 1000000
+  buffer_size: 300000
+  gradient_steps: 1
   gamma: 0.98
 
 CubeSat/Mission-v0:

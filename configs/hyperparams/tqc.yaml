@@ -1,0 +1,55 @@
+# TQC hyperparameters (sb3-contrib: truncated quantile critics, Kuznetsov et al. 2020) in
+# rl-baselines3-zoo's format: rl-zoo3 reads this file as it is (python -m rl_zoo3.train --algo
+# tqc --env CubeSat/Pointing-v0 --gym-packages cubesat_env --conf-file
+# configs/hyperparams/tqc.yaml), and so does train.py (needs sb3-contrib: the train extra).
+# The env id's entry is used if there is one, else "default" (no merging: the entries share
+# settings through the YAML anchor, "<<: *default", and override what follows it).
+# Keys: SAC's (sac.yaml), policy_kwargs n_quantiles / n_critics, and
+# top_quantiles_to_drop_per_net. Checked by agents/rl.py: unknown keys or bad values raise
+# ConfigError naming file/entry/key.
+default: &default
+  n_envs: 16
+  n_timesteps: 500000
+  policy: MlpPolicy
+  policy_kwargs: "dict(net_arch=[128, 128], activation_fn=nn.ReLU)"
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  learning_rate: 3.0e-4
+  buffer_size: 1000000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1           # env steps (of all n_envs lanes) between updates
+  gradient_steps: 2
+  ent_coef: auto
+  top_quantiles_to_drop_per_net: 2   # of each critic's n_quantiles (default 25)
+
+CubeSat/Detumble-v0:
+  <<: *default
+  n_envs: 32
+
+# Pointing: 32 lanes, one gradient step of 512 samples per collection of 32 transitions
+# (update-to-data 1/32 per transition, i.e. one update per 32 env steps); replay buffer 300k
+# transitions (~250 episodes of 1,200 steps, ~50 MB). Measured against PPO in
+# docs/training.md ("Comparisons").
+CubeSat/Pointing-v0:
+  <<: *default
+  n_envs: 32
+  n_timesteps: 1000000
+  buffer_size: 300000
+  gradient_steps: 1
+  gamma: 0.98
+
+CubeSat/Mission-v0:
+  <<: *default
+
+# Settings only train.py reads (rl-zoo3 looks up only the env id or "default" and ignores this
+# entry): the env id's settings merged over "default", key by key.
+train.py:
+  default:
+    eval_freq_steps: 100000       # 0: evaluate only at the end
+    eval_episodes: 32
+    eval_seed: 1000               # episode k of an evaluation uses seed eval_seed + k
+    checkpoint_freq_steps: 100000
+    log_freq_steps: 20000         # training statistics row (0: every rollout)
+    torch_threads: 1
