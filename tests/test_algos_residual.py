@@ -138,6 +138,12 @@ def test_residual_agent_is_base_plus_scaled_policy(tmp_path):
     assert not np.allclose(got, pd.predict(obs)[0])  # the policy's part is there
     # the residual entry is frozen in config.yaml: building the base needs no tuned file
     assert agent.base.kp.tolist() == pd.kp.tolist()
+    # a resumed run stays residual; another base is refused
+    with pytest.raises(ConfigError, match=r"--residual pd \(the run's: pd_tuned\)"):
+        train.main(["--resume", str(run), "--total-steps", "384", "--residual", "pd"])
+    train.main(["--resume", str(run), "--total-steps", "384", "--no-progress"])
+    again = load_agent(run)
+    assert again.kind == "residual_ppo" and again.model.num_timesteps >= 384
 
 
 def test_residual_refuses_unknown_base_and_bad_scale(tmp_path):
