@@ -9,7 +9,7 @@ episode's steps, then over the episodes).
     python -m agents.fault_benchmark [--tasks detumble pointing mission] [--episodes 8]
                                      [--seed 0] [--no-progress] [--cases CASE ...]
 
-Prints one Markdown table per task (docs/benchmark.md, "Under faults").
+Prints one Markdown table per task (docs/agents_benchmark.md, "Under faults").
 """
 
 from __future__ import annotations
