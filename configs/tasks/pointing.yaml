@@ -7,6 +7,10 @@ max_episode_s: 600.0
 # dead-reckoning while all are blinded) and the gyro rate; "truth"
 observation_source: estimate
 targets: [inertial, nadir, sun]
+# the inertial target's roll about body +z (docs/configuration.md, "Pointing: the inertial
+# target's roll"): star_tracker_clear keeps a star-tracker head out of the Sun/Moon/Earth
+# exclusion over the episode where a roll can; random: the uniformly drawn roll
+target_roll: star_tracker_clear
 initial_error_max_deg: 90.0
 initial_rate_max_deg_s: 0.5
 initial_wheel_fraction: 0.1

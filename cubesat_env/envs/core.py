@@ -24,6 +24,7 @@ from .._packed import pack
 from .._records import make_record
 from ..actuators.magnetorquers import MagnetorquerParams
 from ..constants import WGS84_A_M
+from ..control.target_roll import star_tracker_clear_roll
 from ..control.targets import TARGET_GROUND, TARGETS, ground_site_k, sample_ground_target
 from ..ephemeris import sun_position_i
 from ..estimation._common import WORK_ROWS
@@ -416,6 +417,9 @@ class BatchCore:
             # its control.targets code
             self.task[k, K.T_KIND] = TARGET_GROUND if kind == "ground" else TARGETS[kind]
             q_ri = quat_normalize(gen.normal(size=4))
+            if (kind == "inertial" and "q_ri" not in options
+                    and p.get("target_roll", "random") == "star_tracker_clear"):
+                q_ri = self._clear_roll(k, q_ri)  # no random draws: the stream is unchanged
             self.task[k, K.T_Q_REF:K.T_Q_REF + 4] = options.get("q_ri", q_ri)
             if self.is_ground:
                 self._draw_site(k, gen, st.r_i[k], st.v_i[k], st.epoch_jd_utc[k], options)
@@ -446,6 +450,24 @@ class BatchCore:
         self.stats[k] = 0.0
         self.ok[k] = True
         power_faults.reset_lane(self, k, gen)  # the last draws: faults
+
+    def _clear_roll(self, k: int, q_ri: np.ndarray) -> np.ndarray:
+        """Lane k's drawn inertial target q_ri (4,) turned about body +z until a star-tracker
+        head is clear over the episode (``task.target_roll: "star_tracker_clear"``,
+        :mod:`cubesat_env.control.target_roll`); unchanged when one already is or the
+        spacecraft has no enabled head."""
+        p, h = self.st_p, self.n_heads
+        rows = [k * h + j for j in range(h) if p.enabled[k * h + j]]
+        if not rows:
+            return q_ri
+        fov = p.fov_half_angle_rad[rows]
+        cones = np.stack([np.maximum(p.sun_exclusion_rad[rows], fov),
+                          np.maximum(p.moon_exclusion_rad[rows], fov),
+                          np.maximum(p.earth_exclusion_rad[rows], fov)], axis=1)
+        st = self.state
+        q, _ = star_tracker_clear_roll(q_ri, st.r_i[k], st.v_i[k], float(st.epoch_jd_utc[k]),
+                                       self.spec.max_episode_s, p.dcm_sb[rows], cones)
+        return q
 
     def _draw_site(self, k: int, gen: np.random.Generator, r_i: np.ndarray, v_i: np.ndarray,
                    epoch_jd: float, options: dict[str, Any]) -> None:

@@ -48,8 +48,10 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
     the weighted terms are in ``info["reward_terms"]``.
 
     ## Starting State
-    Target drawn per episode from ``targets`` (inertial: a random fixed attitude; nadir: body +z
-    to nadir, +x along-track (CCSDS LVLH); sun: body +z to the Sun). Initial attitude error of a
+    Target drawn per episode from ``targets`` (inertial: a random fixed attitude, turned about
+    body +z so that a star-tracker head stays clear where a roll can, ``target_roll``; nadir:
+    body +z to nadir, +x along-track (CCSDS LVLH); sun: body +z to the Sun). Initial attitude
+    error of a
     random axis and angle U(0, initial_error_max_deg = 90 deg); rate up to 0.5 deg/s; wheels at
     up to 10 % of their speed limit; orbit and epoch as in DetumbleEnv.
 

@@ -237,6 +237,11 @@ TASK_NUMBERS: dict[str, dict[str, tuple[float, float, float]]] = {
 #: task name -> its flags: name -> default (the error features, envs/error_terms.py)
 TASK_FLAGS: dict[str, dict[str, bool]] = {"pointing": _pointing_task.FLAGS,
                                           "mission": _mission_task.FLAGS}
+#: task name -> its choices: name -> (default, allowed values); the inertial target's roll
+#: (control/target_roll.py; the mission keeps the uniformly drawn roll by default)
+TASK_CHOICES: dict[str, dict[str, tuple[str, tuple[str, ...]]]] = {
+    "pointing": _pointing_task.CHOICES,
+    "mission": {"target_roll": ("random", _pointing_task.TARGET_ROLLS)}}
 #: old spellings of reward weights, still accepted: old key -> term (task.reward.<term>)
 WEIGHT_ALIASES = {"effort_weight": "effort", "reward_log_error_weight": "log_error"}
 EFFORT_ALIAS = "effort_weight"
@@ -380,6 +385,8 @@ def resolve(task: str, spacecraft: Any = "3U", orbit: Any = "leo_500", task_conf
     t.used.add("observation_source")
     numbers = {k: t.number(k, d, lo=lo, hi=hi) for k, (d, lo, hi) in tdef.numbers.items()}
     numbers.update({k: t.flag(k, d) for k, d in TASK_FLAGS.get(task, {}).items()})
+    numbers.update({k: t.choice(k, allowed, d) for k, (d, allowed) in
+                    TASK_CHOICES.get(task, {}).items()})
     weights = _reward_weights(t, tdef)
     targets: tuple[str, ...] = ("inertial",)
     if tdef.extra.get("target") == "ground":  # the ground-target task: one site per episode

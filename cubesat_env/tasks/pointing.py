@@ -36,6 +36,13 @@ NUMBERS: dict[str, tuple[float, float, float]] = {
 }
 #: task flags: name -> default (the error features; the mission's default is false)
 FLAGS: dict[str, bool] = {"obs_error_features": True}
+#: the inertial target's roll about body +z (cubesat_env/control/target_roll.py):
+#: "star_tracker_clear" turns a drawn target whose heads are all in the Sun/Moon/Earth exclusion
+#: until one is clear over the episode; "random" keeps the uniformly drawn roll
+TARGET_ROLLS = ("star_tracker_clear", "random")
+#: task choices: name -> (default, allowed values) (the mission's default is "random")
+CHOICES: dict[str, tuple[str, tuple[str, ...]]] = {"target_roll": ("star_tracker_clear",
+                                                                   TARGET_ROLLS)}
 
 #: the observation of the pointing task (the mission's starts with it)
 OBS = (
