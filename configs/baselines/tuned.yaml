@@ -79,102 +79,102 @@ pd:
     - 31
     env_kwargs: {}
     success_tol: 0.05
-    commit: 00724c2
-    date: 2026-12-18 03:54 UTC
+    commit: d05f7e9
+    date: 2026-12-18 09:18 UTC
     points:
     - wn_rad_s: 0.04
       zeta: 0.9
       max_rate_deg_s: 0.8
-      success_rate: 0.8125
-      settle_s_median: 196.25
-      settle_s_p95: 486.5
-      torque_impulse_nms_median: 0.001744683114595448
-      energy_j_median: 180.1204560989006
+      success_rate: 0.875
+      settle_s_median: 202.25
+      settle_s_p95: 374.525
+      torque_impulse_nms_median: 0.0017447593242148856
+      energy_j_median: 180.12082639719262
     - wn_rad_s: 0.06
       zeta: 0.9
       max_rate_deg_s: 0.8
-      success_rate: 0.9375
+      success_rate: 0.96875
       settle_s_median: 136.0
-      settle_s_p95: 248.14999999999964
-      torque_impulse_nms_median: 0.0019288983765753695
-      energy_j_median: 180.12744494307364
+      settle_s_p95: 177.5
+      torque_impulse_nms_median: 0.0019289704250466313
+      energy_j_median: 180.12781357471724
     - wn_rad_s: 0.08
       zeta: 0.9
       max_rate_deg_s: 0.8
-      success_rate: 0.9375
-      settle_s_median: 114.25
-      settle_s_p95: 166.975
-      torque_impulse_nms_median: 0.002057849215303711
-      energy_j_median: 180.1341552127149
+      success_rate: 1.0
+      settle_s_median: 107.25
+      settle_s_p95: 154.175
+      torque_impulse_nms_median: 0.0020476602907932816
+      energy_j_median: 180.13436239713423
     - wn_rad_s: 0.11
       zeta: 0.9
       max_rate_deg_s: 0.8
-      success_rate: 0.9375
-      settle_s_median: 101.0
-      settle_s_p95: 154.04999999999995
-      torque_impulse_nms_median: 0.0022718192261082884
-      energy_j_median: 180.15973783739133
+      success_rate: 1.0
+      settle_s_median: 94.5
+      settle_s_p95: 140.9
+      torque_impulse_nms_median: 0.002244773940767706
+      energy_j_median: 180.16000251218247
     - wn_rad_s: 0.15
       zeta: 0.9
       max_rate_deg_s: 0.8
-      success_rate: 0.9375
-      settle_s_median: 88.25
-      settle_s_p95: 145.8499999999999
-      torque_impulse_nms_median: 0.002631322934106637
-      energy_j_median: 180.18659951464122
+      success_rate: 1.0
+      settle_s_median: 85.5
+      settle_s_p95: 131.35
+      torque_impulse_nms_median: 0.0025970047111083623
+      energy_j_median: 180.18819328210373
     - wn_rad_s: 0.2
       zeta: 0.9
       max_rate_deg_s: 0.8
-      success_rate: 0.9375
-      settle_s_median: 82.25
-      settle_s_p95: 132.42499999999995
-      torque_impulse_nms_median: 0.0030688326865248904
-      energy_j_median: 180.21808380343384
+      success_rate: 1.0
+      settle_s_median: 79.75
+      settle_s_p95: 124.95
+      torque_impulse_nms_median: 0.0030056211668886956
+      energy_j_median: 180.21957264485383
     - wn_rad_s: 0.3
       zeta: 0.9
       max_rate_deg_s: 0.8
-      success_rate: 0.9375
-      settle_s_median: 79.25
-      settle_s_p95: 142.52499999999998
-      torque_impulse_nms_median: 0.0040447956346261645
-      energy_j_median: 180.2818354889772
+      success_rate: 1.0
+      settle_s_median: 73.5
+      settle_s_p95: 118.675
+      torque_impulse_nms_median: 0.0038887551192268366
+      energy_j_median: 180.27587783361975
     - wn_rad_s: 0.3
       zeta: 0.7
       max_rate_deg_s: 0.8
-      success_rate: 0.9375
-      settle_s_median: 80.75
-      settle_s_p95: 133.24999999999994
-      torque_impulse_nms_median: 0.0035220902967998922
-      energy_j_median: 180.26026114675494
+      success_rate: 1.0
+      settle_s_median: 78.0
+      settle_s_p95: 123.675
+      torque_impulse_nms_median: 0.0033918514990168218
+      energy_j_median: 180.24742232108238
     - wn_rad_s: 0.3
       zeta: 1.2
       max_rate_deg_s: 0.8
-      success_rate: 0.9375
-      settle_s_median: 87.75
-      settle_s_p95: 130.55
-      torque_impulse_nms_median: 0.00486140717562402
-      energy_j_median: 180.33162027518816
+      success_rate: 1.0
+      settle_s_median: 85.0
+      settle_s_p95: 131.3
+      torque_impulse_nms_median: 0.004788492378902187
+      energy_j_median: 180.33300758906915
     - wn_rad_s: 0.3
       zeta: 0.9
       max_rate_deg_s: 0.5
-      success_rate: 0.96875
-      settle_s_median: 124.5
-      settle_s_p95: 220.5
-      torque_impulse_nms_median: 0.003614004627812386
-      energy_j_median: 180.25179319828712
+      success_rate: 1.0
+      settle_s_median: 111.75
+      settle_s_p95: 182.9
+      torque_impulse_nms_median: 0.0035723505635656028
+      energy_j_median: 180.24075552566921
     - wn_rad_s: 0.3
       zeta: 0.9
       max_rate_deg_s: 1.0
-      success_rate: 0.9375
-      settle_s_median: 62.75
-      settle_s_p95: 125.22499999999985
-      torque_impulse_nms_median: 0.0043434543733949
-      energy_j_median: 180.31618905137208
+      success_rate: 1.0
+      settle_s_median: 60.75
+      settle_s_p95: 102.35
+      torque_impulse_nms_median: 0.004291102275978381
+      energy_j_median: 180.31690165248722
     - wn_rad_s: 0.3
       zeta: 0.9
       max_rate_deg_s: 1.3
-      success_rate: 0.9375
-      settle_s_median: 55.5
-      settle_s_p95: 183.9249999999998
-      torque_impulse_nms_median: 0.004825189212361237
-      energy_j_median: 180.38344924587685
+      success_rate: 1.0
+      settle_s_median: 52.5
+      settle_s_p95: 109.34999999999995
+      torque_impulse_nms_median: 0.0047684524332218025
+      energy_j_median: 180.37734173465935
