@@ -1,6 +1,6 @@
 env_id: CubeSat/Pointing-v0
 algo: ppo
-seed: 1
+seed: 2
 hyperparams:
   eval_freq_steps: 0
   eval_episodes: 100
@@ -32,7 +32,7 @@ hyperparams:
   max_grad_norm: 0.5
 env_kwargs: {}
 hyperparams_sources:
-  file: /work/wt/rl/configs/hyperparams/ppo.yaml
+  file: /work/wt/rlpoint/configs/hyperparams/ppo.yaml
   entries:
   - CubeSat/Pointing-v0
   - 'train.py: default'
@@ -44,6 +44,6 @@ env_spec:
   control_period_s: 0.5
   max_episode_s: 600.0
   sources:
-    spacecraft: /work/wt/rl/configs/spacecraft/3U.yaml
-    orbit: /work/wt/rl/configs/orbits/leo_500.yaml
-    task: /work/wt/rl/configs/tasks/pointing.yaml
+    spacecraft: /work/wt/rlpoint/configs/spacecraft/3U.yaml
+    orbit: /work/wt/rlpoint/configs/orbits/leo_500.yaml
+    task: /work/wt/rlpoint/configs/tasks/pointing.yaml
