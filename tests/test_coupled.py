@@ -201,6 +201,11 @@ def _task_core(task, n_sub, disturbances="all"):
                  "max_episode_s": 1e4, "environment": {"disturbances": disturbances}}
     if task == "pointing":
         task_over["initial_rate_max_deg_s"] = 5.0
+        # the seed-7 start this case was built on: the star-tracker-clear roll (the default
+        # since d05f7e9) turns this seed's inertial target, and the start with it, about +z,
+        # and that trajectory crosses a facet's edge-on drag kink inside the run: second order
+        # there (ratios 16.4 / 14.7 / 1.9), the limitation the Mission case below states
+        task_over["target_roll"] = "random"
     sc_over = {"reaction_wheels": {"coulomb_nm": 0.0, "viscous_nms": 0.0},
                "magnetorquers": {"tau_s": 0.0}}
     spec = resolve(task, overrides={"task": task_over, "spacecraft": sc_over})
