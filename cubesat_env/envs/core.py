@@ -47,6 +47,7 @@ from ..sensors import (
 )
 from ..sensors import reset_lanes as reset_sensor_lanes
 from . import kernels as K
+from . import pipeline as P
 from .options import check_orbit, check_reset_options
 from .records import STREAM_GYRO, DetumbleArrays, MissionArrays, PointingArrays, n_streams
 from .spec import TARGET_KINDS, EnvSpec
@@ -465,9 +466,7 @@ class BatchCore:
             h = self.n_heads
             reset_sensor_lanes(self.st_s, (idx[:, None] * h + np.arange(h)).ravel())
             reset_sensor_lanes(self.fs_s, idx)
-            K.pointing_first_samples(lanes, self._record)
-        else:
-            K.detumble_first_samples(lanes, self._record)
+        P.first_samples(lanes, self._record)  # the task's first-samples stage
 
     # ---------------------------------------------------------------------------- step
     def _make_record(self) -> DetumbleArrays | PointingArrays:
@@ -486,10 +485,7 @@ class BatchCore:
         called directly, skipping numba's per-call type dispatch: at N = 1 unboxing the arrays
         one by one cost as much as the physics.
         """
-        if self.is_pointing:
-            kernel = K.pointing_step_parallel if self.parallel else K.pointing_step
-        else:
-            kernel = K.detumble_step_parallel if self.parallel else K.detumble_step
+        kernel = P.step_parallel if self.parallel else P.step  # the task's pipeline
         self._packed_args = self._record
         table, layout = pack(self._packed_args)
         sig = (kernel.typeof_pyval(np.zeros((self.n, self.act_dim))), kernel.typeof_pyval(table),

@@ -1,42 +1,38 @@
-"""Compiled per-step kernels of the tasks: action -> actuators -> physics substeps -> sensors ->
-observation, reward and episode end, for all N lanes in one call.
+"""Compiled stage functions of the tasks and the layouts they share with
+:mod:`cubesat_env.envs.core`; :mod:`cubesat_env.envs.pipeline` composes them into one step
+(the stage order, the drivers and the registry of each task's stages live there).
 
-Layouts (shared with :mod:`cubesat_env.envs.core`):
+Layouts:
 * ``task`` (N, TASK_SIZE) per-lane task state: the success timer, the previous measured field
   (detumble), the dead-reckoned attitude (pointing), the target quaternion and kind;
 * ``tp`` (P,) task parameters, indices ``TP_*``;
-* ``terms`` (N, 3) reward terms: [rate or pointing error term, effort term, terminal term].
+* ``terms`` (N, 3) reward terms: [rate or pointing error term, effort term, terminal term];
+* ``inf`` (N, info_size) info rows, columns ``I_*``.
 
-Lanes run stage by stage (orbit, actuator + attitude substeps, environment, sensors, estimator,
-episode logic) over chunks of lanes, so each stage's code stays hot in the instruction cache.
-Within a control period the orbit takes one RK4 step of the period first (force rotated to ECI
-with the attitude at the start of the period, as in ``simulator.sim_step``), then the actuators
-and the attitude advance in ``physics_dt_s`` substeps. Each substep is one coupled RK4 step
+Stage functions take the task's arrays record ``a`` (:mod:`.records`) and a chunk of lanes
+lo..hi-1 (or one lane n): the common ones (orbit, the commit and space environment, the held
+substep inputs, the coils' substep) and, per task, its commands, actuators, sensors, estimator
+and task stage (target, observation, reward, episode end, info). Within a control period the
+orbit takes one RK4 step of the period first (force rotated to ECI with the attitude at the
+start of the period, as in ``simulator.sim_step``), then the actuators and the attitude
+advance in ``physics_dt_s`` substeps. Each substep is one coupled RK4 step
 (``cubesat_env.coupled``): gravity-gradient, drag, SRP, residual-dipole and coil torques are
 evaluated in every stage from that stage's attitude, with the orbit at the stage time (Hermite
 interpolation of the period's RK4 step) and the field, Sun, density and pressure of the
 period's start held over the period (docs/environment.md gives the error of that hold). The
-environment is evaluated once at the end of the period (what the sensors measure). Each lane is
-independent: the ``*_parallel`` drivers spread lanes over the cores (numba prange), the serial
-ones serve small batches.
+environment is evaluated once at the end of the period (what the sensors measure).
 
-The step drivers take (action, table, layout): everything after the action comes packed in one
-int64 table (:mod:`cubesat_env._packed`), so a call unboxes two arrays instead of ~100, and the
-lanes function rebuilds the arrays from the table itself, without owners. Both drivers run
-chunks of CHUNK_LANES lanes, so every scratch array has a fixed size and lives on the stack
-(:mod:`cubesat_env._stack`); the lanes functions compile without numba's runtime
-(``_nrt=False``: no allocation, no reference counts) and the per-lane and per-substep helpers
-are inlined (``inline="always"``: a call that passes NamedTuples of arrays copies every field
-of every array). All of this was measured with ``perf`` (docs/benchmarks.md, "Where the time
-goes").
+Everything here is inlined into the pipeline's chunk function (``inline="always"``: a call
+that passes NamedTuples of arrays copies every field of every array), which compiles without
+numba's runtime (``_nrt=False``) and keeps its scratch on the stack (:mod:`cubesat_env._stack`).
+All of this was measured with ``perf`` (docs/benchmarks.md, "Where the time goes").
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import literally, njit, prange
+from numba import njit
 
-from .._packed import unpack
 from .._stack import stack_empty, stack_zeros
 from ..actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from ..actuators.wheels import reaction_wheel_k
@@ -68,7 +64,6 @@ from ..sensors.star_tracker import star_tracker_sample_k
 from ..sensors.sun import fine_sun_sample_k
 from ..simulator import (
     _environment_one,
-    attitude_lane_step,
     commit_orbit,
     environment_after_field,
     orbit_lane,
@@ -379,77 +374,83 @@ def _held_substep(n, k, n_sub, period, state, params, models, out, r1, v1, dipol
         held_dipole_k(held[st], models.disturbances, dipole, params.m_res_b[n])
 
 
-@njit(cache=True, _nrt=False)
-def _detumble_lanes(lo, hi, action, table, layout):
-    """Lanes lo..hi-1 (at most CHUNK_LANES) of one control period, stage by stage (each
-    stage's code stays hot in the instruction cache across the lanes); the arrays come packed
-    in table (:func:`detumble_step`). Returns the number of non-finite lanes."""
-    a = unpack(table, literally(layout))  # DetumbleArrays
-    (state, params, models, out, mtq, m_coil, dipole_b, torque_b, current_a, power_w, gyro_p,
-     mtm_p, gyro_out, gyro_valid, mtm_out, mtm_valid, q_hat, beta_hat, p_hat, est_work, task,
-     tp, obs, reward, terminated, truncated, terms, ok, stats,
-     inf) = (a.state, a.params, a.models, a.out, a.mtq, a.m_coil, a.dipole_b, a.torque_b,
-             a.current_a, a.power_w, a.gyro_p, a.mtm_p, a.gyro_out, a.gyro_valid, a.mtm_out,
-             a.mtm_valid, a.q_hat, a.beta_hat, a.p_hat, a.est_work, a.task, a.tp, a.obs,
-             a.reward, a.terminated, a.truncated, a.terms, a.ok, a.stats, a.inf)
-    n_sub = int(tp[TP_NSUB])
-    dt = tp[TP_DT]
+# ------------------------------------------------------------------------------------------
+# detumble stages (cubesat_env.envs.pipeline composes them: DETUMBLE)
+# ------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def detumble_commands(n, a, action, cmd, u_cmd):
+    """Actuator commands of lane n: the normalised coil dipoles action[n] (K,) clipped into
+    cmd (K,); returns the effort (mean squared command)."""
+    k = cmd.shape[0]
+    e = 0.0
+    for j in range(k):
+        cmd[j] = min(1.0, max(-1.0, action[n, j]))
+        e += cmd[j] * cmd[j] / k
+    return e
+
+
+@njit(cache=True, inline="always")
+def coils_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy):
+    """Actuators of one substep: the coils (:func:`_coils_substep`); returns energy plus their
+    electrical energy [J]."""
+    return energy + _coils_substep(n, cmd, a.state, a.out, a.mtq, a.m_coil, a.dipole_b,
+                                   a.torque_b, a.current_a, dt, mag_b, dipole_sum)
+
+
+@njit(cache=True, inline="always")
+def coils_attitude_inputs(n, a, no_coils, no_torque):
+    """(coil dipole (3,), wheel motor torques (W,)) the attitude substep sees: the coils'
+    substep-mean dipole, no wheel torque."""
+    return a.dipole_b[n], no_torque
+
+
+@njit(cache=True, inline="always")
+def mean_dipole_end(n, a, dipole_sum, n_sub):
+    """After the substeps: a.dipole_b[n] = the period-mean dipole (what the magnetometer
+    sees)."""
+    for j in range(3):
+        a.dipole_b[n, j] = dipole_sum[j] / n_sub
+
+
+@njit(cache=True, inline="always")
+def detumble_sensors_stage(lo, hi, a):
+    """Gyro and magnetometer (coupled to the coils' period-mean dipole) of lanes lo..hi-1."""
+    for n in range(lo, hi):
+        t = a.state.t_s[n]
+        a.gyro_valid[n] = _gyro_lane(n, a, t)
+        _magnetometer_lane(n, a, a.dipole_b[n], t)
+
+
+@njit(cache=True, inline="always")
+def detumble_estimator_stage(lo, hi, a):
+    """MEKF at the control rate (estimate source): propagate with the gyro, update with the
+    magnetometer against the onboard field model (the simulator's); the coils' own field is
+    in the reading as measurement error, as in flight without duty cycling."""
+    if a.tp[TP_SOURCE] != SRC_ESTIMATE:
+        return
+    period = a.tp[TP_PERIOD]
+    q_hat, beta_hat, p_hat, gyro_p = a.q_hat, a.beta_hat, a.p_hat, a.gyro_p
+    for n in range(lo, hi):
+        w = a.est_work[n]
+        mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], a.gyro_out[n], period,
+                         gyro_p.sigma_v_rad_per_sqrt_s[n], gyro_p.sigma_u_rad_per_s_sqrt_s[n], w)
+        if a.mtm_valid[n]:
+            mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], a.mtm_out[n], a.out.mag_i[n],
+                                 a.mtm_p.noise_std_t[n], np.inf, w)
+
+
+@njit(cache=True, inline="always")
+def detumble_task_stage(lo, hi, a, effort):
+    """Observation, reward, episode end and info of lanes lo..hi-1 (effort (hi - lo,) from
+    :func:`detumble_commands`); returns the number of non-finite lanes."""
+    (state, out, dipole_b, power_w, gyro_out, mtm_out, mtm_valid, beta_hat, task, tp, obs,
+     reward, terminated, truncated, terms, ok, stats,
+     inf) = (a.state, a.out, a.dipole_b, a.power_w, a.gyro_out, a.mtm_out, a.mtm_valid,
+             a.beta_hat, a.task, a.tp, a.obs, a.reward, a.terminated, a.truncated, a.terms,
+             a.ok, a.stats, a.inf)
     period = tp[TP_PERIOD]
-    k = action.shape[1]
-    nw = state.wheel_rate.shape[1]
-    r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
-    m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
-    cmd = stack_empty(MAX_COILS)[:k]
-    x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
-    work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
-    wheel_u = stack_zeros(MAX_WHEELS)[:nw]
-    mag_b = stack_empty(3)
-    dipole_sum = stack_empty(3)
-    held = stack_empty((3, HELD_ROWS, 3))
-    r_s, v_s = stack_empty(3), stack_empty(3)
-    _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
-    # 2. coils and attitude in substeps, every torque evaluated in each RK4 stage
-    for n in range(lo, hi):
-        i = n - lo
-        e = 0.0
-        for j in range(k):
-            cmd[j] = min(1.0, max(-1.0, action[n, j]))
-            e += cmd[j] * cmd[j] / k
-        effort[i] = e
-        energy = 0.0
-        dipole_sum[:] = 0.0
-        good = ok[n]
-        for s_k in range(n_sub):
-            energy += _coils_substep(n, cmd, state, out, mtq, m_coil, dipole_b, torque_b,
-                                     current_a, dt, mag_b, dipole_sum)
-            if good:
-                _held_substep(n, s_k, n_sub, period, state, params, models, out, r_new[i],
-                              v_new[i], dipole_b[n], held, r_s, v_s)
-                good = attitude_lane_step(n, state, params, models, held, wheel_u, dt, 0, x, y,
-                                          work)
-        ok[n] = good
-        power_w[n] = energy / period
-        for j in range(3):
-            dipole_b[n, j] = dipole_sum[j] / n_sub  # period mean (what the magnetometer sees)
-    _commit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
-    # 4. sensors
-    for n in range(lo, hi):
-        t = state.t_s[n]
-        gyro_valid[n] = _gyro_lane(n, a, t)
-        _magnetometer_lane(n, a, dipole_b[n], t)
-    # 5. MEKF at the control rate: propagate with the gyro, update with the magnetometer
-    # against the onboard field model (the simulator's); the coils' own field is in the
-    # reading as measurement error, as in flight without duty cycling
-    if tp[TP_SOURCE] == SRC_ESTIMATE:
-        for n in range(lo, hi):
-            w = est_work[n]
-            mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], gyro_out[n], period,
-                             gyro_p.sigma_v_rad_per_sqrt_s[n],
-                             gyro_p.sigma_u_rad_per_s_sqrt_s[n], w)
-            if mtm_valid[n]:
-                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], mtm_out[n], out.mag_i[n],
-                                     mtm_p.noise_std_t[n], np.inf, w)
-    # 6. observation, reward, episode end, info
     bad = 0
     for n in range(lo, hi):
         i = n - lo
@@ -483,53 +484,6 @@ def _detumble_lanes(lo, hi, action, table, layout):
         _detumble_info_lane(n, state, out, gyro_out, dipole_b, mtm_valid, beta_hat, terms, task,
                             tp, power_w, inf)
     return bad
-
-
-@njit(cache=True, inline="always")
-def _finite(action):
-    for v in action.flat:
-        if not np.isfinite(v):
-            return False
-    return True
-
-
-@njit(cache=True, inline="always")
-def _count_bad(bad_per_chunk):
-    bad = 0
-    for b in bad_per_chunk:
-        bad += b
-    return bad
-
-
-
-@njit(cache=True)
-def detumble_step(action, table, layout):
-    """Advance all lanes by one control period with normalised dipole commands action (N, K);
-    the other arrays of :func:`_detumble_lanes` come packed in table under layout
-    (:func:`cubesat_env._packed.pack`: one array to unbox per call). Returns the number of
-    lanes whose physics went non-finite (kept at their last state), or -1 (nothing moved) if
-    an action is not finite."""
-    if not _finite(action):
-        return -1
-    n = action.shape[0]
-    bad = 0
-    for lo in range(0, n, CHUNK_LANES):
-        bad += _detumble_lanes(lo, min(n, lo + CHUNK_LANES), action, table, layout)
-    return bad
-
-
-@njit(cache=True, parallel=True)
-def detumble_step_parallel(action, table, layout):
-    """:func:`detumble_step` with the chunks of CHUNK_LANES lanes spread over the cores."""
-    if not _finite(action):
-        return -1
-    n = action.shape[0]
-    n_chunks = (n + CHUNK_LANES - 1) // CHUNK_LANES
-    bad = np.zeros(n_chunks, dtype=np.int64)
-    for c in prange(n_chunks):
-        lo = c * CHUNK_LANES
-        bad[c] = _detumble_lanes(lo, min(n, lo + CHUNK_LANES), action, table, layout)
-    return _count_bad(bad)  # after the loop: a prange reduction here costs ~8 ms per call
 
 
 @njit(cache=True, inline="always")
@@ -590,7 +544,7 @@ def _pointing_obs_lane(n, state, gyro_out, wheel_max, task, tp, q_hat, beta_hat,
 
 @njit(cache=True, inline="always")
 def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat, beta_hat,
-                        p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf):
+                        p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf, mission):
     _common_info_lane(n, state, out, terms, task, power_w, inf)
     row = inf[n]
     row[I_ATT_ERR] = np.degrees(err_rad[n])
@@ -615,7 +569,7 @@ def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat
         row[I_P_WHEEL + j] = state.wheel_rate[n, j]
         row[I_P_WHEEL + nw + j] = 1.0 if tsat[n, j] else 0.0
         row[I_P_WHEEL + 2 * nw + j] = 1.0 if ssat[n, j] else 0.0
-    if inf.shape[1] > I_P_WHEEL + 3 * nw:  # mission
+    if mission:
         for j in range(3):
             row[I_P_WHEEL + 3 * nw + j] = dipole_b[n, j]
 
@@ -653,10 +607,10 @@ def _mission_obs_lane(n, state, out, mtm_out, task, tp, q_hat, obs, first):
     obs[n, base + 9] = out.nu[n]
 
 
-@njit(cache=True)
-def pointing_first_samples(lanes, a):
+@njit(cache=True, inline="always")
+def _pointing_first_samples(lanes, a, mission):
     """First sensor readings, estimator start and observation of freshly reset lanes
-    (a: PointingArrays or MissionArrays).
+    (a: PointingArrays or MissionArrays; mission a compile-time flag).
 
     The first attitude is the first tracker fix; with every head blinded at t = 0, the flight
     software is handed a.q_start (N, 4), a ground-supplied attitude 1 deg off the truth. The
@@ -686,10 +640,23 @@ def pointing_first_samples(lanes, a):
             ssat[n, j] = False
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
-        if obs.shape[1] > 10 + tsat.shape[1]:
+        if mission:
             _mission_obs_lane(n, state, out, a.mtm_out, task, tp, q_hat, obs, True)
         _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
-                            beta_hat, p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf)
+                            beta_hat, p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf,
+                            mission)
+
+
+@njit(cache=True)
+def pointing_first_samples(lanes, a):
+    """:func:`_pointing_first_samples` of the pointing task (a: PointingArrays)."""
+    _pointing_first_samples(lanes, a, False)
+
+
+@njit(cache=True)
+def mission_first_samples(lanes, a):
+    """:func:`_pointing_first_samples` of the mission task (a: MissionArrays)."""
+    _pointing_first_samples(lanes, a, True)
 
 
 @njit(cache=True, inline="always")
@@ -701,125 +668,154 @@ def _vector_sensors_lane(n, a, t, dipole_b):
                                       a.rng[n, STREAM_FINE_SUN], t, a.fs_out[n])
 
 
-@njit(cache=True, _nrt=False)
-def _pointing_lanes(lo, hi, action, table, layout):
-    """Lanes lo..hi-1 (at most CHUNK_LANES) of one control period, stage by stage; the arrays
-    come packed in table (:func:`pointing_step`). Returns the number of non-finite lanes."""
-    a = unpack(table, literally(layout))  # PointingArrays or MissionArrays
-    (state, params, models, out, rw, wheel_u_net, wheel_u_motor, tsat, ssat, power_w, mtq,
-     m_coil, dipole_b, torque_b, current_a, gyro_p, gyro_out, gyro_valid, st_out, st_valid,
-     q_hat, beta_hat, p_hat, est_work, st_cov, task, tp, obs, reward, terminated, truncated,
-     terms, err_rad, ok, stats,
-     inf) = (a.state, a.params, a.models, a.out, a.rw, a.wheel_u_net, a.wheel_u_motor, a.tsat,
-             a.ssat, a.power_w, a.mtq, a.m_coil, a.dipole_b, a.torque_b, a.current_a, a.gyro_p,
-             a.gyro_out, a.gyro_valid, a.st_out, a.st_valid, a.q_hat, a.beta_hat, a.p_hat,
-             a.est_work, a.st_cov, a.task, a.tp, a.obs, a.reward, a.terminated, a.truncated,
-             a.terms, a.err_rad, a.ok, a.stats, a.inf)
-    n_sub = int(tp[TP_NSUB])
-    dt = tp[TP_DT]
-    period = tp[TP_PERIOD]
-    nw = tsat.shape[1]
-    k_coils = m_coil.shape[1]  # 0 for pointing; the mission adds magnetorquers
-    n_heads = st_out.shape[0] // state.q_bi.shape[0]
-    cmd = stack_empty(MAX_COILS)[:k_coils]
-    mag_b = stack_empty(3)
-    held = stack_empty((3, HELD_ROWS, 3))
-    no_coils = stack_zeros(3)
-    r_s, v_s = stack_empty(3), stack_empty(3)
-    dipole_sum = stack_empty(3)
-    r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
-    m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
-    u_cmd = stack_empty(MAX_WHEELS)[:nw]
-    x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
-    work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
+# ------------------------------------------------------------------------------------------
+# pointing and mission stages (cubesat_env.envs.pipeline composes them: POINTING, MISSION)
+# ------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def pointing_commands(n, a, action, cmd, u_cmd):
+    """Actuator commands of lane n from action[n] = [wheels (W), coils (K)] (normalised,
+    clipped): wheel motor torques into u_cmd (W,) [N m], coil dipoles into cmd (K,) (K = 0
+    without coils); returns the effort (mean squared command)."""
+    nw = u_cmd.shape[0]
+    k_coils = cmd.shape[0]
+    e = 0.0
+    for j in range(nw):
+        c = min(1.0, max(-1.0, action[n, j]))
+        u_cmd[j] = c * a.rw.max_torque_nm[n, j]
+        e += c * c
+    for j in range(k_coils):
+        cmd[j] = min(1.0, max(-1.0, action[n, nw + j]))
+        e += cmd[j] * cmd[j]
+    return e / (nw + k_coils)
+
+
+@njit(cache=True, inline="always")
+def wheels_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy):
+    """Actuators of one substep: the reaction wheels (net and motor torques, saturation
+    flags); returns energy plus their electrical energy [J]."""
+    rw = a.rw
+    return energy + dt * reaction_wheel_k(
+        u_cmd, a.state.wheel_rate[n], rw.max_torque_nm[n], rw.max_speed_rad_s[n],
+        rw.knee_speed_rad_s[n], rw.coulomb_nm[n], rw.viscous_nms[n], rw.omega_eps_rad_s[n],
+        rw.efficiency[n], rw.winding_loss_w_nm2[n], rw.idle_power_w[n],
+        rw.accel_gain_rad_s2_nm[n], rw.guard_band_rad_s2[n], dt, a.wheel_u_net[n],
+        a.wheel_u_motor[n], a.tsat[n], a.ssat[n])
+
+
+@njit(cache=True, inline="always")
+def wheels_attitude_inputs(n, a, no_coils, no_torque):
+    """(coil dipole, wheel torques) of the attitude substep: no coils, the wheels' net
+    torques."""
+    return no_coils, a.wheel_u_net[n]
+
+
+@njit(cache=True, inline="always")
+def no_actuators_end(n, a, dipole_sum, n_sub):
+    """Nothing to do after the substeps."""
+
+
+@njit(cache=True, inline="always")
+def wheels_coils_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy):
+    """Actuators of one substep: the wheels, then the coils."""
+    energy = wheels_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy)
+    return coils_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy)
+
+
+@njit(cache=True, inline="always")
+def wheels_coils_attitude_inputs(n, a, no_coils, no_torque):
+    """(coil dipole, wheel torques): the coils' substep-mean dipole and the wheels' net
+    torques."""
+    return a.dipole_b[n], a.wheel_u_net[n]
+
+
+@njit(cache=True, inline="always")
+def _pointing_sensors(lo, hi, a, coils):
+    """Gyro and star-tracker heads of lanes lo..hi-1; the measured attitude of the "sensors"
+    source: the first head with a fix, else the last one dead-reckoned with the gyro. Then the
+    magnetometer and fine sun sensor, when the MEKF or the coils' task (coils: a compile-time
+    flag) reads them."""
+    state, task = a.state, a.task
+    period = a.tp[TP_PERIOD]
+    n_heads = a.st_out.shape[0] // state.q_bi.shape[0]
     q_tmp = stack_empty(4)
-    s_i = stack_empty(3)
-    sig = stack_empty(3)
-    _orbit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
-    # 2. wheels (and coils) and attitude in substeps; action = [wheels (W), coils (K)]
-    for n in range(lo, hi):
-        i = n - lo
-        e = 0.0
-        for j in range(nw):
-            a = min(1.0, max(-1.0, action[n, j]))
-            u_cmd[j] = a * rw.max_torque_nm[n, j]
-            e += a * a
-        for j in range(k_coils):
-            cmd[j] = min(1.0, max(-1.0, action[n, nw + j]))
-            e += cmd[j] * cmd[j]
-        effort[i] = e / (nw + k_coils)
-        energy = 0.0
-        good = ok[n]
-        dipole_sum[:] = 0.0
-        for s_k in range(n_sub):
-            energy += dt * reaction_wheel_k(
-                u_cmd, state.wheel_rate[n], rw.max_torque_nm[n], rw.max_speed_rad_s[n],
-                rw.knee_speed_rad_s[n], rw.coulomb_nm[n], rw.viscous_nms[n],
-                rw.omega_eps_rad_s[n], rw.efficiency[n], rw.winding_loss_w_nm2[n],
-                rw.idle_power_w[n], rw.accel_gain_rad_s2_nm[n], rw.guard_band_rad_s2[n], dt,
-                wheel_u_net[n], wheel_u_motor[n], tsat[n], ssat[n])
-            coil_dipole = no_coils
-            if k_coils > 0:
-                energy += _coils_substep(n, cmd, state, out, mtq, m_coil, dipole_b, torque_b,
-                                         current_a, dt, mag_b, dipole_sum)
-                coil_dipole = dipole_b[n]
-            if good:
-                _held_substep(n, s_k, n_sub, period, state, params, models, out, r_new[i],
-                              v_new[i], coil_dipole, held, r_s, v_s)
-                good = attitude_lane_step(n, state, params, models, held, wheel_u_net[n], dt, 0,
-                                          x, y, work)
-        ok[n] = good
-        power_w[n] = energy / period
-        if k_coils > 0:
-            for j in range(3):
-                dipole_b[n, j] = dipole_sum[j] / n_sub
-    _commit_stage(lo, hi, state, params, models, out, period, ok, r_new, v_new, m_new)
-    # 4. gyro and star-tracker heads; the measured attitude of the "sensors" source: the first
-    # head with a fix, else the last one dead-reckoned with the gyro
     for n in range(lo, hi):
         t = state.t_s[n]
-        gyro_valid[n] = _gyro_lane(n, a, t)
+        a.gyro_valid[n] = _gyro_lane(n, a, t)
         first = _star_trackers_lane(n, a, t)
         if first >= 0:
             for j in range(4):
-                task[n, T_Q_OBS + j] = st_out[n * n_heads + first, j]
+                task[n, T_Q_OBS + j] = a.st_out[n * n_heads + first, j]
         else:
-            quat_propagate_exact_k(task[n, T_Q_OBS:T_Q_OBS + 4], gyro_out[n], period, q_tmp)
+            quat_propagate_exact_k(task[n, T_Q_OBS:T_Q_OBS + 4], a.gyro_out[n], period, q_tmp)
             qn = np.sqrt(q_tmp[0] ** 2 + q_tmp[1] ** 2 + q_tmp[2] ** 2 + q_tmp[3] ** 2)
             for j in range(4):
                 task[n, T_Q_OBS + j] = q_tmp[j] / qn
-    # 5. MEKF at the control rate: propagate with the latest gyro sample, update with every
-    # head that has a fix, then with the magnetometer and the fine sun sensor (onboard
-    # references: the field and Sun models of the simulator)
-    estimate = tp[TP_SOURCE] == SRC_ESTIMATE
-    if estimate or k_coils > 0:
+    if coils or a.tp[TP_SOURCE] == SRC_ESTIMATE:
         for n in range(lo, hi):
-            t = state.t_s[n]
-            _vector_sensors_lane(n, a, t, dipole_b[n])
-            if not estimate:
-                continue
-            w = est_work[n]
-            mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], gyro_out[n], period,
-                             gyro_p.sigma_v_rad_per_sqrt_s[n],
-                             gyro_p.sigma_u_rad_per_s_sqrt_s[n], w)
-            for h in range(n_heads):
-                r = n * n_heads + h
-                if st_valid[r]:
-                    mekf_update_star_tracker_k(q_hat[n], beta_hat[n], p_hat[n], st_out[r],
-                                               st_cov[r], np.inf, w)
-            if a.mtm_valid[n]:
-                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], a.mtm_out[n],
-                                     out.mag_i[n], a.mtm_p.noise_std_t[n], np.inf, w)
-            if a.fs_valid[n]:
-                for j in range(3):
-                    s_i[j] = state.sun_i[n, j] - state.r_i[n, j]
-                s_norm = _norm3(s_i)
-                for j in range(3):
-                    s_i[j] /= s_norm
-                sig[:] = max(a.fs_p.noise_std_rad[n, 0], a.fs_p.noise_std_rad[n, 1])
-                mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], a.fs_out[n, 2:5], s_i,
-                                     sig, np.inf, w)
-    # 6. target, observation, reward, episode end, info
+            _vector_sensors_lane(n, a, state.t_s[n], a.dipole_b[n])
+
+
+@njit(cache=True, inline="always")
+def pointing_sensors_stage(lo, hi, a):
+    """:func:`_pointing_sensors` without coils."""
+    _pointing_sensors(lo, hi, a, False)
+
+
+@njit(cache=True, inline="always")
+def mission_sensors_stage(lo, hi, a):
+    """:func:`_pointing_sensors` with coils (the mission's field observation)."""
+    _pointing_sensors(lo, hi, a, True)
+
+
+@njit(cache=True, inline="always")
+def pointing_estimator_stage(lo, hi, a):
+    """MEKF at the control rate (estimate source): propagate with the latest gyro sample,
+    update with every head that has a fix, then with the magnetometer and the fine sun sensor
+    (onboard references: the field and Sun models of the simulator)."""
+    if a.tp[TP_SOURCE] != SRC_ESTIMATE:
+        return
+    state, q_hat, beta_hat, p_hat, gyro_p = a.state, a.q_hat, a.beta_hat, a.p_hat, a.gyro_p
+    period = a.tp[TP_PERIOD]
+    n_heads = a.st_out.shape[0] // state.q_bi.shape[0]
+    s_i = stack_empty(3)
+    sig = stack_empty(3)
+    for n in range(lo, hi):
+        w = a.est_work[n]
+        mekf_propagate_k(q_hat[n], beta_hat[n], p_hat[n], a.gyro_out[n], period,
+                         gyro_p.sigma_v_rad_per_sqrt_s[n], gyro_p.sigma_u_rad_per_s_sqrt_s[n], w)
+        for h in range(n_heads):
+            r = n * n_heads + h
+            if a.st_valid[r]:
+                mekf_update_star_tracker_k(q_hat[n], beta_hat[n], p_hat[n], a.st_out[r],
+                                           a.st_cov[r], np.inf, w)
+        if a.mtm_valid[n]:
+            mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], a.mtm_out[n], a.out.mag_i[n],
+                                 a.mtm_p.noise_std_t[n], np.inf, w)
+        if a.fs_valid[n]:
+            for j in range(3):
+                s_i[j] = state.sun_i[n, j] - state.r_i[n, j]
+            s_norm = _norm3(s_i)
+            for j in range(3):
+                s_i[j] /= s_norm
+            sig[:] = max(a.fs_p.noise_std_rad[n, 0], a.fs_p.noise_std_rad[n, 1])
+            mekf_update_vector_k(q_hat[n], beta_hat[n], p_hat[n], a.fs_out[n, 2:5], s_i, sig,
+                                 np.inf, w)
+
+
+@njit(cache=True, inline="always")
+def _pointing_task(lo, hi, a, effort, mission):
+    """Target, observation, reward, episode end and info of lanes lo..hi-1 (mission: a
+    compile-time flag, the mission's extra observation and info columns); returns the number
+    of non-finite lanes."""
+    (state, out, rw, tsat, ssat, power_w, dipole_b, gyro_out, st_valid, q_hat, beta_hat, p_hat,
+     task, tp, obs, reward, terminated, truncated, terms, err_rad, ok, stats,
+     inf) = (a.state, a.out, a.rw, a.tsat, a.ssat, a.power_w, a.dipole_b, a.gyro_out,
+             a.st_valid, a.q_hat, a.beta_hat, a.p_hat, a.task, a.tp, a.obs, a.reward,
+             a.terminated, a.truncated, a.terms, a.err_rad, a.ok, a.stats, a.inf)
+    period = tp[TP_PERIOD]
+    nw = tsat.shape[1]
     bad = 0
     for n in range(lo, hi):
         i = n - lo
@@ -828,7 +824,7 @@ def _pointing_lanes(lo, hi, action, table, layout):
         _update_target_lane(n, state, task)
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
-        if k_coils > 0:
+        if mission:
             _mission_obs_lane(n, state, out, a.mtm_out, task, tp, q_hat, obs, False)
         w = _norm3(state.omega_bi_b[n])
         terms[n, 0] = -err_rad[n] / np.pi * period / 10.0
@@ -864,35 +860,18 @@ def _pointing_lanes(lo, hi, action, table, layout):
         stats[n, 0] += reward[n]
         stats[n, 1] += 1.0
         _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
-                            beta_hat, p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf)
+                            beta_hat, p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf,
+                            mission)
     return bad
 
 
-@njit(cache=True)
-def pointing_step(action, table, layout):
-    """Advance all lanes by one control period with normalised actions action (N, W [+ K]):
-    wheel torques [, coil dipoles]; the other arrays of :func:`_pointing_lanes` come packed
-    in table under layout (as :func:`detumble_step`). Returns the number of lanes whose physics
-    went non-finite (kept at their last state), or -1 (nothing moved) if an action is not
-    finite."""
-    if not _finite(action):
-        return -1
-    n = action.shape[0]
-    bad = 0
-    for lo in range(0, n, CHUNK_LANES):
-        bad += _pointing_lanes(lo, min(n, lo + CHUNK_LANES), action, table, layout)
-    return bad
+@njit(cache=True, inline="always")
+def pointing_task_stage(lo, hi, a, effort):
+    """:func:`_pointing_task` of the pointing task."""
+    return _pointing_task(lo, hi, a, effort, False)
 
 
-@njit(cache=True, parallel=True)
-def pointing_step_parallel(action, table, layout):
-    """:func:`pointing_step` with the chunks of CHUNK_LANES lanes spread over the cores."""
-    if not _finite(action):
-        return -1
-    n = action.shape[0]
-    n_chunks = (n + CHUNK_LANES - 1) // CHUNK_LANES
-    bad = np.zeros(n_chunks, dtype=np.int64)
-    for c in prange(n_chunks):
-        lo = c * CHUNK_LANES
-        bad[c] = _pointing_lanes(lo, min(n, lo + CHUNK_LANES), action, table, layout)
-    return _count_bad(bad)  # after the loop: a prange reduction here costs ~8 ms per call
+@njit(cache=True, inline="always")
+def mission_task_stage(lo, hi, a, effort):
+    """:func:`_pointing_task` of the mission task."""
+    return _pointing_task(lo, hi, a, effort, True)
