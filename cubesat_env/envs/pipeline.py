@@ -41,6 +41,7 @@ from .._stack import stack_empty, stack_zeros
 from ..coupled import HELD_ROWS
 from ..simulator import attitude_lane_step
 from . import kernels as K
+from .kernels import CHUNK_LANES, MAX_ATT_STATE, MAX_COILS, MAX_WHEELS  # literal sizes
 from .records import DetumbleArrays, MissionArrays, PointingArrays
 
 __all__ = ["PIPELINES", "STAGE_ORDER", "TaskStages", "first_samples", "step", "step_parallel"]
@@ -190,16 +191,16 @@ def _attitude_stage(lo, hi, a, action, r_new, v_new, effort):
     dt = tp[K.TP_DT]
     period = tp[K.TP_PERIOD]
     nw = state.wheel_rate.shape[1]
-    cmd = stack_empty(K.MAX_COILS)[:a.m_coil.shape[1]]
-    u_cmd = stack_empty(K.MAX_WHEELS)[:nw]
-    no_torque = stack_zeros(K.MAX_WHEELS)[:nw]
+    cmd = stack_empty(MAX_COILS)[:a.m_coil.shape[1]]
+    u_cmd = stack_empty(MAX_WHEELS)[:nw]
+    no_torque = stack_zeros(MAX_WHEELS)[:nw]
     no_coils = stack_zeros(3)
     mag_b = stack_empty(3)
     dipole_sum = stack_empty(3)
     held = stack_empty((3, HELD_ROWS, 3))
     r_s, v_s = stack_empty(3), stack_empty(3)
-    x, y = stack_empty(K.MAX_ATT_STATE)[:7 + nw], stack_empty(K.MAX_ATT_STATE)[:7 + nw]
-    work = stack_empty((5, K.MAX_ATT_STATE))  # rows used up to 7 + nw
+    x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
+    work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
     for n in range(lo, hi):
         i = n - lo
         effort[i] = _commands(n, a, action, cmd, u_cmd)
@@ -227,8 +228,8 @@ def _lanes(lo, hi, action, table, layout):
     non-finite lanes."""
     a = unpack(table, literally(layout))
     period = a.tp[K.TP_PERIOD]
-    r_new, v_new = stack_empty((K.CHUNK_LANES, 3)), stack_empty((K.CHUNK_LANES, 3))
-    m_new, effort = stack_empty(K.CHUNK_LANES), stack_empty(K.CHUNK_LANES)
+    r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
+    m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
     # 3 (evaluated first: stage 2 interpolates it; committed at 4)
     K._orbit_stage(lo, hi, a.state, a.params, a.models, a.out, period, a.ok, r_new, v_new,
                    m_new)
@@ -258,8 +259,8 @@ def step(action, table, layout):
         return -1
     n = action.shape[0]
     bad = 0
-    for lo in range(0, n, K.CHUNK_LANES):
-        bad += _lanes(lo, min(n, lo + K.CHUNK_LANES), action, table, layout)
+    for lo in range(0, n, CHUNK_LANES):
+        bad += _lanes(lo, min(n, lo + CHUNK_LANES), action, table, layout)
     return bad
 
 
@@ -269,11 +270,11 @@ def step_parallel(action, table, layout):
     if not _finite(action):
         return -1
     n = action.shape[0]
-    n_chunks = (n + K.CHUNK_LANES - 1) // K.CHUNK_LANES
+    n_chunks = (n + CHUNK_LANES - 1) // CHUNK_LANES
     bad = np.zeros(n_chunks, dtype=np.int64)
     for c in prange(n_chunks):
-        lo = c * K.CHUNK_LANES
-        bad[c] = _lanes(lo, min(n, lo + K.CHUNK_LANES), action, table, layout)
+        lo = c * CHUNK_LANES
+        bad[c] = _lanes(lo, min(n, lo + CHUNK_LANES), action, table, layout)
     total = 0  # after the loop: a prange reduction here costs ~8 ms per call
     for b in bad:
         total += b
