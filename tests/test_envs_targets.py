@@ -25,8 +25,8 @@ def test_kind_codes_are_defined_once():
 
 def test_env_sun_and_nadir_targets_have_the_targets_geometry():
     """Sun: body +z (SUN_AXIS_B) on the spacecraft->Sun line and body +x (SUN_SECONDARY_B)
-    on the orbit normal's component normal to it (before: towards ECI z x sun, 20-90 deg
-    away); rate zero. Nadir: LVLH (z to nadir, y to -h), rate h / |r|^2 in ECI axes. Unit
+    on the orbit normal's component normal to it (before: towards ECI z x sun, 35-144 deg
+    from it over 40 seeded resets, median 70); rate zero. Nadir: LVLH (z to nadir, y to -h), rate h / |r|^2 in ECI axes. Unit
     vectors from a quaternion round trip: within 64 eps."""
     n = 6
     core = BatchCore(resolve("pointing"), n)

@@ -106,27 +106,38 @@ def stages_of(record_type) -> TaskStages:
 
 
 # stage calls resolved at compile time from the record's class ------------------------------
-def _stage_stub(name: str):
-    """A stage call: a Python stub whose numba overload is the task's stage function."""
+# Python stubs with the stages' exact signatures (numba binds an inlined overload's arguments
+# by the stub's signature); their overloads are the task's stage functions.
+def _commands(n, a, action, cmd, u_cmd):
+    raise NotImplementedError("pipeline stages are only callable in compiled code")
 
-    def stub(*args):
-        raise NotImplementedError(f"pipeline stage {name} is only callable in compiled code")
 
-    stub.__name__ = stub.__qualname__ = f"stage_{name}"
-    return stub
+def _actuators(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy):
+    raise NotImplementedError("pipeline stages are only callable in compiled code")
+
+
+def _attitude_inputs(n, a, no_coils, no_torque):
+    raise NotImplementedError("pipeline stages are only callable in compiled code")
+
+
+def _actuators_end(n, a, dipole_sum, n_sub):
+    raise NotImplementedError("pipeline stages are only callable in compiled code")
+
+
+def _sensors(lo, hi, a):
+    raise NotImplementedError("pipeline stages are only callable in compiled code")
+
+
+def _estimator(lo, hi, a):
+    raise NotImplementedError("pipeline stages are only callable in compiled code")
+
+
+def _task(lo, hi, a, effort):
+    raise NotImplementedError("pipeline stages are only callable in compiled code")
 
 
 def _record_arg(a):
     return isinstance(a, types.BaseNamedTuple) and a.instance_class in PIPELINES
-
-
-_commands = _stage_stub("commands")
-_actuators = _stage_stub("actuators")
-_attitude_inputs = _stage_stub("attitude_inputs")
-_actuators_end = _stage_stub("actuators_end")
-_sensors = _stage_stub("sensors")
-_estimator = _stage_stub("estimator")
-_task = _stage_stub("task")
 
 
 @overload(_commands, inline="always")
