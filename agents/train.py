@@ -37,28 +37,25 @@ unless --total-steps asks for more.
 
 from __future__ import annotations
 
-import os
-
-# numba's OpenMP workers spin after each parallel step and starve torch on a few cores (PPO
-# measured 9x slower on 2 cores); passive waiting must be set before OpenMP starts.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
-import argparse  # noqa: E402
-import csv  # noqa: E402
-import datetime as _dt  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import re  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-import zipfile  # noqa: E402
+import argparse
+import csv
+import datetime as _dt
+import json
+import math
+import re
+import sys
+import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
-import numpy as np  # noqa: E402
-import yaml  # noqa: E402
+import numpy as np
+import yaml
 
-from agents.rl import (  # noqa: E402
+# cubesat_env first: it sets OMP_WAIT_POLICY=PASSIVE before torch or numba load OpenMP
+import cubesat_env  # noqa: F401
+from agents._cli import run_cli
+from agents.rl import (
     PROJECT_SCHEMA,
     ConfigError,
     check_entry,
@@ -131,6 +128,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--tensorboard", default=None, metavar="DIR", help="tensorboard log dir")
     ap.add_argument("--resume", default=None, metavar="RUN_DIR",
                     help="continue RUN_DIR from its latest checkpoint with its config")
+    ap.add_argument("--curriculum", default=None, metavar="YAML",
+                    help="curriculum schedule: initial-condition ranges and fault probabilities "
+                    "by training step, applied to the training env as it runs "
+                    "(agents/curriculum.py, docs/training.md)")
     ap.add_argument("--device", default="cpu", help="torch device (default %(default)s)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     return ap
@@ -431,6 +432,10 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
     """Train (or resume); returns the run folder. extra_callbacks: SB3 callbacks added to the
     run (for tests/programmatic use). Raises KeyboardInterrupt after saving if interrupted."""
     args = build_parser().parse_args(argv)
+    schedule = None
+    if args.curriculum is not None:  # checked before anything is built
+        from agents.curriculum import Schedule
+        schedule = Schedule.load(args.curriculum)
 
     def algos():  # imported late: config errors come before loading torch
         from stable_baselines3 import PPO, SAC
@@ -516,10 +521,18 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
         _threads(hp)
         venv = _make_env(args.env, int(hp["n_envs"]), args.seed, run_env_kwargs(cfg),
                          hp.get("normalize", {}), hp.get("gamma", 0.99))
+        if schedule is not None:  # every point valid for this env, before the model is built
+            from agents.curriculum import check_schedule
+            check_schedule(schedule, venv)
         model = algos()[args.algo](env=venv, seed=args.seed, device=args.device, verbose=0,
                                  tensorboard_log=args.tensorboard, **sb3_kwargs(args.algo, hp))
         wall_offset = 0.0
         (run_dir / "args.json").write_text(json.dumps(vars(args), indent=2) + "\n")
+    if schedule is not None:  # saved with the run: a resumed run keeps it (or a new flag's)
+        cfg["curriculum"] = schedule.to_dict()
+    elif cfg.get("curriculum"):
+        from agents.curriculum import Schedule
+        schedule = Schedule.load(cfg["curriculum"])
     (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     if args.resume:
         (run_dir / "args.json").write_text(json.dumps(
@@ -536,6 +549,9 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
           f"(n_timesteps {total}, in whole {unit} of {chunk}) on "
           f"{cfg['hyperparams']['n_envs']} lanes; run folder {run_dir}", flush=True)
     from stable_baselines3.common.callbacks import CallbackList
+    if schedule is not None:
+        from agents.curriculum import curriculum_callback
+        extra_callbacks = [curriculum_callback(schedule), *(extra_callbacks or [])]
     cbs = CallbackList([_callback(runner), *(extra_callbacks or []),
                         *([] if args.no_progress else [_progress(start, runner.end)])])
     interrupted = False
@@ -566,16 +582,9 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
 
 
 def cli(argv: list[str] | None = None) -> int:
-    """Console entry point: exit status 130 after Ctrl-C (a checkpoint saved), 1 with the
-    message on a configuration error."""
-    try:
-        main(argv)
-    except KeyboardInterrupt:
-        return 130
-    except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    return 0
+    """Console entry point (:func:`agents._cli.run_cli`): 130 after Ctrl-C (a checkpoint
+    saved), 1 with the message on a configuration error."""
+    return run_cli(main, argv)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,7 @@
-"""The step pipeline (envs/pipeline.py): every task is one registered set of stage functions
-run in one fixed stage order; its common stages are the simulator's."""
+"""The step pipeline (envs/pipeline.py): every task is one declaration of stage functions run
+in one fixed stage order (the template generated into envs/_steps.py); a task is recognised by
+its declaration and record class, never by array widths or flags; its common stages are the
+simulator's."""
 
 from __future__ import annotations
 
@@ -8,37 +10,93 @@ import pytest
 
 from cubesat_env import dynamics
 from cubesat_env import simulator as S
+from cubesat_env._records import RecordError, make_record
+from cubesat_env.envs import kernels as K
 from cubesat_env.envs import pipeline as P
 from cubesat_env.envs import records as R
 from cubesat_env.envs.core import BatchCore
 from cubesat_env.envs.spec import resolve
+from cubesat_env.tasks import TASKS
 
 EPS = np.finfo(float).eps
 
 
-def test_every_task_record_has_a_pipeline():
+def test_generated_steps_are_current():
+    """envs/_steps.py is STEP_TEMPLATE filled with the declarations (regenerate with
+    ``python -m cubesat_env.envs.pipeline --write``)."""
+    assert P.STEPS_FILE.read_text() == P.generate()
+    assert P.main(["--check"]) == 0
+
+
+def test_template_has_every_stage_once_in_order():
+    """One copy of the order: each stage call appears once in the template, in the declared
+    order (orbit evaluated before the substeps, committed with the environment after)."""
+    t = P.STEP_TEMPLATE
+    marks = ["{commands}(", "{actuators}(", "{attitude_inputs}(", "attitude_lane_step(",
+             "{actuators_end}(", "_commit_stage(", "{sensors}(", "{estimator}(", "{task}("]
+    pos = [t.index(m) for m in marks]
+    assert pos == sorted(pos)
+    assert all(t.count(m) == 1 for m in marks)
+    assert t.index("_orbit_stage(") < pos[0]
     assert P.STAGE_ORDER == ("actuators", "attitude", "orbit", "space environment", "sensors",
                              "estimator", "task")
-    for task, cls, stages in (("detumble", R.DetumbleArrays, P.DETUMBLE),
-                              ("pointing", R.PointingArrays, P.POINTING),
-                              ("mission", R.MissionArrays, P.MISSION)):
-        core = BatchCore(resolve(task), 2)
-        assert type(core._record) is cls
-        assert P.stages_of(core._record) is stages  # by class: the mission is no shape test
-        assert all(callable(f) for f in stages)
-    assert P.MISSION.task is not P.POINTING.task  # same arrays, its own task stage
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_every_task_is_its_declaration(task):
+    """Every registered task has a declaration; the core builds that declaration's record
+    class, and the record's class alone picks the step kernels (no shape test)."""
+    decl = P.pipeline_of(task)
+    core = BatchCore(resolve(task), 2)
+    assert type(core._record) is decl.record
+    assert P.stages_of(core._record) is decl
+    serial, parallel = P.step_kernels(core._record)
+    assert serial.__name__ == f"{task}_step" and parallel.__name__ == f"{task}_step_parallel"
+    for f in P.TaskStages._fields[1:]:
+        assert callable(getattr(K, getattr(decl, f))), (task, f)
+
+
+def test_mission_is_not_recognised_by_widths():
+    """A record of the mission's class built over a pointing core's arrays (K = 0 coils, the
+    pointing widths) still resolves to the mission's stages, and the pointing record to the
+    pointing ones: the class decides, not the widths."""
+    core = BatchCore(resolve("pointing"), 2)
+    as_mission = R.MissionArrays(*core._record)
+    assert P.stages_of(as_mission) is P.MISSION
+    assert P.stages_of(core._record) is P.POINTING
+    assert P.MISSION.task != P.POINTING.task and P.GROUND_TARGET.task != P.POINTING.task
+    assert len({p.record for p in P.PIPELINES.values()}) == len(P.PIPELINES)
     with pytest.raises(TypeError, match="no step pipeline is registered for tuple"):
         P.stages_of(())
+    with pytest.raises(ValueError, match="no step pipeline is declared for task 'nope'"):
+        P.pipeline_of("nope")
 
 
-def test_env_pipeline_equals_the_simulator_torque_free():
-    """Detumble with disturbances off, coils commanded off and one substep per period: the
-    pipeline's orbit, attitude and environment stages must move the spacecraft as
-    simulator.sim_step does from the same state (the same orbit RK4 and coupled attitude RK4;
-    only their held inputs differ, which no torque reads here). 40 steps; tolerance: a few
-    roundings per step."""
-    spec = resolve("detumble", overrides={"task": {"physics_dt_s": 1.0, "environment": {
-        "disturbances": "none"}}})
+def test_record_with_a_wrong_typed_field_is_refused_naming_it():
+    """The record the pipeline takes refuses a field of the wrong kind, naming the field (a
+    float32 obs would otherwise compile a second kernel; a wheel array of ints would be read
+    as garbage)."""
+    core = BatchCore(resolve("pointing"), 2)
+    fields = dict(zip(core._record._fields, core._record))
+    bad = dict(fields, tsat=fields["tsat"].astype(np.float64))
+    with pytest.raises(RecordError, match=r"PointingArrays\.tsat: expected dtype bool"):
+        make_record(R.PointingArrays, {"N": 2}, **bad)
+    bad = dict(fields, state=tuple(fields["state"]))
+    with pytest.raises(RecordError, match=r"PointingArrays\.state: expected a SimState"):
+        make_record(R.PointingArrays, {"N": 2}, **bad)
+
+
+def test_task_step_equals_the_simulator_torque_free():
+    """Detumble with disturbances off, the coils commanded off and one substep per period:
+    the pipeline's orbit, attitude and environment stages move the spacecraft as
+    simulator.sim_step does from the same state (the same orbit RK4 of the period and the
+    same coupled attitude RK4; only their held inputs differ, and no torque reads them here),
+    so clock, orbit and attitude agree bit for bit; the field both evaluate at the new state
+    agrees to the rounding of the chunk's IGRF synthesis (lanes at once vs one lane: a sum of
+    ~200 terms in another order, |B| x 200 eps)."""
+    spec = resolve("detumble", overrides={"task": {"physics_dt_s": 1.0, "control_period_s": 1.0,
+                                                   "environment": {"disturbances": "none"}}})
+    assert spec.n_substeps == 1
     n = 3
     core = BatchCore(spec, n)
     core.reset_lanes(np.arange(n), [7, 8, 9])
@@ -51,20 +109,12 @@ def test_env_pipeline_equals_the_simulator_torque_free():
     ok = np.ones(n, dtype=np.bool_)
     nw = st.wheel_rate.shape[1]
     zero3, zero_w, zero = np.zeros((n, 3)), np.zeros((n, nw)), np.zeros(n)
-    dt = spec.control_period_s
-    steps = 40
-    for _ in range(steps):
+    for _ in range(20):
         core.step(np.zeros((n, core.act_dim)))
-        S.sim_step(state, params, core.models, zero3, zero_w, zero3, zero, dt, dynamics.RK4, out,
-                   ok)
+        S.sim_step(state, params, core.models, zero3, zero_w, zero3, zero,
+                   spec.control_period_s, dynamics.RK4, out, ok)
     assert ok.all() and core.ok.all()
-    np.testing.assert_array_equal(core.state.t_s, state.t_s)
-    tol = 8 * steps * EPS
-    np.testing.assert_allclose(core.state.q_bi, state.q_bi, rtol=0, atol=tol)
-    w = np.abs(state.omega_bi_b).max()
-    np.testing.assert_allclose(core.state.omega_bi_b, state.omega_bi_b, rtol=0, atol=tol * w)
-    np.testing.assert_allclose(core.state.r_i, state.r_i, rtol=tol, atol=0)
-    np.testing.assert_allclose(core.state.v_i, state.v_i, rtol=tol, atol=0)
-    # the environment both evaluate at the new state (the envs' field: lanes at once)
+    for f in ("t_s", "r_i", "v_i", "q_bi", "omega_bi_b"):
+        np.testing.assert_array_equal(getattr(core.state, f), getattr(state, f), err_msg=f)
     np.testing.assert_allclose(core.out.mag_b, out.mag_b, rtol=0,
-                               atol=tol * np.abs(out.mag_b).max())
+                               atol=200 * EPS * np.abs(out.mag_b).max())

@@ -121,7 +121,8 @@ def test_declared_obs_layout_matches_the_kernel(name):
     opts = {"q_bi": q_bi, "omega_bi_b": w}
     if n_w:
         opts["wheel_rate_rad_s"] = np.linspace(-0.5, 0.6, n_w) * sc.wheels.max_speed_rad_s
-    if t.targets:
+    ground = t.extra.get("target") == "ground"  # the site's line of sight, not a fixed q_ri
+    if t.targets and not ground:
         opts.update(target="inertial", q_ri=_unit([0.9, 0.1, -0.2, 0.3]))
     obs, info = env.reset(seed=3, options=opts)
     p = env.task_spec.params
@@ -134,13 +135,35 @@ def test_declared_obs_layout_matches_the_kernel(name):
         expect["mag_rate_b"] = np.zeros(3)  # no previous reading at reset
     if name == "detumble":
         expect["omega_bi_b"] = w / scale
+    if ground:  # the reference from the geometry at the lane's state
+        from cubesat_env.control.targets import ground_target
+
+        st = env.core.state
+        lat, lon = np.radians(info["site_lat_lon_deg_alt_m"][:2])
+        g = ground_target(lat, lon, info["site_lat_lon_deg_alt_m"][2],
+                          st.epoch_jd_utc[0] + st.t_s[0] / 86400.0, st.r_i[0], st.v_i[0])
+        opts["q_ri"] = g["q_ri"]
+        w_ref_b = _dcm(q_bi) @ g["omega_ri_i"]
+        el = float(g["elevation_rad"])
+        expect["alpha_ri_b"] = _dcm(q_bi) @ g["alpha_ri_i"] / (scale / 100.0)
+        expect["visible"] = [1.0 if el >= np.radians(p["min_elevation_deg"]) else 0.0]
+        expect["sin_elevation"] = [np.sin(el)]
+        expect["t_closest"] = [float(g["t_closest_s"]) / 600.0]
     if t.targets:
         q_ri = opts["q_ri"]
         q_br = _hamilton(q_ri * [1, -1, -1, -1], q_bi)
         expect["q_br"] = q_br if q_br[0] >= 0 else -q_br
         expect["omega_br_b"] = w / scale  # an inertial target does not turn
         expect["omega_ri_b"] = np.zeros(3)
+        if ground:
+            expect["omega_br_b"] = (w - w_ref_b) / scale
+            expect["omega_ri_b"] = w_ref_b / scale
         expect["wheel_rate"] = opts["wheel_rate_rad_s"] / sc.wheels.max_speed_rad_s
+    if "q_br_v_amplified" in lay:  # the error features (envs/error_terms.py)
+        expect["q_br_v_amplified"] = np.clip(p["obs_attitude_error_gain"] * expect["q_br"][1:],
+                                             -1, 1)
+        expect["omega_br_b_amplified"] = np.clip(
+            p["obs_rate_error_gain_s_deg"] * np.degrees(w), -1, 1)
     if "sun_hat_b" in lay:
         expect["sun_hat_b"] = info["sun_hat_b"]
         expect["sun_fraction"] = [info["sun_fraction"]]
@@ -164,7 +187,7 @@ def _run(name: str, reward: dict | None, steps: int, **task):
     for _ in range(steps):
         o, r, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
         rewards.append(r)
-        terms.append([info["reward_terms"][k] for k in ("state", "effort", "terminal")])
+        terms.append([info["reward_terms"][r.name] for r in t.reward])
         obs.append(o)
         if term or trunc:
             break
@@ -182,14 +205,19 @@ def test_reward_weight_zero_removes_the_term_exactly(name, task):
     assert np.all(t1[:, 0] != 0) and np.all(t1[:, 1] != 0)
     if name == "detumble":
         assert t1[-1, 2] == 1.0  # success reached
-    for i, term in enumerate(("state", "effort", "terminal")):
+    names = [r.name for r in TASKS[name].reward]  # every declared term (pointing: log_error)
+    for i, term in enumerate(names):
         r0, t0, o0 = _run(name, {term: 0.0}, 8, **task)
         np.testing.assert_array_equal(o0, o1)  # the weights do not touch the physics
         assert np.all(t0[:, i] == 0.0)
-        keep = [j for j in range(3) if j != i]
+        keep = [j for j in range(len(names)) if j != i]
         np.testing.assert_array_equal(t0[:, keep], t1[:, keep])
-        # the reward is the sum of the other two terms, bit for bit
-        np.testing.assert_array_equal(r0, t1[:, keep[0]] + t1[:, keep[1]])
+        # the reward is the sum of the other terms, bit for bit (in the order the step adds
+        # them: the kernel's state + effort + terminal, then the log-error term after it)
+        total = t1[:, keep[0]].copy()
+        for j in keep[1:]:
+            total = total + t1[:, j]
+        np.testing.assert_array_equal(r0, total)
     # a power-of-two weight scales its term exactly
     r2, t2, _ = _run(name, {"state": 2.0, "terminal": 4.0}, 8, **task)
     np.testing.assert_array_equal(t2[:, 0], 2.0 * t1[:, 0])
@@ -217,4 +245,7 @@ def test_effort_weight_is_the_alias_of_reward_effort():
     a = resolve("pointing", overrides={"task": {"effort_weight": 0.5}})
     b = resolve("pointing", overrides={"task": {"reward": {"effort": 0.5}}})
     assert a.reward_weights == b.reward_weights == {"state": 1.0, "effort": 0.5,
-                                                    "terminal": 1.0}
+                                                    "terminal": 1.0, "log_error": 0.02}
+    c = resolve("pointing", overrides={"task": {"reward_log_error_weight": 0.5}})
+    assert c.reward_weights["log_error"] == 0.5  # the log-error weight's old key, likewise
+    assert resolve("mission").reward_weights["log_error"] == 0.0

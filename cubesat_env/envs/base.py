@@ -29,6 +29,7 @@ from gymnasium.vector.utils import batch_space
 from ..tasks import ENV_ID, TASKS
 from . import kernels as K
 from .core import OBS_BOUND, BatchCore, OwnsArrays
+from .curriculum import CurriculumControl
 from .spec import resolve
 
 __all__ = ["OBS_BOUND", "CubeSatEnv", "CubeSatVectorEnv", "check_action"]
@@ -96,7 +97,7 @@ def _check_render_mode(mode: str | None, modes: list[str]) -> str | None:
     return mode
 
 
-class CubeSatEnv(OwnsArrays, gym.Env):
+class CubeSatEnv(OwnsArrays, CurriculumControl, gym.Env):
     """Base of the single environments (see the task modules for the documentation).
 
     ``render_mode="rgb_array"``: ``render()`` returns the frame of
@@ -263,7 +264,7 @@ def render_lane(renderer, core: BatchCore, k: int) -> np.ndarray:
     return renderer.render(scene_from_info(core.info(k), core.state.v_i[k]))
 
 
-class CubeSatVectorEnv(OwnsArrays, gym.vector.VectorEnv):
+class CubeSatVectorEnv(OwnsArrays, CurriculumControl, gym.vector.VectorEnv):
     """Native vector env: all lanes in one compiled call; next-step autoreset (as Gymnasium's
     CartPoleVectorEnv): the step after a lane's episode ends resets that lane, returns its
     first observation with reward 0 and ignores its action."""

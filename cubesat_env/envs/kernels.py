@@ -1,6 +1,6 @@
 """Compiled stage functions of the tasks and the layouts they share with
 :mod:`cubesat_env.envs.core`; :mod:`cubesat_env.envs.pipeline` composes them into one step
-(the stage order, the drivers and the registry of each task's stages live there).
+(the stage order, the drivers and each task's declaration of its stages live there).
 
 Layouts:
 * ``task`` (N, TASK_SIZE) per-lane task state: the success timer, the previous measured field
@@ -22,11 +22,11 @@ interpolation of the period's RK4 step) and the field, Sun, density and pressure
 period's start held over the period (docs/environment.md gives the error of that hold). The
 environment is evaluated once at the end of the period (what the sensors measure).
 
-Everything here is inlined into the pipeline's chunk function (``inline="always"``: a call
-that passes NamedTuples of arrays copies every field of every array), which compiles without
-numba's runtime (``_nrt=False``) and keeps its scratch on the stack (:mod:`cubesat_env._stack`).
-All of this was measured with ``perf`` (docs/simulator_benchmarks.md, "Where the
-time goes").
+Everything here but the first-samples kernels is inlined into the pipeline's chunk function
+(``inline="always"``: a call that passes NamedTuples of arrays copies every field of every
+array), which compiles without numba's runtime (``_nrt=False``) and keeps its scratch on the
+stack (:mod:`cubesat_env._stack`). All of this was measured with ``perf``
+(docs/simulator_benchmarks.md, "Where the time goes").
 """
 
 from __future__ import annotations
@@ -37,8 +37,14 @@ from numba import njit
 from .._stack import stack_empty, stack_zeros
 from ..actuators.magnetorquers import MTQ_CMD_NORMALIZED, magnetorquer_k
 from ..actuators.wheels import reaction_wheel_k
-from ..constants import DAY_S
-from ..control.targets import SUN_AXIS_B, SUN_SECONDARY_B, pointing_target_i_k
+from ..constants import DAY_S, MU_EARTH_M3_S2
+from ..control.targets import (
+    SUN_AXIS_B,
+    SUN_SECONDARY_B,
+    TARGET_GROUND,
+    ground_target_i_k,
+    pointing_target_i_k,
+)
 from ..coupled import HELD_ROWS, held_dipole_k, held_fill_k, hermite_k
 from ..estimation.mekf import (
     mekf_propagate_k,
@@ -80,7 +86,15 @@ T_KIND = 12  # target kind (a code of control.targets.TARGETS)
 T_W_REF = 13  # 13..15 target rate omega_ri, ECI axes [rad/s]
 T_DONE_OK = 16  # 1 once success was reached this episode
 T_SAT_TIMER = 17  # time a wheel has been speed-saturated without a break [s] (pointing)
-TASK_SIZE = 18
+# ground target (control.targets.TARGET_GROUND): the site and the tracking geometry of the
+# last target update
+T_SITE_E = 18  # 18..20 site position, ECEF [m]
+T_SITE_UP = 21  # 21..23 site's unit geodetic up, ECEF
+T_AXIS_B = 24  # 24..26 instrument axis (body, unit)
+T_SECONDARY_B = 27  # 27..29 secondary body axis (unit, not parallel to the instrument axis)
+T_A_REF = 30  # 30..32 target acceleration alpha_ri, ECI axes [rad/s^2]
+T_GEO = 33  # 33..35 elevation seen from the site [rad], range [m], time to closest approach [s]
+TASK_SIZE = 36
 
 # task parameters
 TP_DT = 0  # physics step [s]
@@ -97,7 +111,9 @@ TP_SAT_FAIL = 10  # failure: a wheel speed-saturated for this long [s] (pointing
 TP_END_ON_SUCCESS = 11  # 1: success ends the episode (mission); 0: it only sets the flag
 TP_W_STATE = 12  # weight of the state reward term (task key reward.state)
 TP_W_TERMINAL = 13  # weight of the terminal reward term (task key reward.terminal)
-TP_SIZE = 14
+TP_MIN_ELEV = 14  # ground target: visible at elevations >= this [rad]
+TP_HIDDEN_W = 15  # ground target: factor of the state term while the site is not visible
+TP_SIZE = 16
 SRC_SENSORS, SRC_TRUTH, SRC_ESTIMATE = 0.0, 1.0, 2.0
 
 # per-lane info rows (N, info_size(task, W)): what ``info`` carries, written by the kernels
@@ -127,16 +143,28 @@ I_EST_3SIG = 31  # 31..33 MEKF 3-sigma attitude bounds per body axis [deg]
 I_EST_BIAS = 34  # 34..36 estimated gyro bias [rad/s]
 I_P_WHEEL = 37  # wheel rates (W) [rad/s], then torque-saturated (W), speed-saturated (W)
 # mission: then the period-mean dipole (3) [A m^2]
+# ground target: then [elevation [deg], visible, range [m], time to closest approach [s]]
+GROUND_INFO = 4
 
 
 def info_size(task: str, n_wheels: int) -> int:
     """Columns of the info rows of a task with n_wheels wheels."""
     if task == "detumble":
         return I_D_WHEEL + n_wheels
-    return I_P_WHEEL + 3 * n_wheels + (3 if task == "mission" else 0)
+    extra = {"mission": 3, "ground_target": GROUND_INFO}.get(task, 0)
+    return I_P_WHEEL + 3 * n_wheels + extra
 
+
+#: variants of the pointing family's shared stages (compile-time constants of each task's own
+#: stage functions, never read from the arrays)
+POINTING, MISSION, GROUND = 0, 1, 2
 
 MAG_SCALE_T = 5.0e-5  # observation scale of the field (LEO field magnitude)
+#: ground-target observation scales: alpha_ri by rate scale / ALPHA_TIME_S, the time to
+#: closest approach by T_CLOSEST_SCALE_S
+ALPHA_TIME_S = 100.0
+T_CLOSEST_SCALE_S = 600.0
+GROUND_OBS = 6  # ground target's observation columns after the pointing ones
 #: lanes per chunk (each chunk runs stage by stage; its per-lane scratch is on the stack)
 CHUNK_LANES = 32
 if CHUNK_LANES > IGRF_LANES:
@@ -378,14 +406,14 @@ def _held_substep(n, k, n_sub, period, state, params, models, out, r1, v1, dipol
 
 
 # ------------------------------------------------------------------------------------------
-# detumble stages (cubesat_env.envs.pipeline composes them: DETUMBLE)
+# detumble stages (composed by cubesat_env.envs.pipeline: DETUMBLE)
 # ------------------------------------------------------------------------------------------
 
 
 @njit(cache=True, inline="always")
 def detumble_commands(n, a, action, cmd, u_cmd):
-    """Actuator commands of lane n: the normalised coil dipoles action[n] (K,) clipped into
-    cmd (K,); returns the effort (mean squared command)."""
+    """Stage "actuators", commands of lane n: the normalised coil dipoles action[n] (K,)
+    clipped into cmd (K,); returns the effort (mean squared command)."""
     k = cmd.shape[0]
     e = 0.0
     for j in range(k):
@@ -396,22 +424,22 @@ def detumble_commands(n, a, action, cmd, u_cmd):
 
 @njit(cache=True, inline="always")
 def coils_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy):
-    """Actuators of one substep: the coils (:func:`_coils_substep`); returns energy plus their
-    electrical energy [J]."""
+    """Stage "actuators", one substep of lane n: the coils (:func:`_coils_substep`); returns
+    energy plus their electrical energy [J]."""
     return energy + _coils_substep(n, cmd, a.state, a.out, a.mtq, a.m_coil, a.dipole_b,
                                    a.torque_b, a.current_a, dt, mag_b, dipole_sum)
 
 
 @njit(cache=True, inline="always")
 def coils_attitude_inputs(n, a, no_coils, no_torque):
-    """(coil dipole (3,), wheel motor torques (W,)) the attitude substep sees: the coils'
-    substep-mean dipole, no wheel torque."""
+    """(coil dipole (3,), wheel motor torques (W,)) that lane n's attitude substep sees: the
+    coils' substep-mean dipole, no wheel torque."""
     return a.dipole_b[n], no_torque
 
 
 @njit(cache=True, inline="always")
 def mean_dipole_end(n, a, dipole_sum, n_sub):
-    """After the substeps: a.dipole_b[n] = the period-mean dipole (what the magnetometer
+    """After lane n's substeps: a.dipole_b[n] = the period-mean dipole (what the magnetometer
     sees)."""
     for j in range(3):
         a.dipole_b[n, j] = dipole_sum[j] / n_sub
@@ -419,7 +447,8 @@ def mean_dipole_end(n, a, dipole_sum, n_sub):
 
 @njit(cache=True, inline="always")
 def detumble_sensors_stage(lo, hi, a):
-    """Gyro and magnetometer (coupled to the coils' period-mean dipole) of lanes lo..hi-1."""
+    """Stage "sensors": gyro and magnetometer (coupled to the coils' period-mean dipole) of
+    lanes lo..hi-1."""
     for n in range(lo, hi):
         t = a.state.t_s[n]
         a.gyro_valid[n] = _gyro_lane(n, a, t)
@@ -428,9 +457,10 @@ def detumble_sensors_stage(lo, hi, a):
 
 @njit(cache=True, inline="always")
 def detumble_estimator_stage(lo, hi, a):
-    """MEKF at the control rate (estimate source): propagate with the gyro, update with the
-    magnetometer against the onboard field model (the simulator's); the coils' own field is
-    in the reading as measurement error, as in flight without duty cycling."""
+    """Stage "estimator": the MEKF at the control rate (estimate source), propagated with the
+    gyro, updated with the magnetometer against the onboard field model (the simulator's); the
+    coils' own field is in the reading as measurement error, as in flight without duty
+    cycling."""
     if a.tp[TP_SOURCE] != SRC_ESTIMATE:
         return
     period = a.tp[TP_PERIOD]
@@ -446,8 +476,8 @@ def detumble_estimator_stage(lo, hi, a):
 
 @njit(cache=True, inline="always")
 def detumble_task_stage(lo, hi, a, effort):
-    """Observation, reward, episode end and info of lanes lo..hi-1 (effort (hi - lo,) from
-    :func:`detumble_commands`); returns the number of non-finite lanes."""
+    """Stage "task": observation, reward, episode end and info of lanes lo..hi-1 (effort
+    (hi - lo,) from :func:`detumble_commands`); returns the number of non-finite lanes."""
     (state, out, dipole_b, power_w, gyro_out, mtm_out, mtm_valid, beta_hat, task, tp, obs,
      reward, terminated, truncated, terms, ok, stats,
      inf) = (a.state, a.out, a.dipole_b, a.power_w, a.gyro_out, a.mtm_out, a.mtm_valid,
@@ -490,11 +520,37 @@ def detumble_task_stage(lo, hi, a, effort):
 
 
 @njit(cache=True, inline="always")
+def _finite(action):
+    for v in action.flat:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _count_bad(bad_per_chunk):
+    bad = 0
+    for b in bad_per_chunk:
+        bad += b
+    return bad
+
+
+@njit(cache=True, inline="always")
 def _update_target_lane(n, state, task):
     """Lane n's target (kind task[n, T_KIND], a ``control.targets`` code) at its current
     orbit: q_ri into task[n, T_Q_REF:], its rate in ECI axes into task[n, T_W_REF:]
     (:func:`cubesat_env.control.targets.pointing_target_i_k`; inertial targets keep their
-    q_ri; sun: body SUN_AXIS_B on the Sun, SUN_SECONDARY_B towards the orbit normal)."""
+    q_ri; sun: body SUN_AXIS_B on the Sun, SUN_SECONDARY_B towards the orbit normal; ground:
+    :func:`cubesat_env.control.targets.ground_target_i_k`, with its acceleration and
+    geometry into task[n, T_A_REF:] and task[n, T_GEO:])."""
+    if int(task[n, T_KIND]) == TARGET_GROUND:
+        ground_target_i_k(task[n, T_SITE_E:T_SITE_E + 3], task[n, T_SITE_UP:T_SITE_UP + 3],
+                          state.epoch_jd_utc[n] + state.t_s[n] / DAY_S, state.r_i[n],
+                          state.v_i[n], MU_EARTH_M3_S2, task[n, T_AXIS_B:T_AXIS_B + 3],
+                          task[n, T_SECONDARY_B:T_SECONDARY_B + 3],
+                          task[n, T_Q_REF:T_Q_REF + 4], task[n, T_W_REF:T_W_REF + 3],
+                          task[n, T_A_REF:T_A_REF + 3], task[n, T_GEO:T_GEO + 3])
+        return
     s_rel = stack_empty(3)
     for j in range(3):
         s_rel[j] = state.sun_i[n, j] - state.r_i[n, j]
@@ -505,7 +561,8 @@ def _update_target_lane(n, state, task):
 
 @njit(cache=True)
 def update_targets(lanes, state, task):
-    """Refresh the moving targets (nadir: LVLH; sun: +z to the Sun) of the given lanes."""
+    """Refresh the moving targets (nadir: LVLH; sun: +z to the Sun; ground: the line of sight
+    to the site) of the given lanes."""
     for k in range(lanes.shape[0]):
         _update_target_lane(lanes[k], state, task)
 
@@ -547,7 +604,7 @@ def _pointing_obs_lane(n, state, gyro_out, wheel_max, task, tp, q_hat, beta_hat,
 
 @njit(cache=True, inline="always")
 def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat, beta_hat,
-                        p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf, mission):
+                        p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf, variant):
     _common_info_lane(n, state, out, terms, task, power_w, inf)
     row = inf[n]
     row[I_ATT_ERR] = np.degrees(err_rad[n])
@@ -572,7 +629,13 @@ def _pointing_info_lane(n, state, out, rw_max_speed, tsat, ssat, st_valid, q_hat
         row[I_P_WHEEL + j] = state.wheel_rate[n, j]
         row[I_P_WHEEL + nw + j] = 1.0 if tsat[n, j] else 0.0
         row[I_P_WHEEL + 2 * nw + j] = 1.0 if ssat[n, j] else 0.0
-    if mission:
+    if variant == GROUND:
+        el = task[n, T_GEO]
+        row[I_P_WHEEL + 3 * nw] = np.degrees(el)
+        row[I_P_WHEEL + 3 * nw + 1] = 1.0 if el >= tp[TP_MIN_ELEV] else 0.0
+        row[I_P_WHEEL + 3 * nw + 2] = task[n, T_GEO + 1]
+        row[I_P_WHEEL + 3 * nw + 3] = task[n, T_GEO + 2]
+    elif variant == MISSION:
         for j in range(3):
             row[I_P_WHEEL + 3 * nw + j] = dipole_b[n, j]
 
@@ -611,9 +674,34 @@ def _mission_obs_lane(n, state, out, mtm_out, task, tp, q_hat, obs, first):
 
 
 @njit(cache=True, inline="always")
-def _pointing_first_samples(lanes, a, mission):
+def _ground_obs_lane(n, state, task, tp, q_hat, obs):
+    """Ground-target observation columns after the pointing ones (10 + W ...): the target's
+    acceleration alpha_ri in body axes of the observed attitude / (rate scale / ALPHA_TIME_S)
+    (3), visible (1: elevation >= min), sin(elevation) (1), time to closest approach /
+    T_CLOSEST_SCALE_S (1)."""
+    base = obs.shape[1] - GROUND_OBS
+    src = tp[TP_SOURCE]
+    if src == SRC_TRUTH:
+        q_obs = state.q_bi[n]
+    elif src == SRC_ESTIMATE:
+        q_obs = q_hat[n]
+    else:
+        q_obs = task[n, T_Q_OBS:T_Q_OBS + 4]
+    a_b = stack_empty(3)
+    quat_rotate_k(q_obs, task[n, T_A_REF:T_A_REF + 3], a_b)
+    scale = tp[TP_RATE_SCALE] / ALPHA_TIME_S
+    for j in range(3):
+        obs[n, base + j] = a_b[j] / scale
+    el = task[n, T_GEO]
+    obs[n, base + 3] = 1.0 if el >= tp[TP_MIN_ELEV] else 0.0
+    obs[n, base + 4] = np.sin(el)
+    obs[n, base + 5] = task[n, T_GEO + 2] / T_CLOSEST_SCALE_S
+
+
+@njit(cache=True, inline="always")
+def _pointing_first(lanes, a, variant):
     """First sensor readings, estimator start and observation of freshly reset lanes
-    (a: PointingArrays or MissionArrays; mission a compile-time flag).
+    (a: the arrays record of a pointing-family task; variant as :func:`_pointing_task`).
 
     The first attitude is the first tracker fix; with every head blinded at t = 0, the flight
     software is handed a.q_start (N, 4), a ground-supplied attitude 1 deg off the truth. The
@@ -643,23 +731,31 @@ def _pointing_first_samples(lanes, a, mission):
             ssat[n, j] = False
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
-        if mission:
+        if variant == GROUND:
+            _ground_obs_lane(n, state, task, tp, q_hat, obs)
+        elif variant == MISSION:
             _mission_obs_lane(n, state, out, a.mtm_out, task, tp, q_hat, obs, True)
         _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
                             beta_hat, p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf,
-                            mission)
+                            variant)
 
 
 @njit(cache=True)
 def pointing_first_samples(lanes, a):
-    """:func:`_pointing_first_samples` of the pointing task (a: PointingArrays)."""
-    _pointing_first_samples(lanes, a, False)
+    """:func:`_pointing_first` of the pointing task."""
+    _pointing_first(lanes, a, POINTING)
 
 
 @njit(cache=True)
 def mission_first_samples(lanes, a):
-    """:func:`_pointing_first_samples` of the mission task (a: MissionArrays)."""
-    _pointing_first_samples(lanes, a, True)
+    """:func:`_pointing_first` of the mission."""
+    _pointing_first(lanes, a, MISSION)
+
+
+@njit(cache=True)
+def ground_first_samples(lanes, a):
+    """:func:`_pointing_first` of the ground target."""
+    _pointing_first(lanes, a, GROUND)
 
 
 @njit(cache=True, inline="always")
@@ -672,22 +768,23 @@ def _vector_sensors_lane(n, a, t, dipole_b):
 
 
 # ------------------------------------------------------------------------------------------
-# pointing and mission stages (cubesat_env.envs.pipeline composes them: POINTING, MISSION)
+# pointing, mission and ground-target stages (composed by cubesat_env.envs.pipeline:
+# POINTING, MISSION, GROUND_TARGET)
 # ------------------------------------------------------------------------------------------
 
 
 @njit(cache=True, inline="always")
 def pointing_commands(n, a, action, cmd, u_cmd):
-    """Actuator commands of lane n from action[n] = [wheels (W), coils (K)] (normalised,
-    clipped): wheel motor torques into u_cmd (W,) [N m], coil dipoles into cmd (K,) (K = 0
-    without coils); returns the effort (mean squared command)."""
+    """Stage "actuators", commands of lane n from action[n] = [wheels (W), coils (K)]
+    (normalised, clipped): wheel motor torques into u_cmd (W,) [N m], coil dipoles into cmd
+    (K,) (K = 0 without coils); returns the effort (mean squared command)."""
     nw = u_cmd.shape[0]
     k_coils = cmd.shape[0]
     e = 0.0
     for j in range(nw):
-        c = min(1.0, max(-1.0, action[n, j]))
-        u_cmd[j] = c * a.rw.max_torque_nm[n, j]
-        e += c * c
+        u_a = min(1.0, max(-1.0, action[n, j]))
+        u_cmd[j] = u_a * a.rw.max_torque_nm[n, j]
+        e += u_a * u_a
     for j in range(k_coils):
         cmd[j] = min(1.0, max(-1.0, action[n, nw + j]))
         e += cmd[j] * cmd[j]
@@ -696,8 +793,8 @@ def pointing_commands(n, a, action, cmd, u_cmd):
 
 @njit(cache=True, inline="always")
 def wheels_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy):
-    """Actuators of one substep: the reaction wheels (net and motor torques, saturation
-    flags); returns energy plus their electrical energy [J]."""
+    """Stage "actuators", one substep of lane n: the reaction wheels (net and motor torques,
+    saturation flags); returns energy plus their electrical energy [J]."""
     rw = a.rw
     return energy + dt * reaction_wheel_k(
         u_cmd, a.state.wheel_rate[n], rw.max_torque_nm[n], rw.max_speed_rad_s[n],
@@ -709,8 +806,8 @@ def wheels_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy):
 
 @njit(cache=True, inline="always")
 def wheels_attitude_inputs(n, a, no_coils, no_torque):
-    """(coil dipole, wheel torques) of the attitude substep: no coils, the wheels' net
-    torques."""
+    """(coil dipole (3,), wheel torques (W,)) of lane n's attitude substep: no coils, the
+    wheels' net torques."""
     return no_coils, a.wheel_u_net[n]
 
 
@@ -721,15 +818,15 @@ def no_actuators_end(n, a, dipole_sum, n_sub):
 
 @njit(cache=True, inline="always")
 def wheels_coils_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy):
-    """Actuators of one substep: the wheels, then the coils."""
+    """Stage "actuators", one substep of lane n: the wheels, then the coils."""
     energy = wheels_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy)
     return coils_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy)
 
 
 @njit(cache=True, inline="always")
 def wheels_coils_attitude_inputs(n, a, no_coils, no_torque):
-    """(coil dipole, wheel torques): the coils' substep-mean dipole and the wheels' net
-    torques."""
+    """(coil dipole, wheel torques) of lane n's attitude substep: the coils' substep-mean
+    dipole and the wheels' net torques."""
     return a.dipole_b[n], a.wheel_u_net[n]
 
 
@@ -737,8 +834,8 @@ def wheels_coils_attitude_inputs(n, a, no_coils, no_torque):
 def _pointing_sensors(lo, hi, a, coils):
     """Gyro and star-tracker heads of lanes lo..hi-1; the measured attitude of the "sensors"
     source: the first head with a fix, else the last one dead-reckoned with the gyro. Then the
-    magnetometer and fine sun sensor, when the MEKF or the coils' task (coils: a compile-time
-    flag) reads them."""
+    magnetometer and the fine sun sensor, when the MEKF or the coils' task (coils: a
+    compile-time constant of the task's stage) reads them."""
     state, task = a.state, a.task
     period = a.tp[TP_PERIOD]
     n_heads = a.st_out.shape[0] // state.q_bi.shape[0]
@@ -762,21 +859,22 @@ def _pointing_sensors(lo, hi, a, coils):
 
 @njit(cache=True, inline="always")
 def pointing_sensors_stage(lo, hi, a):
-    """:func:`_pointing_sensors` without coils."""
+    """Stage "sensors" without coils (:func:`_pointing_sensors`)."""
     _pointing_sensors(lo, hi, a, False)
 
 
 @njit(cache=True, inline="always")
 def mission_sensors_stage(lo, hi, a):
-    """:func:`_pointing_sensors` with coils (the mission's field observation)."""
+    """Stage "sensors" with coils: the magnetometer always (the mission's field
+    observation)."""
     _pointing_sensors(lo, hi, a, True)
 
 
 @njit(cache=True, inline="always")
 def pointing_estimator_stage(lo, hi, a):
-    """MEKF at the control rate (estimate source): propagate with the latest gyro sample,
-    update with every head that has a fix, then with the magnetometer and the fine sun sensor
-    (onboard references: the field and Sun models of the simulator)."""
+    """Stage "estimator": the MEKF at the control rate (estimate source), propagated with the
+    latest gyro sample, updated with every head that has a fix, then with the magnetometer and
+    the fine sun sensor (onboard references: the field and Sun models of the simulator)."""
     if a.tp[TP_SOURCE] != SRC_ESTIMATE:
         return
     state, q_hat, beta_hat, p_hat, gyro_p = a.state, a.q_hat, a.beta_hat, a.p_hat, a.gyro_p
@@ -808,10 +906,11 @@ def pointing_estimator_stage(lo, hi, a):
 
 
 @njit(cache=True, inline="always")
-def _pointing_task(lo, hi, a, effort, mission):
-    """Target, observation, reward, episode end and info of lanes lo..hi-1 (mission: a
-    compile-time flag, the mission's extra observation and info columns); returns the number
-    of non-finite lanes."""
+def _pointing_task(lo, hi, a, effort, variant):
+    """Target, observation, reward, episode end and info of lanes lo..hi-1 (variant, a
+    compile-time constant of the task's stage: POINTING, MISSION (its field and Sun
+    observation, its dipole info) or GROUND (its observation, visibility-gated reward and
+    success, its info)); returns the number of non-finite lanes."""
     (state, out, rw, tsat, ssat, power_w, dipole_b, gyro_out, st_valid, q_hat, beta_hat, p_hat,
      task, tp, obs, reward, terminated, truncated, terms, err_rad, ok, stats,
      inf) = (a.state, a.out, a.rw, a.tsat, a.ssat, a.power_w, a.dipole_b, a.gyro_out,
@@ -827,13 +926,19 @@ def _pointing_task(lo, hi, a, effort, mission):
         _update_target_lane(n, state, task)
         _pointing_obs_lane(n, state, gyro_out, rw.max_speed_rad_s, task, tp, q_hat, beta_hat,
                            obs, err_rad)
-        if mission:
+        if variant == MISSION:
             _mission_obs_lane(n, state, out, a.mtm_out, task, tp, q_hat, obs, False)
+        in_view = True  # ground target: reward and success count while the site sees us
+        if variant == GROUND:
+            _ground_obs_lane(n, state, task, tp, q_hat, obs)
+            in_view = task[n, T_GEO] >= tp[TP_MIN_ELEV]
         w = _norm3(state.omega_bi_b[n])
         terms[n, 0] = -tp[TP_W_STATE] * err_rad[n] / np.pi * period / 10.0
+        if not in_view:
+            terms[n, 0] *= tp[TP_HIDDEN_W]
         terms[n, 1] = -tp[TP_EFFORT] * effort[i] * period / 10.0
         terms[n, 2] = 0.0
-        if err_rad[n] < tp[TP_SUCCESS]:
+        if err_rad[n] < tp[TP_SUCCESS] and in_view:
             task[n, T_TIMER] += period
         else:
             task[n, T_TIMER] = 0.0
@@ -864,17 +969,23 @@ def _pointing_task(lo, hi, a, effort, mission):
         stats[n, 1] += 1.0
         _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,
                             beta_hat, p_hat, dipole_b, terms, task, tp, err_rad, power_w, inf,
-                            mission)
+                            variant)
     return bad
 
 
 @njit(cache=True, inline="always")
 def pointing_task_stage(lo, hi, a, effort):
-    """:func:`_pointing_task` of the pointing task."""
-    return _pointing_task(lo, hi, a, effort, False)
+    """Stage "task" of the pointing task (:func:`_pointing_task`)."""
+    return _pointing_task(lo, hi, a, effort, POINTING)
 
 
 @njit(cache=True, inline="always")
 def mission_task_stage(lo, hi, a, effort):
-    """:func:`_pointing_task` of the mission task."""
-    return _pointing_task(lo, hi, a, effort, True)
+    """Stage "task" of the mission (:func:`_pointing_task`)."""
+    return _pointing_task(lo, hi, a, effort, MISSION)
+
+
+@njit(cache=True, inline="always")
+def ground_task_stage(lo, hi, a, effort):
+    """Stage "task" of the ground target (:func:`_pointing_task`)."""
+    return _pointing_task(lo, hi, a, effort, GROUND)

@@ -1,12 +1,14 @@
 """The records a task's step kernel takes, and the lanes' random streams by name.
 
-:class:`DetumbleArrays`, :class:`PointingArrays` and :class:`MissionArrays` hold every array
+:class:`DetumbleArrays`, :class:`PointingArrays`, :class:`MissionArrays` and
+:class:`GroundTargetArrays` hold every array
 of a :class:`~cubesat_env.envs.core.BatchCore` that the compiled step, the first samples and
 the reset kernels read or write (batch axis first; ``N`` lanes, ``R`` = N x star-tracker
 heads rows of the head arrays). They are built by keyword through
 :func:`cubesat_env._records.make_record`, which checks every field's class, dtype and axes
 and names the field it refuses; the kernels read the fields by name. The class tells the
-kernels which task they run (the mission is its own class, not a shape test).
+compiled step which task's stages it runs (``envs/pipeline.py``: one class per task, never a
+shape test or a flag).
 
 Streams: every lane owns ``n_streams(n_heads)`` xoshiro256** states (``BatchCore.rng``
 (N, S, 4)), one per noise source, assigned here by name. The order is part of every seeded
@@ -28,7 +30,7 @@ from ..sensors._common import SensorState
 from ..sensors.gyro import GyroState
 
 __all__ = ["STREAMS", "N_STREAMS", "DetumbleArrays", "PointingArrays", "MissionArrays",
-           "n_streams", "stream", "star_tracker_stream"]
+           "GroundTargetArrays", "n_streams", "stream", "star_tracker_stream"]
 
 #: per-lane noise streams by name, in their fixed order; star-tracker heads after the first
 #: take the streams after these (:func:`star_tracker_stream`)
@@ -178,5 +180,12 @@ class PointingArrays(NamedTuple):
 class MissionArrays(PointingArrays):
     """The mission's arrays: the pointing ones with K > 0 coils (and the mission's extra
     observation and info columns)."""
+
+    __slots__ = ()
+
+
+class GroundTargetArrays(PointingArrays):
+    """The ground target's arrays: the pointing ones (K = 0 coils), with its extra observation
+    and info columns; its own class, so its step is compiled with its own task stage."""
 
     __slots__ = ()

@@ -17,13 +17,14 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from ..tasks import ENV_IDS, TASK_OF
 from .base import OBS_BOUND, check_action
 from .core import BatchCore, OwnsArrays
+from .curriculum import CurriculumControl
 from .spec import resolve
 
 #: env id -> task name (the registry's, cubesat_env.tasks)
 TASKS = TASK_OF
 
 
-class CubeSatSB3VecEnv(OwnsArrays, VecEnv):
+class CubeSatSB3VecEnv(OwnsArrays, CurriculumControl, VecEnv):
     """num_envs lanes of one task id in a single compiled step."""
 
     def __init__(self, env_id: str = ENV_IDS[0], num_envs: int = 1, seed: int | None = None,

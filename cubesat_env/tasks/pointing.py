@@ -6,6 +6,17 @@ from __future__ import annotations
 
 from ._def import PER_WHEEL, ObsField, RewardTerm, Rule, TaskDef
 
+#: The error-shaping keys' ranges, both ends inclusive (cubesat_env.envs.limits re-exports
+#: them): the weight keeps the term (at most ``weight x |log10(floor_deg)| x period / 10`` per
+#: step) of the order of the other terms; the floor keeps it finite at zero error; the gains
+#: amplify errors of ~1e-5 (a star tracker's arcseconds) to ~1e-3 into the clip range.
+ERROR_TERM_RANGES: dict[str, tuple[float, float]] = {
+    "reward_log_error_weight": (0.0, 10.0),
+    "reward_log_error_floor_deg": (1e-6, 10.0),
+    "obs_attitude_error_gain": (1.0, 1e5),
+    "obs_rate_error_gain_s_deg": (1e-3, 1e4),
+}
+
 #: the numeric task keys: name -> (default, lo, hi)
 NUMBERS: dict[str, tuple[float, float, float]] = {
     "initial_error_max_deg": (90.0, 0.0, 180.0),
@@ -18,7 +29,13 @@ NUMBERS: dict[str, tuple[float, float, float]] = {
     "rate_scale_deg_s": (1.0, 1e-3, 360.0),
     "randomize_inertia_fraction": (0.0, 0.0, 0.3),
     "randomize_sensor_noise_fraction": (0.0, 0.0, 0.9),
+    # error-shaping terms (envs/error_terms.py; docs/configuration.md, "Pointing: error terms")
+    "reward_log_error_floor_deg": (0.005, *ERROR_TERM_RANGES["reward_log_error_floor_deg"]),
+    "obs_attitude_error_gain": (200.0, *ERROR_TERM_RANGES["obs_attitude_error_gain"]),
+    "obs_rate_error_gain_s_deg": (10.0, *ERROR_TERM_RANGES["obs_rate_error_gain_s_deg"]),
 }
+#: task flags: name -> default (the error features; the mission's default is false)
+FLAGS: dict[str, bool] = {"obs_error_features": True}
 
 #: the observation of the pointing task (the mission's starts with it)
 OBS = (
@@ -31,13 +48,26 @@ OBS = (
     ObsField("wheel_rate", PER_WHEEL, "reaction_wheels.max_speed_rad_s", "rad/s",
              "wheel speeds (tachometers, exact)"),
 )
+#: the error features after them (obs_error_features: on in Pointing, off in Mission)
+ERROR_FEATURES = (
+    ObsField("q_br_v_amplified", 3, "1 / obs_attitude_error_gain", "-",
+             "clip(obs_attitude_error_gain x q_br vector part, -1, 1)"),
+    ObsField("omega_br_b_amplified", 3, "1 / obs_rate_error_gain_s_deg", "deg/s",
+             "clip(obs_rate_error_gain_s_deg x rate error [deg/s], -1, 1)"),
+)
 
 REWARD = (
     RewardTerm("state", 1.0, "-err / pi x period / 10 (err: true pointing error [rad])"),
     RewardTerm("effort", 0.01, "-mean(a^2) x period / 10 (a: the action in [-1, 1])"),
     RewardTerm("terminal", 1.0, "-1 on failure (+1 on success where success ends the "
                                 "episode)"),
+    RewardTerm("log_error", 0.02, "-log10(err_deg + reward_log_error_floor_deg) x period / 10 "
+               "(sharp near zero error; envs/error_terms.py; old key reward_log_error_weight)",
+               ERROR_TERM_RANGES["reward_log_error_weight"][1]),
 )
+#: the reward with the log-error term off (weight 0): the mission's and the ground task's
+REWARD_NO_LOG_ERROR = tuple(RewardTerm(r.name, 0.0, r.doc, r.max_weight)
+                            if r.name == "log_error" else r for r in REWARD)
 
 TASK = TaskDef(
     name="pointing",
@@ -50,7 +80,7 @@ TASK = TaskDef(
     actuators=("reaction_wheels",),
     sensors=("gyro", "star_tracker"),
     targets=True,
-    obs=OBS,
+    obs=OBS + ERROR_FEATURES,
     reward=REWARD,
     rules=(
         Rule("settled", "success", ("success_error_deg", "success_dwell_s"),
