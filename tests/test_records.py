@@ -18,7 +18,8 @@ def _fields(core):
 
 @pytest.mark.parametrize("task,cls", [("detumble", R.DetumbleArrays),
                                       ("pointing", R.PointingArrays),
-                                      ("mission", R.MissionArrays)])
+                                      ("mission", R.MissionArrays),
+                                      ("ground_target", R.GroundTargetArrays)])
 def test_core_builds_its_task_record(task, cls):
     core = BatchCore(resolve(task), 3)
     assert type(core._record) is cls  # the class names the task, not the array shapes
