@@ -2,7 +2,7 @@
 
 Every front end (the single env, the native vector env, the SB3 adapter) owns one BatchCore and
 calls :meth:`BatchCore.step` once per control period: a single compiled kernel call for all
-lanes (:mod:`cubesat_env.envs.kernels`). Resets are per lane and happen in Python (rarely).
+lanes (:mod:`cubesat_env.envs.pipeline`). Resets are per lane and happen in Python (rarely).
 
 Seeding: lane k reset with seed s draws everything from ``numpy.random.SeedSequence(s)``: the
 initial state from a numpy Generator, the sensor noise from xoshiro streams seeded from it. So a
@@ -49,8 +49,9 @@ from ..sensors import (
 from ..sensors import reset_lanes as reset_sensor_lanes
 from . import curriculum, error_terms, power_faults
 from . import kernels as K
+from . import pipeline as P
 from .options import check_orbit, check_reset_options
-from .records import STREAM_GYRO, DetumbleArrays, MissionArrays, PointingArrays, n_streams
+from .records import STREAM_GYRO, DetumbleArrays, PointingArrays, n_streams
 from .spec import TARGET_KIND_CODES, TaskConfig
 
 
@@ -370,7 +371,6 @@ class BatchCore:
         tp[K.TP_SAT_FAIL] = p.get("failure_wheel_saturated_s", np.inf)
         tp[K.TP_END_ON_SUCCESS] = 1.0 if s.task_def.end_on_success else 0.0
         if self.is_ground:
-            tp[K.TP_GROUND] = 1.0
             tp[K.TP_MIN_ELEV] = np.radians(p["min_elevation_deg"])
             tp[K.TP_HIDDEN_W] = p["hidden_error_weight"]
         tp[K.TP_SOURCE] = {"sensors": K.SRC_SENSORS, "truth": K.SRC_TRUTH,
@@ -568,17 +568,14 @@ class BatchCore:
             h = self.n_heads
             reset_sensor_lanes(self.st_s, (idx[:, None] * h + np.arange(h)).ravel())
             reset_sensor_lanes(self.fs_s, idx)
-            K.pointing_first_samples(lanes, self._record)
-        else:
-            K.detumble_first_samples(lanes, self._record)
+        P.first_samples(lanes, self._record)  # the task's first-samples stage
         self._error_terms(idx)
 
     # ---------------------------------------------------------------------------- step
     def _make_record(self) -> DetumbleArrays | PointingArrays:
         """The arrays record of this task (:mod:`.records`) over this core's arrays (fixed,
         updated in place), every field checked (RecordError naming a misfit field)."""
-        cls = (MissionArrays if self.is_mission else PointingArrays if self.is_pointing
-               else DetumbleArrays)
+        cls = P.pipeline_of(self.spec.task).record  # the task's declaration (pipeline.py)
         # the kernels write the observation's kernel columns (obs_raw; the error features
         # follow in Python, _error_terms)
         return make_record(cls, {"N": self.n}, **{f: getattr(self, "obs_raw" if f == "obs" else f)
@@ -593,10 +590,8 @@ class BatchCore:
         called directly, skipping numba's per-call type dispatch: at N = 1 unboxing the arrays
         one by one cost as much as the physics.
         """
-        if self.is_pointing:
-            kernel = K.pointing_step_parallel if self.parallel else K.pointing_step
-        else:
-            kernel = K.detumble_step_parallel if self.parallel else K.detumble_step
+        serial, parallel = P.step_kernels(self._record)  # the task's pipeline
+        kernel = parallel if self.parallel else serial
         self._packed_args = self._record
         table, layout = pack(self._packed_args)
         sig = (kernel.typeof_pyval(np.zeros((self.n, self.act_dim))), kernel.typeof_pyval(table),

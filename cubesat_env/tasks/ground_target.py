@@ -3,7 +3,8 @@ instrument axis on a ground site (drawn per episode under the ground track) thro
 with the estimator in the loop. The pointing task with the target kind "ground"
 (``control.targets.ground_target_i_k``): the state term and the success timer count while the
 site sees the spacecraft. Front ends: :mod:`cubesat_env.envs.ground_target`; compiled step:
-the pointing lane function (``kernels.TP_GROUND``); docs/ground_target.md."""
+its own declaration in ``envs/pipeline.py`` (Pointing's stages, its own task stage);
+docs/ground_target.md."""
 
 from __future__ import annotations
 
