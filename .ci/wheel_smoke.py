@@ -130,8 +130,9 @@ def cache_outside_site_packages():
 
     in_site = sorted(str(p) for p in (SITE / "cubesat_env").rglob("*.nbi"))
     assert not in_site, f"numba wrote into site-packages: {in_site[:3]}"
-    user = Path(os.environ["NUMBA_CACHE_DIR"])
-    assert user == _layout.user_cache_dir(), (user, _layout.user_cache_dir())
+    user = Path(os.environ["NUMBA_CACHE_DIR"])  # the per-user folder of this source's hash
+    assert user == _layout.tree_cache_dir(), (user, _layout.tree_cache_dir())
+    assert user.parent == _layout.user_cache_dir(), (user, _layout.user_cache_dir())
     assert any(user.rglob("*.nbi")), f"no kernel cached in {user}"
 
 
