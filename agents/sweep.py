@@ -47,6 +47,7 @@ import yaml
 # cubesat_env first: it sets OMP_WAIT_POLICY=PASSIVE before torch or numba load OpenMP
 import cubesat_env  # noqa: F401
 from agents._cli import run_cli
+from agents.algos import ALGOS
 from agents.rl import ConfigError, read_yaml_file, resolve_hyperparams
 from agents.train import EVAL_KEYS, TASK_SHORT
 from cubesat_env._layout import config_dir
@@ -124,8 +125,8 @@ def load_sweep(path: str | Path, overrides: dict | None = None) -> dict:
     spec.setdefault("algo", "ppo")
     if spec["env"] not in TASK_SHORT:
         raise _err(source, "env", f"{spec['env']!r} is not one of {sorted(TASK_SHORT)}")
-    if spec["algo"] not in ("ppo", "sac"):
-        raise _err(source, "algo", f"{spec['algo']!r} is not one of ['ppo', 'sac']")
+    if spec["algo"] not in ALGOS:
+        raise _err(source, "algo", f"{spec['algo']!r} is not one of {list(ALGOS)}")
     task = TASK_SHORT[spec["env"]]
     allowed = [f"agent_{k}" for k in EVAL_KEYS[task]]
     spec.setdefault("metric", allowed[1] if task == "detumble" else allowed[0])

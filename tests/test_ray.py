@@ -80,6 +80,7 @@ def test_shipped_sweep_files_load():
 @pytest.mark.parametrize("change, message", [
     ({"bogus": 1}, "unknown key(s) ['bogus']"),
     ({"metric": "reward"}, "metric: 'reward' is not one of"),
+    ({"algo": "a2c"}, "algo: 'a2c' is not one of ['ppo', 'sac', 'tqc']"),
     ({"mode": "up"}, "mode: 'up'"),
     ({"seeds": []}, "seeds: expected a non-empty list"),
     ({"space": {"gamma": {"normal": [0.9, 0.1]}}}, "space.gamma: expected one of"),
