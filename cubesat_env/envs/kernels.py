@@ -568,6 +568,17 @@ def update_targets(lanes, state, task):
 
 
 @njit(cache=True, inline="always")
+def _observed_q(n, state, task, src, q_hat):
+    """Lane n's observed attitude q_bi (4,), by observation source: the truth, the MEKF
+    estimate, or the attitude determination held in the task state (T_Q_OBS)."""
+    if src == SRC_TRUTH:
+        return state.q_bi[n]
+    if src == SRC_ESTIMATE:
+        return q_hat[n]
+    return task[n, T_Q_OBS:T_Q_OBS + 4]
+
+
+@njit(cache=True, inline="always")
 def _pointing_obs_lane(n, state, gyro_out, wheel_max, task, tp, q_hat, beta_hat, obs, err_rad):
     """Observation of lane n: [q_err (4, q0 >= 0), (omega - omega_ref)/scale (3),
     omega_ref/scale (3), wheel/max (W)], rates in body axes."""
@@ -577,17 +588,13 @@ def _pointing_obs_lane(n, state, gyro_out, wheel_max, task, tp, q_hat, beta_hat,
     w_obs = stack_empty(3)
     q_ref = task[n, T_Q_REF:T_Q_REF + 4]
     src = tp[TP_SOURCE]
-    if src == SRC_TRUTH:
-        q_obs = state.q_bi[n]
-        for j in range(3):
+    q_obs = _observed_q(n, state, task, src, q_hat)
+    for j in range(3):
+        if src == SRC_TRUTH:
             w_obs[j] = state.omega_bi_b[n, j]
-    elif src == SRC_ESTIMATE:
-        q_obs = q_hat[n]
-        for j in range(3):
+        elif src == SRC_ESTIMATE:
             w_obs[j] = gyro_out[n, j] - beta_hat[n, j]
-    else:
-        q_obs = task[n, T_Q_OBS:T_Q_OBS + 4]
-        for j in range(3):
+        else:
             w_obs[j] = gyro_out[n, j]
     quat_error_k(q_obs, q_ref, q_err)
     quat_rotate_k(q_obs, task[n, T_W_REF:T_W_REF + 3], w_ref_b)
@@ -656,12 +663,7 @@ def _mission_obs_lane(n, state, out, mtm_out, task, tp, q_hat, obs, first):
         obs[n, base + j] = b / MAG_SCALE_T
         obs[n, base + 3 + j] = (b - task[n, T_PREV_MAG + j]) / period / (MAG_SCALE_T * scale)
         task[n, T_PREV_MAG + j] = b
-    if src == SRC_TRUTH:
-        q_obs = state.q_bi[n]
-    elif src == SRC_ESTIMATE:
-        q_obs = q_hat[n]
-    else:
-        q_obs = task[n, T_Q_OBS:T_Q_OBS + 4]
+    q_obs = _observed_q(n, state, task, src, q_hat)
     s_i = stack_empty(3)
     s_b = stack_empty(3)
     for j in range(3):
@@ -681,12 +683,7 @@ def _ground_obs_lane(n, state, task, tp, q_hat, obs):
     T_CLOSEST_SCALE_S (1)."""
     base = obs.shape[1] - GROUND_OBS
     src = tp[TP_SOURCE]
-    if src == SRC_TRUTH:
-        q_obs = state.q_bi[n]
-    elif src == SRC_ESTIMATE:
-        q_obs = q_hat[n]
-    else:
-        q_obs = task[n, T_Q_OBS:T_Q_OBS + 4]
+    q_obs = _observed_q(n, state, task, src, q_hat)
     a_b = stack_empty(3)
     quat_rotate_k(q_obs, task[n, T_A_REF:T_A_REF + 3], a_b)
     scale = tp[TP_RATE_SCALE] / ALPHA_TIME_S
