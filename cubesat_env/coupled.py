@@ -59,7 +59,13 @@ __all__ = [
     "H_SCAL",
     "H_TAU",
     "H_V",
+    "MAX_SUBSTEPS",
+    "SPLIT_MAX_STATE",
+    "SPLIT_MIN_FRACTION",
     "coupled_step_k",
+    "facet_kinks_on_k",
+    "first_crossing_k",
+    "held_between_k",
     "held_fill_k",
     "held_dipole_k",
     "hermite_k",
@@ -157,18 +163,20 @@ def stage_torque_k(q, h, flags, inertia, area, normal, cop, cd, rho_s, rho_d, ou
     out[0], out[1], out[2] = tx, ty, tz
 
 
+#: The step's split at facet crossings (:func:`coupled_step_k`): at most this many RK4 sub-steps
+#: per step, no split closer than SPLIT_MIN_FRACTION of the step to a sub-step's ends, and only for
+#: states of up to SPLIT_MAX_STATE entries (7 + wheels; larger states take the plain step).
+MAX_SUBSTEPS = 10
+SPLIT_MIN_FRACTION = 1e-9
+SPLIT_MAX_STATE = 32
+
+
 @njit(cache=True, inline="always")
-def coupled_step_k(x, inertia, inertia_rate, axes, js, held, flags, area, normal, cop, cd,
-                   rho_s, rho_d, wheel_torque, dt, method, work, out):
-    """Advance one spacecraft's packed state x = [q, omega, wheel_rate] (7 + W,) by dt into out,
-    the torque of each stage from that stage's attitude (:func:`stage_torque_k`, inputs
-    held[0] at the step start, held[1] at its middle, held[2] at its end); wheel_torque (W,)
-    held over the step; method a ``dynamics`` code (RK4, RK4_EXACT_QUAT, EULER); work
-    (5, 7 + W) scratch. The RK4 of ``dynamics._step_one`` (its stage states and its end,
-    :func:`dynamics.rk4_stage_state_k`, :func:`dynamics.rk4_finish_k`), the torque evaluated
-    per stage; the stages run in a loop so that one copy of the torque model is compiled."""
+def _rk4_k(x, inertia, inertia_rate, axes, js, held, flags, area, normal, cop, cd, rho_s, rho_d,
+           wheel_torque, dt, method, minv, work, out):
+    """One RK4 (or Euler) step of x by dt into out, the torque of each stage from that stage's
+    attitude and the inputs held[0] (start), held[1] (middle), held[2] (end)."""
     tau = stack_empty(3)
-    minv = _effective_inertia_inverse_k(inertia, axes, js)  # shared by the stages
     stage_torque_k(x, held[0], flags, inertia, area, normal, cop, cd, rho_s, rho_d, tau)
     _attitude_deriv_minv_k(x, inertia, inertia_rate, axes, js, tau, wheel_torque, minv, work[0])
     if method != EULER:
@@ -180,6 +188,143 @@ def coupled_step_k(x, inertia, inertia_rate, axes, js, held, flags, area, normal
             _attitude_deriv_minv_k(xt, inertia, inertia_rate, axes, js, tau, wheel_torque, minv,
                                    work[st])
     rk4_finish_k(x, work, dt, method, out)
+
+
+@njit(cache=True, inline="always")
+def facet_kinks_on_k(held, flags):
+    """Whether a facet term with a kink (drag, SRP) is on anywhere in a step: its flag set and
+    its dynamic pressure (or solar pressure) > 0 at one of the three stage times."""
+    aero = (flags & DIST_AERO) != 0 and (held[0, H_SCAL, 1] > 0.0 or held[1, H_SCAL, 1] > 0.0
+                                         or held[2, H_SCAL, 1] > 0.0)
+    srp = (flags & DIST_SRP) != 0 and (held[0, H_SCAL, 2] > 0.0 or held[1, H_SCAL, 2] > 0.0
+                                       or held[2, H_SCAL, 2] > 0.0)
+    return aero, srp
+
+
+@njit(cache=True, inline="always")
+def _to_body_k(q, v, w):
+    """R(q) v and R(q) w (3,) each, R = dcm_bi of q / |q| (q any norm > 0): two directions
+    (ECI) in the body frame of q, as 6 scalars."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    s = 1.0 / (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    s2 = 2.0 * s
+    d00 = (q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * s
+    d01 = (q1 * q2 + q0 * q3) * s2
+    d02 = (q1 * q3 - q0 * q2) * s2
+    d10 = (q1 * q2 - q0 * q3) * s2
+    d11 = (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * s
+    d12 = (q0 * q1 + q2 * q3) * s2
+    d20 = (q0 * q2 + q1 * q3) * s2
+    d21 = (q2 * q3 - q0 * q1) * s2
+    d22 = (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * s
+    return (d00 * v[0] + d01 * v[1] + d02 * v[2], d10 * v[0] + d11 * v[1] + d12 * v[2],
+            d20 * v[0] + d21 * v[1] + d22 * v[2], d00 * w[0] + d01 * w[1] + d02 * w[2],
+            d10 * w[0] + d11 * w[1] + d12 * w[2], d20 * w[0] + d21 * w[1] + d22 * w[2])
+
+
+@njit(cache=True, inline="always")
+def _root_k(c0, c1, best):
+    """min(best, c0 / (c0 - c1)) if c0 and c1 have strictly opposite signs, else best."""
+    if (c0 > 0.0 and c1 < 0.0) or (c0 < 0.0 and c1 > 0.0):
+        frac = c0 / (c0 - c1)
+        if frac < best:
+            return frac
+    return best
+
+
+@njit(cache=True, inline="always")
+def first_crossing_k(qa, ha, qb, hb, aero, srp, area, normal, cd):
+    """Fraction in (0, 1) of the way from a to b (attitudes qa, qb (4,), inputs ha, hb
+    (HELD_ROWS, 3)) at which the first facet with a nonzero coefficient turns edge-on to the
+    flow (aero) or to the Sun (srp): the linear root c_a / (c_a - c_b) of its cosine c = n_f . u
+    over the facets whose cosine changes sign strictly; 2.0 if none."""
+    vax, vay, vaz, sax, say, saz = _to_body_k(qa, ha[H_V], ha[H_S])
+    vbx, vby, vbz, sbx, sby, sbz = _to_body_k(qb, hb[H_V], hb[H_S])
+    best = 2.0
+    for f in range(area.shape[0]):
+        nx, ny, nz = normal[f, 0], normal[f, 1], normal[f, 2]
+        if area[f] == 0.0:
+            continue
+        if aero and cd[f] != 0.0:
+            best = _root_k(nx * vax + ny * vay + nz * vaz, nx * vbx + ny * vby + nz * vbz, best)
+        if srp:
+            best = _root_k(nx * sax + ny * say + nz * saz, nx * sbx + ny * sby + nz * sbz, best)
+    return best
+
+
+@njit(cache=True, inline="always")
+def held_between_k(held, s_a, s_b, out):
+    """Inputs out (3, HELD_ROWS, 3) at the stage times s_a, (s_a + s_b) / 2, s_b (fractions of
+    the step) from the quadratic through held[0], held[1], held[2] at s = 0, 1/2, 1: exact for
+    constant inputs, O(dt^3) for the smooth orbit rows."""
+    for k in range(3):
+        s = s_a if k == 0 else (0.5 * (s_a + s_b) if k == 1 else s_b)
+        l0 = 2.0 * (s - 0.5) * (s - 1.0)
+        l1 = -4.0 * s * (s - 1.0)
+        l2 = 2.0 * s * (s - 0.5)
+        for r in range(HELD_ROWS):
+            for j in range(3):
+                out[k, r, j] = l0 * held[0, r, j] + l1 * held[1, r, j] + l2 * held[2, r, j]
+
+
+@njit(cache=True, inline="always")
+def coupled_step_k(x, inertia, inertia_rate, axes, js, held, flags, area, normal, cop, cd,
+                   rho_s, rho_d, wheel_torque, dt, method, work, out):
+    """Advance one spacecraft's packed state x = [q, omega, wheel_rate] (7 + W,) by dt into out,
+    the torque of each stage from that stage's attitude (:func:`stage_torque_k`, inputs
+    held[0] at the step start, held[1] at its middle, held[2] at its end); wheel_torque (W,)
+    held over the step; method a ``dynamics`` code (RK4, RK4_EXACT_QUAT, EULER); work
+    (5, 7 + W) scratch. The RK4 of ``dynamics._step_one`` (its stage states and its end,
+    :func:`dynamics.rk4_stage_state_k`, :func:`dynamics.rk4_finish_k`), the torque evaluated
+    per stage; the stages run in a loop so that one copy of the torque model is compiled.
+
+    Facet crossings: drag's and SRP's max(n_f . u, 0) put a kink in the torque where a facet
+    turns edge-on to the flow or the Sun, and an RK4 step across one is second order. With
+    either term on (RK4 methods, a state of <= SPLIT_MAX_STATE entries) the step is tried
+    whole; if a facet's cosine changes sign between its start and the trial's end
+    (:func:`first_crossing_k`), it is tried again up to the linear root (the inputs at the
+    sub-step's stage times from :func:`held_between_k`); a sub-step is kept once no facet
+    changes sign inside it (so a root that overshot is refined by the secant of the shorter
+    sub-step), and the rest of the step is tried the same way (which refines a root that fell
+    short). At most MAX_SUBSTEPS sub-steps, the last one reaching the step's end unchecked; no
+    split within SPLIT_MIN_FRACTION of a sub-step's ends (no zero-length sub-step). A step
+    without a crossing is the plain step to the last bit."""
+    minv = _effective_inertia_inverse_k(inertia, axes, js)  # shared by the stages
+    n = x.shape[0]
+    aero, srp = facet_kinks_on_k(held, flags)
+    if method == EULER or n > SPLIT_MAX_STATE:
+        aero, srp = False, False
+    split = aero or srp
+    buf_a, buf_b = stack_empty(SPLIT_MAX_STATE), stack_empty(SPLIT_MAX_STATE)
+    hs = stack_empty((3, HELD_ROWS, 3))
+    src, dst = buf_a[:n], buf_b[:n]
+    for j in range(n):
+        src[j] = x[j]
+    s_a, s_b = 0.0, 1.0
+    for it in range(MAX_SUBSTEPS):
+        if it == MAX_SUBSTEPS - 1:
+            s_b = 1.0  # the last sub-step reaches the end, unchecked
+        if s_a == 0.0 and s_b == 1.0:
+            hv = held
+            h_sub = dt
+        else:
+            held_between_k(held, s_a, s_b, hs)
+            hv = hs
+            h_sub = (s_b - s_a) * dt
+        _rk4_k(src, inertia, inertia_rate, axes, js, hv, flags, area, normal, cop, cd, rho_s,
+               rho_d, wheel_torque, h_sub, method, minv, work, dst)
+        if split and it < MAX_SUBSTEPS - 1:
+            frac = first_crossing_k(src, hv[0], dst, hv[2], aero, srp, area, normal, cd)
+            s_c = s_a + (s_b - s_a) * frac
+            if frac < 1.0 and s_c - s_a >= SPLIT_MIN_FRACTION and s_b - s_c >= SPLIT_MIN_FRACTION:
+                s_b = s_c  # a crossing inside: the sub-step again, up to its linear root
+                continue
+        if s_b == 1.0:
+            break
+        src, dst = dst, src  # a sub-step up to a crossing: the rest of the step from its end
+        s_a, s_b = s_b, 1.0
+    for j in range(n):
+        out[j] = dst[j]
 
 
 @njit(cache=True, inline="always")

@@ -17,8 +17,8 @@ import pytest
 from cubesat_env import dynamics as D
 from cubesat_env import simulator as S
 from cubesat_env.constants import MU_EARTH_M3_S2, OMEGA_EARTH_RAD_S, WGS84_A_M
-from cubesat_env.coupled import HELD_ROWS, coupled_step_k, held_dipole_k, held_fill_k
-from cubesat_env.disturbances import box_facets, disturbance_torque_force
+from cubesat_env.coupled import H_SCAL, H_V, HELD_ROWS, coupled_step_k, held_dipole_k, held_fill_k
+from cubesat_env.disturbances import DIST_AERO, box_facets, disturbance_torque_force
 from cubesat_env.envs.core import BatchCore
 from cubesat_env.envs.spec import resolve
 from cubesat_env.orbit import elements_to_state
@@ -99,23 +99,30 @@ def test_stage_torque_equals_the_disturbance_model_at_any_attitude():
 # ------------------------------------------------------------------------------------------
 
 
-def _sim_run(dt, t_end):
-    """A tumbling 3U (products of inertia, wheels spinning and torqued, a control torque,
-    the residual dipole) with every disturbance on, 500 km sun-synchronous orbit."""
-    r, v = elements_to_state(WGS84_A_M + 500e3, 0.001, np.radians(97.4), 0.3, 0.2, 0.1,
+def _sim_setup(alt_m=500e3, com=(0.002, -0.001, 0.005), w0=W0, m_res=(0.01, -0.005, 0.02)):
+    r, v = elements_to_state(WGS84_A_M + alt_m, 0.001, np.radians(97.4), 0.3, 0.2, 0.1,
                              MU_EARTH_M3_S2)
-    fac = box_facets("3U", com_offset_m=(0.002, -0.001, 0.005), rho_s=0.1, rho_d=0.3)
-    state = S.make_state(2461000.5, r, v, 4.0, Q0, W0, [400.0, -250.0, 150.0])
-    params = S.make_params(1, INERTIA, np.eye(3), np.full(3, 5e-6), 4.0, fac,
-                           (0.01, -0.005, 0.02))
+    fac = box_facets("3U", com_offset_m=com, rho_s=0.1, rho_d=0.3)
+    state = S.make_state(2461000.5, r, v, 4.0, Q0, w0, [400.0, -250.0, 150.0])
+    params = S.make_params(1, INERTIA, np.eye(3), np.full(3, 5e-6), 4.0, fac, m_res)
     models = S.env_models(disturbances="all")
     out = S.make_env_outputs(1)
     S.sim_reset_env(state, params, models, out)
+    return state, params, models, out
+
+
+_SIM_INPUTS = (np.array([[1e-7, -2e-7, 5e-8]]), np.array([[1e-5, -1e-5, 2e-5]]), np.zeros((1, 3)),
+               np.zeros(1))
+
+
+def _sim_run(dt, t_end, **case):
+    """A tumbling 3U (products of inertia, wheels spinning and torqued, a control torque,
+    the residual dipole) with every disturbance on, a sun-synchronous orbit (500 km unless
+    `case` says otherwise, :func:`_sim_setup`)."""
+    state, params, models, out = _sim_setup(**case)
     ok = np.ones(1, dtype=np.bool_)
     n = int(round(t_end / dt))
-    S.sim_propagate(state, params, models, np.array([[1e-7, -2e-7, 5e-8]]),
-                    np.array([[1e-5, -1e-5, 2e-5]]), np.zeros((1, 3)), np.zeros(1), dt, D.RK4,
-                    n, out, ok)
+    S.sim_propagate(state, params, models, *_SIM_INPUTS, dt, D.RK4, n, out, ok)
     assert ok[0]
     return state.q_bi[0].copy(), state.omega_bi_b[0].copy(), n
 
@@ -127,9 +134,162 @@ def test_simulator_converges_at_fourth_order_with_every_disturbance():
     for dt in (0.4, 0.2, 0.1, 0.05):
         q, w, _ = _sim_run(dt, t_end)
         errors.append(_angle(q, q_ref))
-    # measured: [2.3e-6, 1.4e-7, 8.9e-9, 5.8e-10] rad, ratios 15.9, 15.9, 15.4; the torques
+    # measured: [2.2e-6, 1.4e-7, 8.9e-9, 5.5e-10] rad, ratios 15.9, 15.9, 16.0 (15.4 last
+    # without the facet-crossing split); the torques
     # held over the step (the code before): [1.2e-4, 5.8e-5, 2.7e-5, 1.2e-5] rad, ratio 2.1
     _check_fourth_order(errors, n_ref)
+
+
+# a low, fast-tumbling 3U whose centre of mass sits 3 cm off: drag dominates the torque
+# and four facets turn edge-on to the flow several times in the run
+DRAG_TUMBLE = {"alt_m": 250e3, "com": (0.01, -0.008, 0.03), "w0": np.radians([12.0, -9.0, 20.0])}
+
+
+def _sim_edge_on_crossings(dt, t_end, **case):
+    """Facet crossings (sign changes of n_f . u, u the air-relative velocity in body axes)
+    between successive steps of the dt run, counted per facet (6,)."""
+    state, params, models, out = _sim_setup(**case)
+    ok = np.ones(1, dtype=np.bool_)
+    normals = params.normal_b[0]
+
+    def signs():
+        r, v = state.r_i[0], state.v_i[0]
+        v_rel = v - np.cross([0.0, 0.0, OMEGA_EARTH_RAD_S], r)
+        return np.sign(normals @ quat_rotate(state.q_bi[0], v_rel))
+
+    count, last = np.zeros(6, dtype=int), signs()
+    for _ in range(int(round(t_end / dt))):
+        S.sim_propagate(state, params, models, *_SIM_INPUTS, dt, D.RK4, 1, out, ok)
+        now = signs()
+        count += now != last
+        last = now
+    return count
+
+
+def test_simulator_converges_at_fourth_order_across_facet_crossings():
+    """Drag-dominated tumble (:data:`DRAG_TUMBLE`, every disturbance on, 40 s): each facet turns
+    edge-on to the flow three or four times, and the step split at each crossing keeps fourth order.
+    Measured: errors 5.8e-5, 3.4e-6, 2.1e-7, 1.3e-8 rad, ratios 17.1 / 16.5 / 16.3; without
+    the split (the code before): 6.6e-5, 4.9e-6, 7.7e-8, 3.6e-8 rad, ratios 13.6 / 63.1 / 2.1
+    (the kinks' errors, of either sign, in place of the truncation's)."""
+    t_end = 40.0
+    crossings = _sim_edge_on_crossings(0.05, t_end, **DRAG_TUMBLE)
+    assert (crossings >= 2).sum() >= 4, crossings  # measured: 0, 0, 3, 3, 4, 4
+    q_ref, _, n_ref = _sim_run(0.0125, t_end, **DRAG_TUMBLE)
+    errors = [_angle(_sim_run(dt, t_end, **DRAG_TUMBLE)[0], q_ref) for dt in (0.4, 0.2, 0.1, 0.05)]
+    _check_fourth_order(errors, n_ref)
+
+
+def _crossing_case():
+    """A 1U turning at 0.3 rad/s about z whose +x/-x facets turn edge-on to a constant flow
+    (dynamic pressure 1 Pa, a 1 cm centre-of-mass offset: a large, kinked drag torque) at
+    about 0.17 s from the start."""
+    fac = box_facets("1U", com_offset_m=(0.01, -0.005, 0.008))
+    j = np.diag([2e-3, 2.2e-3, 1.8e-3])
+    j[0, 1] = j[1, 0] = 1e-4
+    h = np.zeros((3, HELD_ROWS, 3))
+    h[:, H_V] = [np.sin(-0.05), np.cos(-0.05), 0.0]
+    h[:, H_SCAL, 1] = 1.0
+    x = np.array([1.0, 0.0, 0.0, 0.0, 0.05, -0.03, 0.3])
+    rest = (j, np.zeros((3, 3)), np.zeros((0, 3)), np.zeros(0), h, DIST_AERO, fac.area_m2,
+            fac.normal_b, fac.cop_b, fac.cd, fac.rho_s, fac.rho_d, np.zeros(0))
+    return x, fac, rest
+
+
+def _jit_steps():
+    from numba import njit
+
+    from cubesat_env.coupled import _rk4_k
+    from cubesat_env.dynamics import _effective_inertia_inverse_k
+
+    @njit
+    def split(x, j, jd, axes, js, h, flags, area, normal, cop, cd, rs, rd, u, dt):
+        out = np.empty_like(x)
+        work = np.empty((5, x.shape[0]))
+        coupled_step_k(x, j, jd, axes, js, h, flags, area, normal, cop, cd, rs, rd, u, dt, 0,
+                       work, out)
+        return out
+
+    @njit
+    def plain(x, j, jd, axes, js, h, flags, area, normal, cop, cd, rs, rd, u, dt):
+        out = np.empty_like(x)
+        work = np.empty((5, x.shape[0]))
+        minv = _effective_inertia_inverse_k(j, axes, js)
+        _rk4_k(x, j, jd, axes, js, h, flags, area, normal, cop, cd, rs, rd, u, dt, 0, minv,
+               work, out)
+        return out
+
+    return split, plain
+
+
+def test_step_with_a_crossing_is_the_two_steps_split_at_the_crossing():
+    """One 0.4-s step across an edge-on crossing against two plain RK4 steps split at the
+    crossing time (found by bisection to 1e-15 of the step): the split step agrees with them
+    to a small fraction of the unsplit step's error (both against a 4096-step reference).
+    Measured (crossing at 0.161 s): split step vs exact split 3.7e-9, unsplit step vs exact
+    split 1.9e-4 (the kink); against the reference: exact split 8.5e-8, split step 8.1e-8,
+    unsplit 1.9e-4. The split step's remaining difference is truncation (its extra split
+    points), O(dt^5), against the kink's O(dt^3)."""
+    split, plain = _jit_steps()
+    x, fac, rest = _crossing_case()
+    dt = 0.4
+    normals, flow = fac.normal_b, rest[4][0, H_V]
+
+    def cos_x(state):
+        return normals[0] @ quat_rotate(state[:4] / np.linalg.norm(state[:4]), flow)
+
+    assert cos_x(x) * cos_x(plain(x, *rest, dt)) < 0.0  # the +x facet turns edge-on
+    lo, hi = 0.0, dt
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if cos_x(plain(x, *rest, mid)) * cos_x(x) > 0.0 else (lo, mid)
+    t_c = 0.5 * (lo + hi)
+    assert 0.05 * dt < t_c < 0.95 * dt, t_c
+    exact = plain(plain(x, *rest, t_c), *rest, dt - t_c)
+    ref = x.copy()
+    for _ in range(4096):
+        ref = split(ref, *rest, dt / 4096)
+    got, unsplit = split(x, *rest, dt), plain(x, *rest, dt)
+    d_split, d_plain = np.abs(got - exact).max(), np.abs(unsplit - exact).max()
+    assert d_split < 1e-3 * d_plain, (d_split, d_plain)
+    assert np.abs(got - ref).max() < 2.0 * np.abs(exact - ref).max()
+    assert np.abs(exact - ref).max() < 1e-2 * np.abs(unsplit - ref).max()
+
+
+def test_step_without_a_crossing_is_the_plain_step_to_the_last_bit():
+    """Drag on, no facet changing sign in the step (dt = 0.1 s ends before the crossing), and
+    drag on with zero dynamic pressure across a crossing: the plain RK4 step, bit for bit."""
+    split, plain = _jit_steps()
+    x, _, rest = _crossing_case()
+    assert np.array_equal(split(x, *rest, 0.1), plain(x, *rest, 0.1))
+    h0 = rest[4].copy()
+    h0[:, H_SCAL, 1] = 0.0
+    rest0 = rest[:4] + (h0,) + rest[5:]
+    assert np.array_equal(split(x, *rest0, 0.4), plain(x, *rest0, 0.4))
+
+
+def test_held_between_is_the_quadratic_through_the_three_stage_inputs():
+    from numba import njit
+
+    from cubesat_env.coupled import held_between_k
+
+    @njit
+    def between(h, s_a, s_b):
+        out = np.empty_like(h)
+        held_between_k(h, s_a, s_b, out)
+        return out
+
+    rng = np.random.default_rng(5)
+    c0, c1, c2 = rng.normal(size=(3, HELD_ROWS, 3))  # h(s) = c0 + c1 s + c2 s^2
+
+    def h(s):
+        return c0 + c1 * s + c2 * s * s
+
+    held = np.stack([h(0.0), h(0.5), h(1.0)])
+    assert np.array_equal(between(held, 0.0, 1.0), held)
+    got = between(held, 0.3, 0.7)
+    want = np.stack([h(0.3), h(0.5), h(0.7)])
+    assert np.abs(got - want).max() < 16 * EPS * np.abs(held).max()
 
 
 def test_coupled_step_with_no_torque_inputs_is_the_constant_torque_step():
@@ -201,11 +361,6 @@ def _task_core(task, n_sub, disturbances="all"):
                  "max_episode_s": 1e4, "environment": {"disturbances": disturbances}}
     if task == "pointing":
         task_over["initial_rate_max_deg_s"] = 5.0
-        # the seed-7 start this case was built on: the star-tracker-clear roll (the default
-        # since d05f7e9) turns this seed's inertial target, and the start with it, about +z,
-        # and that trajectory crosses a facet's edge-on drag kink inside the run: second order
-        # there (ratios 16.4 / 14.7 / 1.9), the limitation the Mission case below states
-        task_over["target_roll"] = "random"
     sc_over = {"reaction_wheels": {"coulomb_nm": 0.0, "viscous_nms": 0.0},
                "magnetorquers": {"tau_s": 0.0}}
     spec = resolve(task, overrides={"task": task_over, "spacecraft": sc_over})
@@ -236,13 +391,7 @@ WHEELS_AND_COILS = [0.02, -0.015, 0.01, 0.5, -0.3, 0.8]
 @pytest.mark.parametrize("task, action", [
     ("detumble", [0.5, -0.3, 0.8]),  # constant coil command
     ("pointing", [0.02, -0.015, 0.01]),  # constant wheel torques
-    pytest.param("mission", WHEELS_AND_COILS, marks=pytest.mark.xfail(strict=True, reason=(
-        "the flat-plate drag (and SRP) torque is not smooth: max(n_f . u, 0) has a kink when a "
-        "facet turns edge-on to the flow, and RK4 is second order in a step that contains "
-        "one; Mission's finer steps (0.03 s, 15 deg/s) reach that term: ratios 16.1 / 17.7 / "
-        "7.7. Without drag it is fourth order (test below), and so is drag up to the first "
-        "crossing (test below). Detumble and Pointing have the same kinks, below their "
-        "truncation error at these steps"))),
+    ("mission", WHEELS_AND_COILS),  # wheels and coils
 ])
 def test_task_steps_converge_at_fourth_order_with_every_disturbance(task, action):
     periods = {"detumble": 60, "pointing": 120, "mission": 120}[task]
