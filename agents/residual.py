@@ -22,10 +22,14 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 from cubesat_env.config import ConfigError
 
 
-def resolve_base(base: str, env_id: str, scale: float, tuned: str | None = None) -> dict:
+def resolve_base(base: str, env_id: str, scale: float, tuned: str | None = None,
+                 params: dict | None = None) -> dict:
     """The ``residual`` entry of a run's config.yaml for the baseline name ``base`` (e.g.
-    "pd_tuned": parameters from configs/baselines/tuned.yaml, frozen here) and the residual
-    scale (0 < scale <= 2); ConfigError naming --residual / --residual-scale otherwise."""
+    "pd_tuned": parameters from configs/baselines/tuned.yaml, frozen here; "bdot_tuned" on
+    Detumble) and the residual scale (0 < scale <= 2); ``params`` overrides the base's
+    constructor arguments (e.g. {"gain_scale": 2.5}: a residual on another point of the B-dot
+    front), checked against the base class; ConfigError naming --residual /
+    --residual-scale / --residual-params otherwise."""
     from .benchmark import BASELINES, baseline_names
     valid = baseline_names(env_id)
     if base not in valid:
@@ -33,11 +37,25 @@ def resolve_base(base: str, env_id: str, scale: float, tuned: str | None = None)
     if isinstance(scale, bool) or not (isinstance(scale, (int, float)) and 0 < scale <= 2):
         raise ConfigError(f"--residual-scale: must be in (0, 2] (a fraction of the actuator "
                           f"limits), got {scale!r}")
-    params: dict[str, Any] = {}
+    frozen: dict[str, Any] = {}
     if base.endswith("_tuned"):
         from .tune import tuned_params
-        params = tuned_params(base[:-len("_tuned")], tuned)
-    return {"base": base, "class": BASELINES[base][0], "params": params,
+        frozen = tuned_params(base[:-len("_tuned")], tuned)
+    if params:
+        import inspect
+
+        from . import baselines
+        cls = getattr(baselines, BASELINES[base][0])
+        known = [n for n in inspect.signature(cls).parameters if n != "spec"]
+        for key, value in params.items():
+            if key not in known:
+                raise ConfigError(f"--residual-params: {key!r} is not a parameter of {base} "
+                                  f"({BASELINES[base][0]}); valid: {known}")
+            if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+                raise ConfigError(f"--residual-params: {key}: a number or a name expected, "
+                                  f"got {value!r}")
+        frozen.update(params)
+    return {"base": base, "class": BASELINES[base][0], "params": frozen,
             "scale": float(scale)}
 
 

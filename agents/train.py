@@ -117,6 +117,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--residual-scale", type=float, default=0.25, metavar="S",
                     help="the residual's scale, a fraction of the actuator limits in (0, 2] "
                     "(default %(default)s)")
+    ap.add_argument("--residual-params", nargs="+", default=None, metavar="KEY=VALUE",
+                    help="override the residual base's parameters, e.g. gain_scale=2.5 "
+                    "(--residual bdot_tuned on another point of the B-dot front)")
     ap.add_argument("--seed", type=int, default=0, help="training seed: lane k starts from "
                     "seed + k; also seeds the SB3 model (default %(default)s)")
     ap.add_argument("--n-envs", type=int, default=None, help="lanes of the batched core "
@@ -444,7 +447,7 @@ def _resume_conflicts(given: dict, cfg: dict) -> tuple[list[str], dict]:
         if changed:
             out.append("--hyperparams " + ", ".join(
                 f"{k}={fixed[k]!r} (the run's: {hp.get(k)!r})" for k in changed))
-    for dest in ("hyperparams_file", "out", "name"):
+    for dest in ("hyperparams_file", "out", "name", "residual_params"):
         if dest in given:
             out.append(f"--{dest.replace('_', '-')} (the run folder and its config.yaml "
                        "say these)")
@@ -542,7 +545,10 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
         kind = args.algo
         if args.residual is not None:
             from agents.residual import resolve_base
-            cfg["residual"] = resolve_base(args.residual, args.env, args.residual_scale)
+            cfg["residual"] = resolve_base(
+                args.residual, args.env, args.residual_scale,
+                params=parse_overrides(args.residual_params, "--residual-params")
+                if args.residual_params else None)
             kind = f"residual_{args.algo}"
         stamp = args.name or _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = Path(args.out) / f"{TASK_SHORT[args.env]}_{kind}_{stamp}"
