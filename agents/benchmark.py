@@ -80,6 +80,19 @@ del _t, _name, _path, _cls
 #: the default agent of each task (its first declared baseline)
 DEFAULT_AGENT = {t.name: t.default_baseline for t in TASKS.values()}
 
+
+def reference_baseline(task: str, tuned: str | Path | None = None) -> str:
+    """The classical agent an RL agent is compared with: the task's baseline tuned on the
+    tuning seeds ("<family>_tuned") where the tuned YAML holds that family, else the
+    default-parameter baseline."""
+    from .tune import load_tuned
+    name = DEFAULT_AGENT[task]
+    try:
+        data = load_tuned(tuned)
+    except (OSError, ValueError):
+        return name
+    return f"{name}_tuned" if "params" in (data.get(name) or {}) else name
+
 #: summary columns per task: (key, header in the Markdown table, format)
 COLUMNS: dict[str, list[tuple[str, str, str]]] = {
     "detumble": [

@@ -26,15 +26,16 @@ from .benchmark import DEFAULT_AGENT, ENVS, _stat, make_agent, run_episodes, tas
 def evaluate(env_id: str, episodes: int, seed: int = 0, agent=None, **env_kwargs) -> dict:
     """Run one episode per lane (episode k: seed + k) with the shared benchmark loop
     (:func:`agents.benchmark.run_episodes`); agent: an object with SB3 ``predict`` (default:
-    the task's classical controller). Returns summary figures: episodes, success_rate,
+    the task's classical controller; a name such as "pd_tuned" is built with
+    :func:`agents.benchmark.make_agent`). Returns summary figures: episodes, success_rate,
     env_steps_per_s, orbit_period_s [s], and detumble_orbits_median / _p95 (successful
     episodes) or settle_s_median / _p95 [s] (settled episodes) and
     steady_state_err_deg_median / _p95 [deg] (settled episodes) and final_err_deg_median /
     _p95 [deg] (every episode)."""
     task = task_of(env_id)
     venv = ENVS[env_id][1](num_envs=episodes, **env_kwargs)
-    if agent is None:
-        agent = make_agent(DEFAULT_AGENT[task], env_id, venv.core.spec)[1]
+    if agent is None or isinstance(agent, str):
+        agent = make_agent(agent or DEFAULT_AGENT[task], env_id, venv.core.spec)[1]
     res = run_episodes(env_id, agent, episodes, seed, venv=venv)
     out = {"episodes": episodes, "success_rate": float(np.mean(res["success"])),
            "env_steps_per_s": float(res["env_steps_per_s"]),

@@ -30,8 +30,10 @@ error (pointing, mission), the fraction of lane-steps inside the success region,
 ended and their success fraction.
 
 Every --eval-freq steps the policy (deterministic) and the task's classical baseline (B-dot for
-detumble, quaternion PD for pointing) are evaluated on the same K seeded episodes (episode k:
-seed eval_seed + k, one lane each of the native vector env) and logged to metrics.csv.
+detumble, quaternion PD for pointing; the tuned one, bdot_tuned / pd_tuned, where
+configs/baselines/tuned.yaml holds it: agents.benchmark.reference_baseline) are evaluated on
+the same K seeded episodes (episode k: seed eval_seed + k, one lane each of the native vector
+env) and logged to metrics.csv.
 
 Run folder runs/<task>_<algo>_<timestamp or --name>/: model.zip (+ vecnormalize.pkl),
 config.yaml (resolved hyperparameters, env kwargs, env spec sources), args.json, metrics.csv,
@@ -258,6 +260,9 @@ class _Runner:
         self.next_eval = self._next(self.eval_freq)
         self.next_ckpt = self._next(self.ckpt_freq)
         self.baseline: dict | None = None
+        #: the classical agent of the evaluations: the tuned baseline where one is tuned
+        from agents.benchmark import reference_baseline
+        self.baseline_name = reference_baseline(self.task)
         self.last_logged = -1
         self.verbose = verbose
         self.metrics_path = run_dir / "metrics.csv"
@@ -322,15 +327,15 @@ class _Runner:
                   f"{100 * row['train_in_success_frac']:.1f} %{eps_txt}", flush=True)
         if evaluate:
             if self.baseline is None:
-                self.baseline = _evaluate(self.env_id, None, self.eval_episodes, self.eval_seed,
-                                          self.env_kwargs)
+                self.baseline = _evaluate(self.env_id, self.baseline_name, self.eval_episodes,
+                                          self.eval_seed, self.env_kwargs)
             res = _evaluate(self.env_id, self.agent(), self.eval_episodes, self.eval_seed,
                             self.env_kwargs)
             for k in EVAL_KEYS[self.task]:
                 row[f"agent_{k}"] = res[k]
                 row[f"baseline_{k}"] = self.baseline[k]
             if self.verbose:
-                figs = ", ".join(f"{k} {res[k]:.4g} (baseline {self.baseline[k]:.4g})"
+                figs = ", ".join(f"{k} {res[k]:.4g} ({self.baseline_name} {self.baseline[k]:.4g})"
                                  for k in EVAL_KEYS[self.task])
                 print(f"[eval @ {row['timesteps']} steps, {row['wall_s']:.0f} s] {figs}",
                       flush=True)

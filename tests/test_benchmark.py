@@ -274,3 +274,18 @@ def test_front_from_reuses_an_earlier_front(tmp_path):
     with pytest.raises(ValueError, match="seed 7 .this run: 8"):
         benchmark(ENV_ID["detumble"], ["bdot"], 2, 8, kw, None, progress=False,
                   front_from=tmp_path / "a" / "front.json")
+
+
+def test_reference_baseline_is_the_tuned_one_where_tuned(tmp_path):
+    """train.py's in-training evaluation compares with this agent: the tuned baseline of the
+    repository's tuned YAML (bdot_tuned, pd_tuned), the default one for families not tuned
+    there or without a tuned file."""
+    from agents.benchmark import reference_baseline
+    assert reference_baseline("detumble") == "bdot_tuned"
+    assert reference_baseline("pointing") == "pd_tuned"
+    assert reference_baseline("mission") == "mode"
+    only_bdot = tmp_path / "tuned.yaml"
+    only_bdot.write_text("bdot:\n  params: {gain_scale: 2.0, saturation: scale}\n")
+    assert reference_baseline("pointing", only_bdot) == "pd"
+    assert reference_baseline("detumble", only_bdot) == "bdot_tuned"
+    assert reference_baseline("detumble", tmp_path / "missing.yaml") == "bdot"
