@@ -30,7 +30,8 @@ default: &default
 # about 3M steps and stays above its energy (docs/training.md, bench/bench_training.py).
 # gamma 0.98 with lr 1e-3 gets ~40 % of the tuning episodes inside that time by ~0.9M steps
 # (3 seeds) but stalls below the median there (seed 0 solves at 2.62M against 3.01M), so it is
-# not the default.
+# not the default. Nor are [64] with lr 1e-3, 10 epochs of 1,024, or 32 lanes: each plateaus
+# at 41-44 % of the tuning episodes by 1M steps (docs/training.md, third round).
 CubeSat/Detumble-v0:
   <<: *default
   n_envs: 128             # lanes of the batched core
