@@ -30,8 +30,10 @@ error (pointing, mission), the fraction of lane-steps inside the success region,
 ended and their success fraction.
 
 Every --eval-freq steps the policy (deterministic) and the task's classical baseline (B-dot for
-detumble, quaternion PD for pointing) are evaluated on the same K seeded episodes (episode k:
-seed eval_seed + k, one lane each of the native vector env) and logged to metrics.csv.
+detumble, quaternion PD for pointing; the tuned one, bdot_tuned / pd_tuned, where
+configs/baselines/tuned.yaml holds it: agents.benchmark.reference_baseline) are evaluated on
+the same K seeded episodes (episode k: seed eval_seed + k, one lane each of the native vector
+env) and logged to metrics.csv.
 
 Run folder runs/<task>_<algo>_<timestamp or --name>/: model.zip (+ vecnormalize.pkl),
 config.yaml (resolved hyperparameters, env kwargs, env spec sources), args.json, metrics.csv,
@@ -117,6 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--residual-scale", type=float, default=0.25, metavar="S",
                     help="the residual's scale, a fraction of the actuator limits in (0, 2] "
                     "(default %(default)s)")
+    ap.add_argument("--residual-params", nargs="+", default=None, metavar="KEY=VALUE",
+                    help="override the residual base's parameters, e.g. gain_scale=2.5 "
+                    "(--residual bdot_tuned on another point of the B-dot front)")
     ap.add_argument("--seed", type=int, default=0, help="training seed: lane k starts from "
                     "seed + k; also seeds the SB3 model (default %(default)s)")
     ap.add_argument("--n-envs", type=int, default=None, help="lanes of the batched core "
@@ -258,6 +263,9 @@ class _Runner:
         self.next_eval = self._next(self.eval_freq)
         self.next_ckpt = self._next(self.ckpt_freq)
         self.baseline: dict | None = None
+        #: the classical agent of the evaluations: the tuned baseline where one is tuned
+        from agents.benchmark import reference_baseline
+        self.baseline_name = reference_baseline(self.task)
         self.last_logged = -1
         self.verbose = verbose
         self.metrics_path = run_dir / "metrics.csv"
@@ -322,15 +330,15 @@ class _Runner:
                   f"{100 * row['train_in_success_frac']:.1f} %{eps_txt}", flush=True)
         if evaluate:
             if self.baseline is None:
-                self.baseline = _evaluate(self.env_id, None, self.eval_episodes, self.eval_seed,
-                                          self.env_kwargs)
+                self.baseline = _evaluate(self.env_id, self.baseline_name, self.eval_episodes,
+                                          self.eval_seed, self.env_kwargs)
             res = _evaluate(self.env_id, self.agent(), self.eval_episodes, self.eval_seed,
                             self.env_kwargs)
             for k in EVAL_KEYS[self.task]:
                 row[f"agent_{k}"] = res[k]
                 row[f"baseline_{k}"] = self.baseline[k]
             if self.verbose:
-                figs = ", ".join(f"{k} {res[k]:.4g} (baseline {self.baseline[k]:.4g})"
+                figs = ", ".join(f"{k} {res[k]:.4g} ({self.baseline_name} {self.baseline[k]:.4g})"
                                  for k in EVAL_KEYS[self.task])
                 print(f"[eval @ {row['timesteps']} steps, {row['wall_s']:.0f} s] {figs}",
                       flush=True)
@@ -444,7 +452,7 @@ def _resume_conflicts(given: dict, cfg: dict) -> tuple[list[str], dict]:
         if changed:
             out.append("--hyperparams " + ", ".join(
                 f"{k}={fixed[k]!r} (the run's: {hp.get(k)!r})" for k in changed))
-    for dest in ("hyperparams_file", "out", "name"):
+    for dest in ("hyperparams_file", "out", "name", "residual_params"):
         if dest in given:
             out.append(f"--{dest.replace('_', '-')} (the run folder and its config.yaml "
                        "say these)")
@@ -542,7 +550,10 @@ def main(argv: list[str] | None = None, extra_callbacks: list | None = None) -> 
         kind = args.algo
         if args.residual is not None:
             from agents.residual import resolve_base
-            cfg["residual"] = resolve_base(args.residual, args.env, args.residual_scale)
+            cfg["residual"] = resolve_base(
+                args.residual, args.env, args.residual_scale,
+                params=parse_overrides(args.residual_params, "--residual-params")
+                if args.residual_params else None)
             kind = f"residual_{args.algo}"
         stamp = args.name or _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = Path(args.out) / f"{TASK_SHORT[args.env]}_{kind}_{stamp}"
