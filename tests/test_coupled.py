@@ -390,7 +390,9 @@ WHEELS_AND_COILS = [0.02, -0.015, 0.01, 0.5, -0.3, 0.8]
 
 @pytest.mark.parametrize("task, action", [
     ("detumble", [0.5, -0.3, 0.8]),  # constant coil command
-    ("pointing", [0.02, -0.015, 0.01]),  # constant wheel torques
+    # constant wheel torques; the seed-7 start crosses a facet's edge-on drag kink (before the
+    # split: ratios 16.4 / 14.7 / 1.9; now 15.7 / 15.7 / 15.9)
+    ("pointing", [0.02, -0.015, 0.01]),
     ("mission", WHEELS_AND_COILS),  # wheels and coils
 ])
 def test_task_steps_converge_at_fourth_order_with_every_disturbance(task, action):
@@ -403,8 +405,8 @@ def test_mission_converges_at_fourth_order_with_wheels_coils_and_the_smooth_torq
     """Mission's wheels-and-coils step with gravity gradient, the residual dipole and the
     coils' m x B in every stage (every torque that is smooth in the attitude) over 60 s.
     Measured: errors 7.1e-7, 4.4e-8, 2.8e-9, 1.7e-10 rad, ratios 16.1 / 16.0 / 16.0; with
-    drag added (every disturbance): 7.1e-7 .. 3.2e-10 rad, ratios 16.1 / 17.7 / 7.7 (the
-    xfail above); drag alone: ratios 15.0 / 57.4 / 0.5."""
+    drag added (every disturbance, the case above): 6.9e-7 .. 1.7e-10 rad, ratios 15.8 / 15.9 /
+    16.0 (16.1 / 17.7 / 7.7 before the step was split at facet crossings: a strict xfail)."""
     errors, n_ref = _task_errors("mission", 120, WHEELS_AND_COILS,
                                  ["gravity_gradient", "residual_dipole"])
     _check_fourth_order(errors, n_ref)
@@ -432,12 +434,12 @@ def _first_edge_on_period(task, periods, action, disturbances):
 
 
 def test_mission_drag_converges_at_fourth_order_until_a_facet_turns_edge_on():
-    """The cause of the xfail above: Mission (wheels and coils commanded) with drag as the only
-    disturbance converges at fourth order over the periods before the first facet turns
-    edge-on to the flow (a kink of max(n_f . u, 0)), found in the reference run. Measured:
-    17 periods (8.5 s), errors 1.4e-8 .. 3.5e-12 rad, ratios 16.0 / 16.0 / 16.0; the same
-    over 19 and 23 periods (a crossing inside): 15.9 / 16.5 / 13.5 and 15.7 / 17.3 / 10.2;
-    over 120 periods with a zero command: 15.0 / 57.4 / 0.5."""
+    """Mission (wheels and coils commanded) with drag as the only disturbance over the periods
+    before the first facet turns edge-on to the flow (a kink of max(n_f . u, 0)), found in the
+    reference run: fourth order with or without the split. Measured: 17 periods (8.5 s),
+    errors 1.4e-8 .. 3.5e-12 rad, ratios 16.0 / 16.0 / 16.0; before the split, over 19 and 23
+    periods (a crossing inside): 15.9 / 16.5 / 13.5 and 15.7 / 17.3 / 10.2; with the split,
+    drag alone over all 120 periods: 15.8 / 15.9 / 16.0."""
     k = _first_edge_on_period("mission", 120, WHEELS_AND_COILS, ["aero"])
     assert 4 <= k < 120, k
     errors, n_ref = _task_errors("mission", k, WHEELS_AND_COILS, ["aero"])
