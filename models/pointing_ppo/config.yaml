@@ -1,6 +1,6 @@
 env_id: CubeSat/Pointing-v0
 algo: ppo
-seed: 2
+seed: 1
 hyperparams:
   eval_freq_steps: 0
   eval_episodes: 100
@@ -9,7 +9,7 @@ hyperparams:
   log_freq_steps: 100000
   torch_threads: 1
   n_envs: 128
-  n_timesteps: 4000000
+  n_timesteps: 6000000
   policy: MlpPolicy
   policy_kwargs:
     net_arch:
@@ -20,7 +20,7 @@ hyperparams:
   normalize:
     norm_obs: true
     norm_reward: true
-  learning_rate: 0.0003
+  learning_rate: lin_0.0004
   n_steps: 128
   batch_size: 4096
   n_epochs: 5
@@ -30,20 +30,32 @@ hyperparams:
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
-env_kwargs: {}
+  env_kwargs: &id001
+    overrides:
+      task:
+        reward:
+          terminal: 10
+env_kwargs: *id001
 hyperparams_sources:
-  file: /work/wt/rlpoint/configs/hyperparams/ppo.yaml
+  file: /work/wt/rlpt/configs/hyperparams/ppo.yaml
   entries:
   - CubeSat/Pointing-v0
   - 'train.py: default'
   - 'train.py: CubeSat/Pointing-v0'
-  overrides: {}
+  overrides:
+    learning_rate: lin_4e-4
+    n_timesteps: 6000000.0
+    env_kwargs:
+      overrides:
+        task:
+          reward:
+            terminal: 10
 env_spec:
   task: pointing
   observation_source: estimate
   control_period_s: 0.5
   max_episode_s: 600.0
   sources:
-    spacecraft: /work/wt/rlpoint/configs/spacecraft/3U.yaml
-    orbit: /work/wt/rlpoint/configs/orbits/leo_500.yaml
-    task: /work/wt/rlpoint/configs/tasks/pointing.yaml
+    spacecraft: /work/wt/rlpt/configs/spacecraft/3U.yaml
+    orbit: /work/wt/rlpt/configs/orbits/leo_500.yaml
+    task: /work/wt/rlpt/configs/tasks/pointing.yaml
