@@ -28,17 +28,24 @@ CubeSat/Detumble-v0:
   <<: *default
   n_envs: 32
 
-# Pointing: 32 lanes, one gradient step of 512 samples per collection of 32 transitions
-# (update-to-data 1/32 per transition, i.e. one update per 32 env steps); replay buffer 300k
-# transitions (~250 episodes of 1,200 steps, ~50 MB). Measured against PPO in
-# docs/training.md ("Comparisons").
+# Pointing: 128 lanes (the PPO entry's), one gradient step of 256 samples per collection of
+# 128 transitions (one step of every lane): on one CPU thread a gradient step costs ~20 ms (SAC,
+# [128, 128]) / ~40 ms (TQC) at batch 256 and ~50 / ~120 ms at 1024, the env ~0.01 ms a
+# transition, so at a fixed CPU budget the number of updates is what is scarce and the lanes
+# give data at almost no cost (update-to-data 1/128). lr 1e-3 for the few updates a 10-min
+# budget allows; initial entropy coefficient 0.1; replay buffer 500k transitions (~420
+# episodes of 1,200 steps, ~90 MB). Measured against PPO in docs/training.md ("Comparisons").
 CubeSat/Pointing-v0:
   <<: *default
-  n_envs: 32
-  n_timesteps: 1000000
-  buffer_size: 300000
+  n_envs: 128
+  n_timesteps: 2000000
+  learning_rate: 1.0e-3
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 256
+  train_freq: 1
   gradient_steps: 1
-  gamma: 0.98
+  ent_coef: auto_0.1
 
 CubeSat/Mission-v0:
   <<: *default
