@@ -61,7 +61,7 @@ def test_tqc_without_sb3_contrib_names_the_package(monkeypatch):
 
 def test_tqc_file_keys_checked():
     hp, _ = resolve_hyperparams("tqc", POINT)
-    assert hp["top_quantiles_to_drop_per_net"] == 2 and hp["n_envs"] == 32
+    assert hp["top_quantiles_to_drop_per_net"] == 2 and hp["n_envs"] == 128
     with pytest.raises(ConfigError, match="top_quantiles_to_drop_per_net"):
         resolve_hyperparams("tqc", POINT, {"top_quantiles_to_drop_per_net": -1})
     with pytest.raises(ConfigError, match="n_quantiles"):
