@@ -50,8 +50,9 @@ CubeSat/Pointing-v0:
   n_timesteps: 6000000    # ~5,000 episodes of 600 s; ~500 s of CPU
   learning_rate: lin_4.0e-4  # linear to 0: the same lr x steps as 3e-4 constant over 4M
   # a failure (spin-up past 10 deg/s, saturated wheels) costs 10, not the task's 1: at 1 it
-  # cost about what the discounted error cost of the slew it cut short did, and the policy
-  # spun up in 45-72 deg slews (docs/training.md, "Pointing, PPO with the failure weight")
+  # cost little more than the error of the slew it cut short, and the policy spun up in 2-5 %
+  # of episodes (45-72 deg slews); at 10: 0-1 % (docs/training.md, "Pointing, PPO with the
+  # failure weight")
   env_kwargs: {overrides: {task: {reward: {terminal: 10.0}}}}
   # initial action noise 0.37 of full torque (log_std_init 0 keeps rollouts above 0.1 deg)
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.0)"
