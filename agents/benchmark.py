@@ -385,18 +385,26 @@ FRONTS = {"detumble": ("bdot", "detumble_orbits", "mtq_energy_j", "orbits", "J")
 
 def family_members(task: str, tuned: str | Path | None = None) -> list[tuple[str, dict]]:
     """(label, parameters) of the classical family whose front the benchmark draws: B-dot
-    over the tuned YAML's swept gains at the tuned saturation form (plus the sign form when
-    swept); the PD over the swept bandwidths at the tuned damping and slew-rate limit."""
+    over the tuned YAML's swept gains in every swept saturation form (the tuned one always;
+    the front is the non-dominated set over all of them: "clip" is faster than "scale" at
+    high gains), plus the sign form when swept; the PD over the swept bandwidths at the tuned
+    damping and slew-rate limit."""
     from .tune import load_tuned, tuned_params
 
     family = FRONTS[task][0]
     best = tuned_params(family, tuned)
     points = load_tuned(tuned)[family].get("tuning", {}).get("points", [])
     if family == "bdot":
-        gains = sorted({float(p["gain_scale"]) for p in points
-                        if p["saturation"] == best["saturation"]} | {1.0})
-        out = [(f"bdot x{g:g} {best['saturation']}",
-                {"gain_scale": g, "saturation": best["saturation"]}) for g in gains]
+        sats = [best["saturation"]] + sorted({p["saturation"] for p in points} - {"sign"}
+                                             - {best["saturation"]})
+        out = []
+        for sat in sats:
+            if sat == "sign":
+                continue
+            gains = sorted({float(p["gain_scale"]) for p in points
+                            if p["saturation"] == sat} | {1.0})
+            out += [(f"bdot x{g:g} {sat}", {"gain_scale": g, "saturation": sat})
+                    for g in gains]
         if any(p["saturation"] == "sign" for p in points) and best["saturation"] != "sign":
             out.append(("bdot sign", {"gain_scale": 1.0, "saturation": "sign"}))
         return out

@@ -289,3 +289,21 @@ def test_reference_baseline_is_the_tuned_one_where_tuned(tmp_path):
     assert reference_baseline("pointing", only_bdot) == "pd"
     assert reference_baseline("detumble", only_bdot) == "bdot_tuned"
     assert reference_baseline("detumble", tmp_path / "missing.yaml") == "bdot"
+
+
+def test_bdot_front_members_cover_every_swept_saturation_form(tmp_path):
+    """The B-dot front is drawn over every swept saturation form (not only the tuned one):
+    "clip" at high gains is faster than the fastest "scale" point, so a front of one form
+    would flatter the agents placed on it."""
+    import yaml
+
+    from agents.benchmark import family_members
+
+    tuned = tmp_path / "tuned.yaml"
+    pts = [{"gain_scale": g, "saturation": s} for s in ("scale", "clip") for g in (2.0, 4.0)]
+    tuned.write_text(yaml.safe_dump({"bdot": {
+        "params": {"gain_scale": 4.0, "saturation": "clip"},
+        "tuning": {"points": pts + [{"gain_scale": 1.0, "saturation": "sign"}]}}}))
+    labels = [lab for lab, _ in family_members("detumble", tuned)]
+    assert labels == ["bdot x1 clip", "bdot x2 clip", "bdot x4 clip",
+                      "bdot x1 scale", "bdot x2 scale", "bdot x4 scale", "bdot sign"]

@@ -3,16 +3,16 @@
 # the sweep on the tuning seeds (median/p95 time, median energy [J]).
 bdot:
   params:
-    gain_scale: 4.0
-    saturation: scale
+    gain_scale: 7.0
+    saturation: clip
   tuning:
     seeds:
     - 0
     - 31
     env_kwargs: {}
     success_tol: 0.05
-    commit: f178045
-    date: 2026-12-18 10:01 UTC
+    commit: 6abf35a
+    date: 2026-12-18 13:07 UTC
     points:
     - gain_scale: 1.0
       saturation: scale
@@ -98,6 +98,90 @@ bdot:
       detumble_orbits_p95: 1.4362923300087698
       mtq_energy_j_median: 573.7188028049793
       energy_j_median: 573.7188028049793
+    - gain_scale: 1.0
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.8597003503406757
+      detumble_orbits_p95: 1.0561340857535237
+      mtq_energy_j_median: 87.81126731876626
+      energy_j_median: 87.81126731876626
+    - gain_scale: 1.5
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.5600691043762276
+      detumble_orbits_p95: 0.7471316567877183
+      mtq_energy_j_median: 123.16557680825329
+      energy_j_median: 123.16557680825329
+    - gain_scale: 2.0
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.4349144892923119
+      detumble_orbits_p95: 0.5229454799864525
+      mtq_energy_j_median: 152.21428581747352
+      energy_j_median: 152.21428581747352
+    - gain_scale: 2.5
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.36912244322075316
+      detumble_orbits_p95: 0.46900833271172343
+      mtq_energy_j_median: 177.30624624676048
+      energy_j_median: 177.30624624676048
+    - gain_scale: 3.0
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.3462229358866096
+      detumble_orbits_p95: 0.4643491637195073
+      mtq_energy_j_median: 198.68953595326315
+      energy_j_median: 198.68953595326315
+    - gain_scale: 4.0
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.32182615307292584
+      detumble_orbits_p95: 0.4722142637385035
+      mtq_energy_j_median: 237.56222539232678
+      energy_j_median: 237.56222539232678
+    - gain_scale: 5.0
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.31381132550597557
+      detumble_orbits_p95: 0.4920751825994627
+      mtq_energy_j_median: 279.84971438243986
+      energy_j_median: 279.84971438243986
+    - gain_scale: 7.0
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.2792859144483437
+      detumble_orbits_p95: 0.5310748050900734
+      mtq_energy_j_median: 354.0046797557772
+      energy_j_median: 354.0046797557772
+    - gain_scale: 10.0
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.29681284506178435
+      detumble_orbits_p95: 0.6867650324537872
+      mtq_energy_j_median: 421.73844349866397
+      energy_j_median: 421.73844349866397
+    - gain_scale: 15.0
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.31751047669072185
+      detumble_orbits_p95: 0.7772268939264753
+      mtq_energy_j_median: 522.6827424590612
+      energy_j_median: 522.6827424590612
+    - gain_scale: 25.0
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.3666563424309224
+      detumble_orbits_p95: 1.041909968697892
+      mtq_energy_j_median: 692.8206878543974
+      energy_j_median: 692.8206878543974
+    - gain_scale: 50.0
+      saturation: clip
+      success_rate: 1.0
+      detumble_orbits_median: 0.580766736005165
+      detumble_orbits_p95: 1.5071927277164066
+      mtq_energy_j_median: 877.8302477372386
+      energy_j_median: 877.8302477372386
     - gain_scale: 1.0
       saturation: sign
       success_rate: 0.375
