@@ -46,8 +46,11 @@ from .radiation import solar_pressure_k
 from .rotations import quat_rotate_k
 
 __all__ = [
+    "CHUNK_LANES",
+    "MAX_WHEELS",
     "EnvModels",
     "EnvOutputs",
+    "SimArrays",
     "SimState",
     "SpacecraftParams",
     "env_models",
@@ -121,6 +124,36 @@ class EnvOutputs(NamedTuple):
     pressure_n_m2: np.ndarray  # (N,) solar radiation pressure at the spacecraft (shadowed)
     torque_dist_b: np.ndarray  # (N, 3) disturbance torque [N m]
     force_dist_b: np.ndarray  # (N, 3) disturbance force (drag + SRP) [N]
+
+
+#: spacecraft per chunk of a step (each chunk runs stage by stage, its per-lane scratch on
+#: the stack), and the stack scratch sizes: most wheels and coils a step takes
+CHUNK_LANES = 32
+MAX_WHEELS = 8
+MAX_COILS = 8
+MAX_ATT_STATE = 7 + MAX_WHEELS  # attitude state [q, omega, wheel rates]
+#: columns of SimArrays.env_end: field ECI (0..2) [T], illuminated fraction (3), density (4)
+#: [kg/m^3], solar pressure (5) [N/m^2]
+ENV_END_COLS = 6
+
+
+class SimArrays(NamedTuple):
+    """The record of the simulator's step (built by :func:`sim_step` around its arguments; the
+    pipeline's SIMULATOR declaration): N spacecraft, W wheels."""
+
+    state: SimState
+    params: SpacecraftParams
+    models: EnvModels
+    out: EnvOutputs
+    ok: np.ndarray  # (N,) bool: the step is finite
+    torque_ctrl_b: np.ndarray  # (N, 3) control torque, body axes, held [N m]
+    wheel_torque: np.ndarray  # (N, W) wheel motor torques [N m]
+    force_thrust_b: np.ndarray  # (N, 3) thrust, body axes [N]
+    mdot_kg_s: np.ndarray  # (N,) propellant flow [kg/s]
+    dt_s: float  # step [s]
+    method: int  # dynamics integration code
+    env_end: np.ndarray  # (N, ENV_END_COLS) space environment at the step's end (scratch)
+    power_w: np.ndarray  # (N,) actuator power (none: 0) [W]
 
 
 def _code(table: dict[str, int], name: str, what: str) -> int:
@@ -278,61 +311,24 @@ def sim_reset_env(state, params, models, out):
 @njit(cache=True)
 def sim_step(state, params, models, torque_ctrl_b, wheel_torque, force_thrust_b, mdot_kg_s,
              dt_s, method, out, ok):
-    """Advance N spacecraft by dt_s (see the module docstring for the order of operations).
+    """Advance N spacecraft by dt_s (see the module docstring for the order of operations):
+    the step pipeline's stage order (``envs/pipeline.py``'s STEP_TEMPLATE, generated below as
+    ``_simulator_lanes``) in chunks of CHUNK_LANES spacecraft.
 
     torque_ctrl_b (N, 3) [N m] external control torque (magnetorquers, thrusters), body-fixed
-    and held over the step; wheel_torque (N, W) [N m] wheel motor torques; force_thrust_b
-    (N, 3) [N] thrust in body axes; mdot_kg_s (N,) propellant flow; method a ``dynamics``
-    integration code. ok (N,) receives False where a spacecraft's new state would be
-    non-finite: that spacecraft's attitude and orbit are left as they were (the front end
-    raises).
+    and held over the step; wheel_torque (N, W) [N m] wheel motor torques (W <= MAX_WHEELS);
+    force_thrust_b (N, 3) [N] thrust in body axes; mdot_kg_s (N,) propellant flow; method a
+    ``dynamics`` integration code. ok (N,) receives False where a spacecraft's new state
+    would be non-finite: that spacecraft's attitude and orbit are left as they were (the
+    front end raises).
     """
-    nw = state.wheel_rate.shape[1]
-    work = stack_empty((10, 3))
-    x, y = np.empty(7 + nw), np.empty(7 + nw)
-    att_work = np.empty((5, 7 + nw))
-    held = stack_empty((3, HELD_ROWS, 3))
-    b_end, b_mid = stack_empty(3), stack_empty(3)
-    r_mid, v_mid = stack_empty(3), stack_empty(3)
-    zero3 = stack_zeros(3)
-    r_new, v_new, m_new = stack_empty((1, 3)), stack_empty((1, 3)), stack_empty(1)
-    mu = models.mu_m3_s2
-    for n in range(state.t_s.shape[0]):
-        ok[n] = orbit_lane(n, state, params, models, out, force_thrust_b[n], mdot_kg_s[n],
-                           dt_s, r_new, v_new, m_new)
-        if not ok[n]:
-            continue
-        # the attitude-independent environment at the end of the step (stored at the commit)
-        jd1 = state.epoch_jd_utc[n] + (state.t_s[n] + dt_s) / DAY_S
-        _sun_cache(n, jd1, state, models)
-        sun_i = state.sun_i[n]
-        _mag_field_i_work_k(r_new[0], jd1, models.magnetic, models.mag_g_t, models.mag_h_t,
-                            models.mag_epochs_yr, models.mag_nmax, work[:6], b_end)
-        nu1 = shadow_fraction_k(r_new[0], sun_i, models.shadow)
-        rho1 = density_k(r_new[0], jd1, models.atmosphere)
-        p1 = solar_pressure_k(r_new[0], sun_i, nu1)
-        # the attitude torques' inputs at the RK4 stage times: the orbit by Hermite
-        # interpolation of the step's ends, field, density and pressure linear between them
-        rho0, p0 = out.rho_kg_m3[n], out.pressure_n_m2[n]
-        hermite_k(state.r_i[n], state.v_i[n], r_new[0], v_new[0], dt_s, 0.5, r_mid, v_mid)
-        for j in range(3):
-            b_mid[j] = 0.5 * (out.mag_i[n, j] + b_end[j])
-        tau = torque_ctrl_b[n]
-        held_fill_k(held[0], state.r_i[n], state.v_i[n], sun_i, out.mag_i[n], rho0, p0, mu, tau)
-        held_fill_k(held[1], r_mid, v_mid, sun_i, b_mid, 0.5 * (rho0 + rho1), 0.5 * (p0 + p1),
-                    mu, tau)
-        held_fill_k(held[2], r_new[0], v_new[0], sun_i, b_end, rho1, p1, mu, tau)
-        for k in range(3):
-            held_dipole_k(held[k], models.disturbances, zero3, params.m_res_b[n])
-        ok[n] = _attitude_lane(n, state, params, models, held, wheel_torque[n], dt_s, method,
-                               x, y, att_work)
-        if ok[n]:
-            _commit_attitude(n, state, y)
-            commit_orbit(n, state, dt_s, r_new, v_new, m_new)
-            for j in range(3):
-                out.mag_i[n, j] = b_end[j]
-            out.nu[n], out.rho_kg_m3[n], out.pressure_n_m2[n] = nu1, rho1, p1
-            environment_body(n, state, params, models, out, work)
+    n = state.t_s.shape[0]
+    if state.wheel_rate.shape[1] > MAX_WHEELS:
+        raise ValueError("sim_step: more reaction wheels than MAX_WHEELS (wheel_rate)")
+    a = SimArrays(state, params, models, out, ok, torque_ctrl_b, wheel_torque, force_thrust_b,
+                  mdot_kg_s, float(dt_s), method, np.empty((n, ENV_END_COLS)), np.empty(n))
+    for lo in range(0, n, CHUNK_LANES):
+        _simulator_lanes(lo, min(n, lo + CHUNK_LANES), torque_ctrl_b, a)
 
 
 @njit(cache=True)
@@ -448,3 +444,176 @@ def commit_orbit(n, state, dt_s, r_new, v_new, m_new):
         state.v_i[n, j] = v_new[0, j]
     state.mass_kg[n] = m_new[0]
     state.t_s[n] += dt_s
+
+
+# ------------------------------------------------------------------------------------------
+# the simulator's stages (composed by cubesat_env.envs.pipeline: SIMULATOR)
+# ------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def sim_constants(a):
+    """(substeps 1, step [s], step [s], no coils, the caller's integration code)."""
+    return 1, a.dt_s, a.dt_s, 0, a.method
+
+
+@njit(cache=True, inline="always")
+def sim_orbit_stage(lo, hi, a, period, r_new, v_new, m_new):
+    """Stage "orbit" evaluated for lanes lo..hi-1: :func:`orbit_lane` with the caller's thrust
+    and propellant flow into r_new, v_new (hi - lo, 3), m_new (hi - lo,); then the
+    attitude-independent space environment at the step's end (Sun cache, field, shadow,
+    density, pressure) into a.env_end, which the attitude step interpolates and
+    :func:`sim_commit_stage` stores."""
+    state, models = a.state, a.models
+    work = stack_empty((6, 3))
+    for n in range(lo, hi):
+        i = n - lo
+        a.ok[n] = orbit_lane(n, state, a.params, models, a.out, a.force_thrust_b[n],
+                             a.mdot_kg_s[n], period, r_new[i:i + 1], v_new[i:i + 1],
+                             m_new[i:i + 1])
+        if not a.ok[n]:
+            continue
+        jd1 = state.epoch_jd_utc[n] + (state.t_s[n] + period) / DAY_S
+        _sun_cache(n, jd1, state, models)
+        sun_i = state.sun_i[n]
+        e = a.env_end[n]
+        _mag_field_i_work_k(r_new[i], jd1, models.magnetic, models.mag_g_t, models.mag_h_t,
+                            models.mag_epochs_yr, models.mag_nmax, work, e[0:3])
+        e[3] = shadow_fraction_k(r_new[i], sun_i, models.shadow)
+        e[4] = density_k(r_new[i], jd1, models.atmosphere)
+        e[5] = solar_pressure_k(r_new[i], sun_i, e[3])
+
+
+@njit(cache=True, inline="always")
+def sim_commands(n, a, action, cmd, u_cmd):
+    """No actuator commands (the caller's torques are the inputs): effort 0."""
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def sim_actuators(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy):
+    """No actuator model: energy unchanged."""
+    return energy
+
+
+@njit(cache=True, inline="always")
+def sim_attitude_inputs(n, a, no_coils, no_torque):
+    """(no coil dipole, the caller's wheel motor torques a.wheel_torque[n] (W,))."""
+    return no_coils, a.wheel_torque[n]
+
+
+@njit(cache=True, inline="always")
+def sim_held_inputs(n, a, k, n_sub, period, r1, v1, dipole, held, r_s, v_s):
+    """The attitude RK4's stage inputs held (3, HELD_ROWS, 3) of lane n's step (one substep):
+    the orbit at the stage times by cubic Hermite interpolation of the step's ends (the state
+    and r1, v1 (3,)), the field, density and pressure linear between the start (a.out) and the
+    end (a.env_end), the Sun of the step's end, the caller's control torque and the residual
+    dipole plus dipole (3,)."""
+    state, out, mu = a.state, a.out, a.models.mu_m3_s2
+    e = a.env_end[n]
+    b_mid = stack_empty(3)
+    rho0, p0 = out.rho_kg_m3[n], out.pressure_n_m2[n]
+    sun_i = state.sun_i[n]
+    tau = a.torque_ctrl_b[n]
+    hermite_k(state.r_i[n], state.v_i[n], r1, v1, period, 0.5, r_s, v_s)
+    for j in range(3):
+        b_mid[j] = 0.5 * (out.mag_i[n, j] + e[j])
+    held_fill_k(held[0], state.r_i[n], state.v_i[n], sun_i, out.mag_i[n], rho0, p0, mu, tau)
+    held_fill_k(held[1], r_s, v_s, sun_i, b_mid, 0.5 * (rho0 + e[4]), 0.5 * (p0 + e[5]), mu,
+                tau)
+    held_fill_k(held[2], r1, v1, sun_i, e[0:3], e[4], e[5], mu, tau)
+    for st in range(3):
+        held_dipole_k(held[st], a.models.disturbances, dipole, a.params.m_res_b[n])
+
+
+@njit(cache=True, inline="always")
+def sim_actuators_end(n, a, dipole_sum, n_sub):
+    """Nothing after the attitude step."""
+
+
+@njit(cache=True, inline="always")
+def sim_commit_stage(lo, hi, a, period, r_new, v_new, m_new):
+    """Stage "orbit" committed and stage "space environment" of the good lanes: the new orbit
+    and clock, the end-of-step environment of :func:`sim_orbit_stage` and the
+    attitude-dependent part at the new attitude (:func:`environment_body`)."""
+    state, out = a.state, a.out
+    work = stack_empty((10, 3))
+    for n in range(lo, hi):
+        i = n - lo
+        if a.ok[n]:
+            commit_orbit(n, state, period, r_new[i:i + 1], v_new[i:i + 1], m_new[i:i + 1])
+            e = a.env_end[n]
+            for j in range(3):
+                out.mag_i[n, j] = e[j]
+            out.nu[n], out.rho_kg_m3[n], out.pressure_n_m2[n] = e[3], e[4], e[5]
+            environment_body(n, state, a.params, a.models, out, work)
+
+
+@njit(cache=True, inline="always")
+def sim_no_stage(lo, hi, a):
+    """No sensors and no estimator in the simulator's step (the caller samples them:
+    ``estimation/montecarlo.py``)."""
+
+
+@njit(cache=True, inline="always")
+def sim_task(lo, hi, a, effort):
+    """No task: the number of lanes lo..hi-1 whose step went non-finite."""
+    bad = 0
+    for n in range(lo, hi):
+        if not a.ok[n]:
+            bad += 1
+    return bad
+
+
+# --- generated by envs/pipeline.py (STEP_TEMPLATE, SIMULATOR): do not edit ---
+
+
+@njit(cache=True, _nrt=False)
+def _simulator_lanes(lo, hi, action, record):
+    """One control period of the simulator step for lanes lo..hi-1 (at most CHUNK_LANES),
+    stage by stage (each stage's code stays hot in the instruction cache across the lanes);
+    its SimArrays record is the argument. Returns the number of non-finite lanes."""
+    a = record
+    state, params, models = a.state, a.params, a.models
+    n_sub, dt, period, n_coils, method = sim_constants(a)
+    nw = state.wheel_rate.shape[1]
+    r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
+    m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
+    cmd = stack_empty(MAX_COILS)[:n_coils]
+    u_cmd = stack_empty(MAX_WHEELS)[:nw]
+    no_torque = stack_zeros(MAX_WHEELS)[:nw]
+    no_coils = stack_zeros(3)
+    mag_b = stack_empty(3)
+    dipole_sum = stack_empty(3)
+    held = stack_empty((3, HELD_ROWS, 3))
+    r_s, v_s = stack_empty(3), stack_empty(3)
+    x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
+    work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
+    # 3. orbit: evaluated first (stage 2 interpolates it), committed after stage 2
+    sim_orbit_stage(lo, hi, a, period, r_new, v_new, m_new)
+    # 1.-2. actuators and attitude in substeps, every torque evaluated in each RK4 stage
+    for n in range(lo, hi):
+        i = n - lo
+        effort[i] = sim_commands(n, a, action, cmd, u_cmd)
+        energy = 0.0
+        good = a.ok[n]
+        dipole_sum[:] = 0.0
+        for s_k in range(n_sub):
+            energy = sim_actuators(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy)
+            if good:
+                coil_dipole, wheel_torque = sim_attitude_inputs(n, a, no_coils, no_torque)
+                sim_held_inputs(
+                    n, a, s_k, n_sub, period, r_new[i], v_new[i], coil_dipole, held, r_s, v_s)
+                good = attitude_lane_step(n, state, params, models, held, wheel_torque, dt,
+                                          method, x, y, work)
+        a.ok[n] = good
+        a.power_w[n] = energy / period
+        sim_actuators_end(n, a, dipole_sum, n_sub)
+    # 3. orbit committed, 4. space environment at the new state
+    sim_commit_stage(lo, hi, a, period, r_new, v_new, m_new)
+    sim_no_stage(lo, hi, a)  # 5.
+    sim_no_stage(lo, hi, a)  # 6.
+    return sim_task(lo, hi, a, effort)  # 7.
+
+
+# --- end of the generated block ---

@@ -17,29 +17,27 @@ from .kernels import (
     MAX_ATT_STATE,
     MAX_COILS,
     MAX_WHEELS,
-    TP_DT,
-    TP_NSUB,
-    TP_PERIOD,
-    _commit_stage,
     _count_bad,
     _finite,
-    _held_substep,
-    _orbit_stage,
     coils_attitude_inputs,
     coils_substep,
+    commit_stage,
     detumble_commands,
     detumble_estimator_stage,
     detumble_sensors_stage,
     detumble_task_stage,
     ground_task_stage,
+    held_inputs,
     mean_dipole_end,
     mission_sensors_stage,
     mission_task_stage,
     no_actuators_end,
+    orbit_stage,
     pointing_commands,
     pointing_estimator_stage,
     pointing_sensors_stage,
     pointing_task_stage,
+    step_constants,
     wheels_attitude_inputs,
     wheels_coils_attitude_inputs,
     wheels_coils_substep,
@@ -49,18 +47,16 @@ from .kernels import (
 
 @njit(cache=True, _nrt=False)
 def _detumble_lanes(lo, hi, action, table, layout):
-    """One control period of the detumble task for lanes lo..hi-1 (at most CHUNK_LANES), stage
-    by stage (each stage's code stays hot in the instruction cache across the lanes); its
-    DetumbleArrays record comes packed in table. Returns the number of non-finite lanes."""
+    """One control period of the detumble step for lanes lo..hi-1 (at most CHUNK_LANES),
+    stage by stage (each stage's code stays hot in the instruction cache across the lanes);
+    its DetumbleArrays record comes packed in table. Returns the number of non-finite lanes."""
     a = unpack(table, literally(layout))
-    state, params, models, out, tp = a.state, a.params, a.models, a.out, a.tp
-    n_sub = int(tp[TP_NSUB])
-    dt = tp[TP_DT]
-    period = tp[TP_PERIOD]
+    state, params, models = a.state, a.params, a.models
+    n_sub, dt, period, n_coils, method = step_constants(a)
     nw = state.wheel_rate.shape[1]
     r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
     m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
-    cmd = stack_empty(MAX_COILS)[:a.m_coil.shape[1]]
+    cmd = stack_empty(MAX_COILS)[:n_coils]
     u_cmd = stack_empty(MAX_WHEELS)[:nw]
     no_torque = stack_zeros(MAX_WHEELS)[:nw]
     no_coils = stack_zeros(3)
@@ -71,7 +67,7 @@ def _detumble_lanes(lo, hi, action, table, layout):
     x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
     work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
     # 3. orbit: evaluated first (stage 2 interpolates it), committed after stage 2
-    _orbit_stage(lo, hi, state, params, models, out, period, a.ok, r_new, v_new, m_new)
+    orbit_stage(lo, hi, a, period, r_new, v_new, m_new)
     # 1.-2. actuators and attitude in substeps, every torque evaluated in each RK4 stage
     for n in range(lo, hi):
         i = n - lo
@@ -83,15 +79,15 @@ def _detumble_lanes(lo, hi, action, table, layout):
             energy = coils_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy)
             if good:
                 coil_dipole, wheel_torque = coils_attitude_inputs(n, a, no_coils, no_torque)
-                _held_substep(n, s_k, n_sub, period, state, params, models, out, r_new[i],
-                              v_new[i], coil_dipole, held, r_s, v_s)
-                good = attitude_lane_step(n, state, params, models, held, wheel_torque, dt, 0,
-                                          x, y, work)
+                held_inputs(
+                    n, a, s_k, n_sub, period, r_new[i], v_new[i], coil_dipole, held, r_s, v_s)
+                good = attitude_lane_step(n, state, params, models, held, wheel_torque, dt,
+                                          method, x, y, work)
         a.ok[n] = good
         a.power_w[n] = energy / period
         mean_dipole_end(n, a, dipole_sum, n_sub)
     # 3. orbit committed, 4. space environment at the new state
-    _commit_stage(lo, hi, state, params, models, out, period, a.ok, r_new, v_new, m_new)
+    commit_stage(lo, hi, a, period, r_new, v_new, m_new)
     detumble_sensors_stage(lo, hi, a)  # 5.
     detumble_estimator_stage(lo, hi, a)  # 6.
     return detumble_task_stage(lo, hi, a, effort)  # 7.
@@ -128,18 +124,16 @@ def detumble_step_parallel(action, table, layout):
 
 @njit(cache=True, _nrt=False)
 def _pointing_lanes(lo, hi, action, table, layout):
-    """One control period of the pointing task for lanes lo..hi-1 (at most CHUNK_LANES), stage
-    by stage (each stage's code stays hot in the instruction cache across the lanes); its
-    PointingArrays record comes packed in table. Returns the number of non-finite lanes."""
+    """One control period of the pointing step for lanes lo..hi-1 (at most CHUNK_LANES),
+    stage by stage (each stage's code stays hot in the instruction cache across the lanes);
+    its PointingArrays record comes packed in table. Returns the number of non-finite lanes."""
     a = unpack(table, literally(layout))
-    state, params, models, out, tp = a.state, a.params, a.models, a.out, a.tp
-    n_sub = int(tp[TP_NSUB])
-    dt = tp[TP_DT]
-    period = tp[TP_PERIOD]
+    state, params, models = a.state, a.params, a.models
+    n_sub, dt, period, n_coils, method = step_constants(a)
     nw = state.wheel_rate.shape[1]
     r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
     m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
-    cmd = stack_empty(MAX_COILS)[:a.m_coil.shape[1]]
+    cmd = stack_empty(MAX_COILS)[:n_coils]
     u_cmd = stack_empty(MAX_WHEELS)[:nw]
     no_torque = stack_zeros(MAX_WHEELS)[:nw]
     no_coils = stack_zeros(3)
@@ -150,7 +144,7 @@ def _pointing_lanes(lo, hi, action, table, layout):
     x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
     work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
     # 3. orbit: evaluated first (stage 2 interpolates it), committed after stage 2
-    _orbit_stage(lo, hi, state, params, models, out, period, a.ok, r_new, v_new, m_new)
+    orbit_stage(lo, hi, a, period, r_new, v_new, m_new)
     # 1.-2. actuators and attitude in substeps, every torque evaluated in each RK4 stage
     for n in range(lo, hi):
         i = n - lo
@@ -162,15 +156,15 @@ def _pointing_lanes(lo, hi, action, table, layout):
             energy = wheels_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy)
             if good:
                 coil_dipole, wheel_torque = wheels_attitude_inputs(n, a, no_coils, no_torque)
-                _held_substep(n, s_k, n_sub, period, state, params, models, out, r_new[i],
-                              v_new[i], coil_dipole, held, r_s, v_s)
-                good = attitude_lane_step(n, state, params, models, held, wheel_torque, dt, 0,
-                                          x, y, work)
+                held_inputs(
+                    n, a, s_k, n_sub, period, r_new[i], v_new[i], coil_dipole, held, r_s, v_s)
+                good = attitude_lane_step(n, state, params, models, held, wheel_torque, dt,
+                                          method, x, y, work)
         a.ok[n] = good
         a.power_w[n] = energy / period
         no_actuators_end(n, a, dipole_sum, n_sub)
     # 3. orbit committed, 4. space environment at the new state
-    _commit_stage(lo, hi, state, params, models, out, period, a.ok, r_new, v_new, m_new)
+    commit_stage(lo, hi, a, period, r_new, v_new, m_new)
     pointing_sensors_stage(lo, hi, a)  # 5.
     pointing_estimator_stage(lo, hi, a)  # 6.
     return pointing_task_stage(lo, hi, a, effort)  # 7.
@@ -207,18 +201,16 @@ def pointing_step_parallel(action, table, layout):
 
 @njit(cache=True, _nrt=False)
 def _mission_lanes(lo, hi, action, table, layout):
-    """One control period of the mission task for lanes lo..hi-1 (at most CHUNK_LANES), stage
-    by stage (each stage's code stays hot in the instruction cache across the lanes); its
-    MissionArrays record comes packed in table. Returns the number of non-finite lanes."""
+    """One control period of the mission step for lanes lo..hi-1 (at most CHUNK_LANES),
+    stage by stage (each stage's code stays hot in the instruction cache across the lanes);
+    its MissionArrays record comes packed in table. Returns the number of non-finite lanes."""
     a = unpack(table, literally(layout))
-    state, params, models, out, tp = a.state, a.params, a.models, a.out, a.tp
-    n_sub = int(tp[TP_NSUB])
-    dt = tp[TP_DT]
-    period = tp[TP_PERIOD]
+    state, params, models = a.state, a.params, a.models
+    n_sub, dt, period, n_coils, method = step_constants(a)
     nw = state.wheel_rate.shape[1]
     r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
     m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
-    cmd = stack_empty(MAX_COILS)[:a.m_coil.shape[1]]
+    cmd = stack_empty(MAX_COILS)[:n_coils]
     u_cmd = stack_empty(MAX_WHEELS)[:nw]
     no_torque = stack_zeros(MAX_WHEELS)[:nw]
     no_coils = stack_zeros(3)
@@ -229,7 +221,7 @@ def _mission_lanes(lo, hi, action, table, layout):
     x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
     work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
     # 3. orbit: evaluated first (stage 2 interpolates it), committed after stage 2
-    _orbit_stage(lo, hi, state, params, models, out, period, a.ok, r_new, v_new, m_new)
+    orbit_stage(lo, hi, a, period, r_new, v_new, m_new)
     # 1.-2. actuators and attitude in substeps, every torque evaluated in each RK4 stage
     for n in range(lo, hi):
         i = n - lo
@@ -241,15 +233,15 @@ def _mission_lanes(lo, hi, action, table, layout):
             energy = wheels_coils_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy)
             if good:
                 coil_dipole, wheel_torque = wheels_coils_attitude_inputs(n, a, no_coils, no_torque)
-                _held_substep(n, s_k, n_sub, period, state, params, models, out, r_new[i],
-                              v_new[i], coil_dipole, held, r_s, v_s)
-                good = attitude_lane_step(n, state, params, models, held, wheel_torque, dt, 0,
-                                          x, y, work)
+                held_inputs(
+                    n, a, s_k, n_sub, period, r_new[i], v_new[i], coil_dipole, held, r_s, v_s)
+                good = attitude_lane_step(n, state, params, models, held, wheel_torque, dt,
+                                          method, x, y, work)
         a.ok[n] = good
         a.power_w[n] = energy / period
         mean_dipole_end(n, a, dipole_sum, n_sub)
     # 3. orbit committed, 4. space environment at the new state
-    _commit_stage(lo, hi, state, params, models, out, period, a.ok, r_new, v_new, m_new)
+    commit_stage(lo, hi, a, period, r_new, v_new, m_new)
     mission_sensors_stage(lo, hi, a)  # 5.
     pointing_estimator_stage(lo, hi, a)  # 6.
     return mission_task_stage(lo, hi, a, effort)  # 7.
@@ -286,18 +278,16 @@ def mission_step_parallel(action, table, layout):
 
 @njit(cache=True, _nrt=False)
 def _ground_target_lanes(lo, hi, action, table, layout):
-    """One control period of the ground_target task for lanes lo..hi-1 (at most CHUNK_LANES), stage
-    by stage (each stage's code stays hot in the instruction cache across the lanes); its
-    GroundTargetArrays record comes packed in table. Returns the number of non-finite lanes."""
+    """One control period of the ground_target step for lanes lo..hi-1 (at most CHUNK_LANES),
+    stage by stage (each stage's code stays hot in the instruction cache across the lanes);
+    its GroundTargetArrays record comes packed in table. Returns the number of non-finite lanes."""
     a = unpack(table, literally(layout))
-    state, params, models, out, tp = a.state, a.params, a.models, a.out, a.tp
-    n_sub = int(tp[TP_NSUB])
-    dt = tp[TP_DT]
-    period = tp[TP_PERIOD]
+    state, params, models = a.state, a.params, a.models
+    n_sub, dt, period, n_coils, method = step_constants(a)
     nw = state.wheel_rate.shape[1]
     r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
     m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
-    cmd = stack_empty(MAX_COILS)[:a.m_coil.shape[1]]
+    cmd = stack_empty(MAX_COILS)[:n_coils]
     u_cmd = stack_empty(MAX_WHEELS)[:nw]
     no_torque = stack_zeros(MAX_WHEELS)[:nw]
     no_coils = stack_zeros(3)
@@ -308,7 +298,7 @@ def _ground_target_lanes(lo, hi, action, table, layout):
     x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
     work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
     # 3. orbit: evaluated first (stage 2 interpolates it), committed after stage 2
-    _orbit_stage(lo, hi, state, params, models, out, period, a.ok, r_new, v_new, m_new)
+    orbit_stage(lo, hi, a, period, r_new, v_new, m_new)
     # 1.-2. actuators and attitude in substeps, every torque evaluated in each RK4 stage
     for n in range(lo, hi):
         i = n - lo
@@ -320,15 +310,15 @@ def _ground_target_lanes(lo, hi, action, table, layout):
             energy = wheels_substep(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy)
             if good:
                 coil_dipole, wheel_torque = wheels_attitude_inputs(n, a, no_coils, no_torque)
-                _held_substep(n, s_k, n_sub, period, state, params, models, out, r_new[i],
-                              v_new[i], coil_dipole, held, r_s, v_s)
-                good = attitude_lane_step(n, state, params, models, held, wheel_torque, dt, 0,
-                                          x, y, work)
+                held_inputs(
+                    n, a, s_k, n_sub, period, r_new[i], v_new[i], coil_dipole, held, r_s, v_s)
+                good = attitude_lane_step(n, state, params, models, held, wheel_torque, dt,
+                                          method, x, y, work)
         a.ok[n] = good
         a.power_w[n] = energy / period
         no_actuators_end(n, a, dipole_sum, n_sub)
     # 3. orbit committed, 4. space environment at the new state
-    _commit_stage(lo, hi, state, params, models, out, period, a.ok, r_new, v_new, m_new)
+    commit_stage(lo, hi, a, period, r_new, v_new, m_new)
     pointing_sensors_stage(lo, hi, a)  # 5.
     pointing_estimator_stage(lo, hi, a)  # 6.
     return ground_task_stage(lo, hi, a, effort)  # 7.

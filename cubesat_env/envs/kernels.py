@@ -69,7 +69,11 @@ from ..sensors.gyro import gyro_sample_k
 from ..sensors.magnetometer import magnetometer_sample_k
 from ..sensors.star_tracker import star_tracker_sample_k
 from ..sensors.sun import fine_sun_sample_k
-from ..simulator import (
+from ..simulator import (  # noqa: F401  (CHUNK_LANES, MAX_*: kernels' names too)
+    CHUNK_LANES,
+    MAX_ATT_STATE,
+    MAX_COILS,
+    MAX_WHEELS,
     _environment_one,
     commit_orbit,
     environment_after_field,
@@ -165,15 +169,10 @@ MAG_SCALE_T = 5.0e-5  # observation scale of the field (LEO field magnitude)
 ALPHA_TIME_S = 100.0
 T_CLOSEST_SCALE_S = 600.0
 GROUND_OBS = 6  # ground target's observation columns after the pointing ones
-#: lanes per chunk (each chunk runs stage by stage; its per-lane scratch is on the stack)
-CHUNK_LANES = 32
+# lanes per chunk and the stack scratch sizes of a step: the simulator's (it runs the same
+# step template), checked when a task is resolved
 if CHUNK_LANES > IGRF_LANES:
     raise ImportError("CHUNK_LANES must not exceed magnetic.IGRF_LANES")
-#: most reaction wheels and magnetorquer coils a task kernel takes (stack scratch sizes;
-#: checked when a task is resolved)
-MAX_WHEELS = 8
-MAX_COILS = 8
-MAX_ATT_STATE = 7 + MAX_WHEELS  # attitude state [q, omega, wheel rates]
 
 
 @njit(cache=True, inline="always")
@@ -403,6 +402,35 @@ def _held_substep(n, k, n_sub, period, state, params, models, out, r1, v1, dipol
                     out.pressure_n_m2[n], mu, zero3)
     for st in range(3):
         held_dipole_k(held[st], models.disturbances, dipole, params.m_res_b[n])
+
+
+@njit(cache=True, inline="always")
+def step_constants(a):
+    """(substeps, substep [s], control period [s], coils, attitude integration code) of a
+    task's step: from its task parameters; RK4 (``dynamics.RK4``)."""
+    tp = a.tp
+    return int(tp[TP_NSUB]), tp[TP_DT], tp[TP_PERIOD], a.m_coil.shape[1], 0
+
+
+@njit(cache=True, inline="always")
+def orbit_stage(lo, hi, a, period, r_new, v_new, m_new):
+    """Stage "orbit" of a task, evaluated: :func:`_orbit_stage` (no thrust)."""
+    _orbit_stage(lo, hi, a.state, a.params, a.models, a.out, period, a.ok, r_new, v_new, m_new)
+
+
+@njit(cache=True, inline="always")
+def held_inputs(n, a, k, n_sub, period, r1, v1, dipole, held, r_s, v_s):
+    """The stage inputs of a task's attitude substep k: :func:`_held_substep` (the space
+    environment of the period's start held)."""
+    _held_substep(n, k, n_sub, period, a.state, a.params, a.models, a.out, r1, v1, dipole,
+                  held, r_s, v_s)
+
+
+@njit(cache=True, inline="always")
+def commit_stage(lo, hi, a, period, r_new, v_new, m_new):
+    """Stages "orbit" committed and "space environment" of a task: :func:`_commit_stage`."""
+    _commit_stage(lo, hi, a.state, a.params, a.models, a.out, period, a.ok, r_new, v_new,
+                  m_new)
 
 
 # ------------------------------------------------------------------------------------------

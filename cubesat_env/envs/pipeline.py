@@ -37,10 +37,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..simulator import SimArrays
 from .records import DetumbleArrays, GroundTargetArrays, MissionArrays, PointingArrays
 
-__all__ = ["PIPELINES", "STAGE_ORDER", "STEP_TEMPLATE", "TaskStages", "first_samples",
-           "generate", "pipeline_of", "stages_of", "step_kernels"]
+__all__ = ["PIPELINES", "SIMULATOR", "STAGE_FIELDS", "STAGE_ORDER", "STEP_TEMPLATE",
+           "TASK_DRIVERS", "TaskStages", "first_samples", "generate", "generate_simulator",
+           "pipeline_of", "stages_of", "step_kernels"]
 
 #: the stages of a control period, in order (module docstring)
 STAGE_ORDER = ("actuators", "attitude", "orbit", "space environment", "sensors", "estimator",
@@ -48,8 +50,9 @@ STAGE_ORDER = ("actuators", "attitude", "orbit", "space environment", "sensors",
 
 
 class TaskStages(NamedTuple):
-    """A task's declaration of its step: its arrays record class and the names of its stage
-    functions in ``kernels.py`` (compiled, ``inline="always"``), by stage.
+    """A step's declaration (a task's, or the simulator's): its arrays record class and the
+    names of its stage functions, by stage (compiled, ``inline="always"``; a task's in
+    ``kernels.py``, the simulator's in ``simulator.py``).
 
     record                                           the arrays record class (``records.py``)
     commands(n, a, action, cmd, u_cmd) -> effort     action -> coil (K,) and wheel (W,)
@@ -63,7 +66,16 @@ class TaskStages(NamedTuple):
     task(lo, hi, a, effort) -> non-finite lanes      stage 7
     first_samples(lanes, a)                          after a reset: first readings, estimator
                                                      start, first observation (called from
-                                                     Python)
+                                                     Python; "" for the simulator)
+    constants(a) -> (n_sub, dt [s], period [s], coils, integration code)
+    orbit(lo, hi, a, period, r_new, v_new, m_new)    stage 3 evaluated (before stage 2)
+    held(n, a, k, n_sub, period, r1, v1, dipole, held, r_s, v_s)
+                                                     the attitude RK4's stage inputs of
+                                                     substep k (``coupled``'s held rows)
+    commit(lo, hi, a, period, r_new, v_new, m_new)   stage 3 committed, stage 4
+    packed                                           True: the step takes its record packed
+                                                     (``_packed``; a task's, in _steps.py),
+                                                     False: as the argument (the simulator's)
     """
 
     record: type
@@ -75,7 +87,16 @@ class TaskStages(NamedTuple):
     estimator: str
     task: str
     first_samples: str
+    constants: str = "step_constants"
+    orbit: str = "orbit_stage"
+    held: str = "held_inputs"
+    commit: str = "commit_stage"
+    packed: bool = True
 
+
+#: the fields of a declaration that name a compiled stage function
+STAGE_FIELDS = tuple(f for f in TaskStages._fields if f not in ("record", "first_samples",
+                                                                 "packed"))
 
 DETUMBLE = TaskStages(DetumbleArrays, "detumble_commands", "coils_substep",
                       "coils_attitude_inputs", "mean_dipole_end", "detumble_sensors_stage",
@@ -93,31 +114,40 @@ GROUND_TARGET = TaskStages(GroundTargetArrays, "pointing_commands", "wheels_subs
                            "pointing_sensors_stage", "pointing_estimator_stage",
                            "ground_task_stage", "ground_first_samples")
 
-#: task name (cubesat_env.tasks) -> its step declaration
+#: the simulator's step (``simulator.sim_step``): no actuators, sensors or task; the caller's
+#: control torque, wheel torques and thrust held over the step; the space environment of the
+#: step's end evaluated with the orbit (stage 3) and interpolated over the step, and stored
+#: as stage 4 (what the Monte Carlo's sensors read)
+SIMULATOR = TaskStages(SimArrays, "sim_commands", "sim_actuators", "sim_attitude_inputs",
+                       "sim_actuators_end", "sim_no_stage", "sim_no_stage", "sim_task", "",
+                       constants="sim_constants", orbit="sim_orbit_stage",
+                       held="sim_held_inputs", commit="sim_commit_stage", packed=False)
+
+#: step name -> its declaration: the tasks (by their name in cubesat_env.tasks) and the
+#: simulator
 PIPELINES: dict[str, TaskStages] = {"detumble": DETUMBLE, "pointing": POINTING,
-                                    "mission": MISSION, "ground_target": GROUND_TARGET}
+                                    "mission": MISSION, "ground_target": GROUND_TARGET,
+                                    "simulator": SIMULATOR}
 _BY_RECORD: dict[type, str] = {p.record: t for t, p in PIPELINES.items()}
 if len(_BY_RECORD) != len(PIPELINES):
     raise ImportError("every task's pipeline must have its own arrays record class")
 
-#: the one copy of the step order: the chunk function and the two drivers of a task, with
-#: {name} (the task) and its stage functions' names filled in
+#: the one copy of the step order: the chunk function of a declaration (every task and the
+#: simulator), with {name} and its stage functions' names filled in
 STEP_TEMPLATE = '''
 
 @njit(cache=True, _nrt=False)
-def _{name}_lanes(lo, hi, action, table, layout):
-    """One control period of the {name} task for lanes lo..hi-1 (at most CHUNK_LANES), stage
-    by stage (each stage's code stays hot in the instruction cache across the lanes); its
-    {record} record comes packed in table. Returns the number of non-finite lanes."""
-    a = unpack(table, literally(layout))
-    state, params, models, out, tp = a.state, a.params, a.models, a.out, a.tp
-    n_sub = int(tp[TP_NSUB])
-    dt = tp[TP_DT]
-    period = tp[TP_PERIOD]
+def _{name}_lanes(lo, hi, action, {record_args}):
+    """One control period of the {name} step for lanes lo..hi-1 (at most CHUNK_LANES),
+    stage by stage (each stage's code stays hot in the instruction cache across the lanes);
+    its {record} record {record_how}. Returns the number of non-finite lanes."""
+    a = {record_of}
+    state, params, models = a.state, a.params, a.models
+    n_sub, dt, period, n_coils, method = {constants}(a)
     nw = state.wheel_rate.shape[1]
     r_new, v_new = stack_empty((CHUNK_LANES, 3)), stack_empty((CHUNK_LANES, 3))
     m_new, effort = stack_empty(CHUNK_LANES), stack_empty(CHUNK_LANES)
-    cmd = stack_empty(MAX_COILS)[:a.m_coil.shape[1]]
+    cmd = stack_empty(MAX_COILS)[:n_coils]
     u_cmd = stack_empty(MAX_WHEELS)[:nw]
     no_torque = stack_zeros(MAX_WHEELS)[:nw]
     no_coils = stack_zeros(3)
@@ -128,7 +158,7 @@ def _{name}_lanes(lo, hi, action, table, layout):
     x, y = stack_empty(MAX_ATT_STATE)[:7 + nw], stack_empty(MAX_ATT_STATE)[:7 + nw]
     work = stack_empty((5, MAX_ATT_STATE))  # rows used up to 7 + nw
     # 3. orbit: evaluated first (stage 2 interpolates it), committed after stage 2
-    _orbit_stage(lo, hi, state, params, models, out, period, a.ok, r_new, v_new, m_new)
+    {orbit}(lo, hi, a, period, r_new, v_new, m_new)
     # 1.-2. actuators and attitude in substeps, every torque evaluated in each RK4 stage
     for n in range(lo, hi):
         i = n - lo
@@ -140,19 +170,22 @@ def _{name}_lanes(lo, hi, action, table, layout):
             energy = {actuators}(n, a, cmd, u_cmd, dt, mag_b, dipole_sum, energy)
             if good:
                 coil_dipole, wheel_torque = {attitude_inputs}(n, a, no_coils, no_torque)
-                _held_substep(n, s_k, n_sub, period, state, params, models, out, r_new[i],
-                              v_new[i], coil_dipole, held, r_s, v_s)
-                good = attitude_lane_step(n, state, params, models, held, wheel_torque, dt, 0,
-                                          x, y, work)
+                {held}(
+                    n, a, s_k, n_sub, period, r_new[i], v_new[i], coil_dipole, held, r_s, v_s)
+                good = attitude_lane_step(n, state, params, models, held, wheel_torque, dt,
+                                          method, x, y, work)
         a.ok[n] = good
         a.power_w[n] = energy / period
         {actuators_end}(n, a, dipole_sum, n_sub)
     # 3. orbit committed, 4. space environment at the new state
-    _commit_stage(lo, hi, state, params, models, out, period, a.ok, r_new, v_new, m_new)
+    {commit}(lo, hi, a, period, r_new, v_new, m_new)
     {sensors}(lo, hi, a)  # 5.
     {estimator}(lo, hi, a)  # 6.
     return {task}(lo, hi, a, effort)  # 7.
+'''
 
+#: the two drivers of a task's step (chunks of CHUNK_LANES lanes, serial or over the cores)
+TASK_DRIVERS = '''
 
 @njit(cache=True)
 def {name}_step(action, table, layout):
@@ -202,29 +235,53 @@ from .kernels import (
     MAX_ATT_STATE,
     MAX_COILS,
     MAX_WHEELS,
-    TP_DT,
-    TP_NSUB,
-    TP_PERIOD,
-    _commit_stage,
     _count_bad,
     _finite,
-    _held_substep,
-    _orbit_stage,
 {imports})
 '''
 
 STEPS_FILE = Path(__file__).resolve().parent / "_steps.py"
+SIM_FILE = Path(__file__).resolve().parent.parent / "simulator.py"
+#: the markers around the simulator's generated chunk function in simulator.py
+SIM_BEGIN = "# --- generated by envs/pipeline.py (STEP_TEMPLATE, SIMULATOR): do not edit ---"
+SIM_END = "# --- end of the generated block ---"
+
+
+def _fill(name: str, p: TaskStages) -> str:
+    """:data:`STEP_TEMPLATE` filled with declaration p under name."""
+    if p.packed:
+        how = dict(record_args="table, layout", record_of="unpack(table, literally(layout))",
+                   record_how="comes packed in table")
+    else:
+        how = dict(record_args="record", record_of="record", record_how="is the argument")
+    return STEP_TEMPLATE.format(name=name, record=p.record.__name__,
+                                **{f: getattr(p, f) for f in STAGE_FIELDS}, **how)
 
 
 def generate() -> str:
-    """The source of ``_steps.py``: :data:`STEP_TEMPLATE` for every task of :data:`PIPELINES`."""
-    names = sorted({getattr(p, f) for p in PIPELINES.values() for f in TaskStages._fields[1:]
-                    if f != "first_samples"})
+    """The source of ``_steps.py``: :data:`STEP_TEMPLATE` and :data:`TASK_DRIVERS` for every
+    task of :data:`PIPELINES`."""
+    tasks = {t: p for t, p in PIPELINES.items() if p.packed}
+    names = sorted({getattr(p, f) for p in tasks.values() for f in STAGE_FIELDS})
     src = _HEADER.replace("{imports}", "".join(f"    {nm},\n" for nm in names))
-    for task, p in PIPELINES.items():
-        fields = {f: getattr(p, f) for f in TaskStages._fields[1:]}
-        src += STEP_TEMPLATE.format(name=task, record=p.record.__name__, **fields)
+    for task, p in tasks.items():
+        src += _fill(task, p) + TASK_DRIVERS.format(name=task)
     return src
+
+
+def generate_simulator() -> str:
+    """The generated block of ``simulator.py``: :data:`STEP_TEMPLATE` filled with
+    :data:`SIMULATOR` (its chunk function ``_simulator_lanes``, which ``sim_step`` drives)."""
+    return SIM_BEGIN + "\n" + _fill("simulator", SIMULATOR) + "\n\n" + SIM_END
+
+
+def _with_simulator_block(text: str) -> str:
+    """simulator.py's text with its generated block replaced by :func:`generate_simulator`."""
+    try:
+        i, j = text.index(SIM_BEGIN), text.index(SIM_END) + len(SIM_END)
+    except ValueError:
+        raise RuntimeError(f"{SIM_FILE} lost its generated-block markers") from None
+    return text[:i] + generate_simulator() + text[j:]
 
 
 def pipeline_of(task: str) -> TaskStages:
@@ -250,7 +307,11 @@ def step_kernels(record):
     """(serial, parallel) step dispatchers of the task of record (``_steps.py``)."""
     from . import _steps
 
-    task = _BY_RECORD[stages_of(record).record]
+    decl = stages_of(record)
+    if not decl.packed:
+        raise TypeError(f"{decl.record.__name__} is the simulator's record: its step is "
+                        "simulator.sim_step")
+    task = _BY_RECORD[decl.record]
     return getattr(_steps, f"{task}_step"), getattr(_steps, f"{task}_step_parallel")
 
 
@@ -263,20 +324,30 @@ def first_samples(lanes: np.ndarray, record) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description="Generate the task steps (_steps.py) from the "
-                                 "step template and the tasks' declarations.")
-    ap.add_argument("--write", action="store_true", help=f"write {STEPS_FILE.name}")
-    ap.add_argument("--check", action="store_true", help="exit 1 if the file is not current")
+    ap = argparse.ArgumentParser(description="Generate the task steps (_steps.py) and the "
+                                 "simulator's step (its block in simulator.py) from the step "
+                                 "template and the declarations (PIPELINES).")
+    ap.add_argument("--write", action="store_true",
+                    help=f"write {STEPS_FILE.name} and {SIM_FILE.name}'s generated block")
+    ap.add_argument("--check", action="store_true", help="exit 1 if either is not current")
     args = ap.parse_args(argv)
     src = generate()
+    sim_text = SIM_FILE.read_text()
+    sim_src = _with_simulator_block(sim_text)
     if args.write:
         STEPS_FILE.write_text(src)
-        print(f"wrote {STEPS_FILE}")
+        if sim_src != sim_text:
+            SIM_FILE.write_text(sim_src)
+        print(f"wrote {STEPS_FILE} and the generated block of {SIM_FILE}")
         return 0
     if args.check:
-        current = STEPS_FILE.is_file() and STEPS_FILE.read_text() == src
-        print(f"{STEPS_FILE.name}: {'current' if current else 'STALE: run --write'}")
-        return 0 if current else 1
+        good = True
+        for path, want, have in ((STEPS_FILE, src, STEPS_FILE.is_file()
+                                  and STEPS_FILE.read_text()), (SIM_FILE, sim_src, sim_text)):
+            current = have == want
+            good = good and current
+            print(f"{path.name}: {'current' if current else 'STALE: run --write'}")
+        return 0 if good else 1
     sys.stdout.write(src)
     return 0
 
