@@ -16,6 +16,7 @@ Inputs at the three stage times of a step (s = 0, 1/2, 1), ``held`` (3, HELD_ROW
     H_M    body-fixed magnetic dipole [A m^2] (the coils' step mean + the residual dipole)
     H_TAU  body-fixed torque [N m] (thrusters, a caller's control torque)
     H_SCAL [3 mu / |r|^3 [1/s^2], 0.5 rho |v_rel|^2 [Pa], solar pressure (shadowed) [Pa]]
+    H_K    [eddy-current coefficient k_e [m^4/Ohm] (0 unless DIST_EDDY_CURRENT), 0, 0]
 The caller fills them (:func:`held_fill_k`, :func:`held_dipole_k`, :func:`hermite_k`):
 ``simulator.sim_step`` interpolates everything over its step, the task kernels interpolate the
 orbit over the control period and hold the field, density and pressure over it
@@ -29,6 +30,7 @@ quaternions are off by O(dt^2); the DCM is scaled by 1/|q|^2, which is exact for
                      k_s,f = -P A_f cos_f (1 - rho_s,f), k_n,f = -2 P A_f cos_f (rho_s,f cos_f
                      + rho_d,f / 3), cos_f = max(n_f . u, 0)
     magnetic          m x (R B)
+    eddy current      k_e (w x R B) x R B,       w the stage's rate (disturbances.py)
 The same models as ``disturbances.disturbance_torque_force_k`` (regrouped per facet, without
 branches), which the environment still uses for the reported torque and the orbit's force.
 """
@@ -41,7 +43,13 @@ from numba import njit
 
 from ._stack import stack_empty
 from .atmosphere import air_velocity_rel_i_k
-from .disturbances import DIST_AERO, DIST_GRAVITY_GRADIENT, DIST_RESIDUAL_DIPOLE, DIST_SRP
+from .disturbances import (
+    DIST_AERO,
+    DIST_EDDY_CURRENT,
+    DIST_GRAVITY_GRADIENT,
+    DIST_RESIDUAL_DIPOLE,
+    DIST_SRP,
+)
 from .dynamics import (
     EULER,
     _attitude_deriv_minv_k,
@@ -53,6 +61,7 @@ from .dynamics import (
 __all__ = [
     "HELD_ROWS",
     "H_B",
+    "H_K",
     "H_M",
     "H_R",
     "H_S",
@@ -66,15 +75,17 @@ __all__ = [
     "stage_torque_k",
 ]
 
-H_R, H_V, H_S, H_B, H_M, H_TAU, H_SCAL = 0, 1, 2, 3, 4, 5, 6
-HELD_ROWS = 7
+H_R, H_V, H_S, H_B, H_M, H_TAU, H_SCAL, H_K = 0, 1, 2, 3, 4, 5, 6, 7
+HELD_ROWS = 8
 
 
 @njit(cache=True, inline="always")
 def stage_torque_k(q, h, flags, inertia, area, normal, cop, cd, rho_s, rho_d, out):
     """Total external torque (3,) [N m] in the body frame of quaternion q (4,) (any norm > 0)
     from the inputs h (HELD_ROWS, 3) of this stage's time; flags: the DIST_* mask (the
-    magnetic term is always on: h[H_M] holds whatever dipole is there)."""
+    magnetic term is always on: h[H_M] holds whatever dipole is there). The eddy-current term
+    (DIST_EDDY_CURRENT and h[H_K, 0] > 0) reads the stage's rate from q[4:7]: pass the packed
+    state [q, omega, ...] as coupled_step_k does."""
     q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
     s = 1.0 / (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
     s2 = 2.0 * s
@@ -97,6 +108,14 @@ def stage_torque_k(q, h, flags, inertia, area, normal, cop, cd, rho_s, rho_d, ou
     tx = h[H_TAU, 0] + m[1] * bz - m[2] * by
     ty = h[H_TAU, 1] + m[2] * bx - m[0] * bz
     tz = h[H_TAU, 2] + m[0] * by - m[1] * bx
+    k_e = h[H_K, 0]
+    if flags & DIST_EDDY_CURRENT and k_e > 0.0:  # k_e (w x B) x B, w the stage's rate
+        wx = q[5] * bz - q[6] * by
+        wy = q[6] * bx - q[4] * bz
+        wz = q[4] * by - q[5] * bx
+        tx += k_e * (wy * bz - wz * by)
+        ty += k_e * (wz * bx - wx * bz)
+        tz += k_e * (wx * by - wy * bx)
     if flags & DIST_GRAVITY_GRADIENT:
         r = h[H_R]
         ux = d00 * r[0] + d01 * r[1] + d02 * r[2]
@@ -224,9 +243,13 @@ def hermite_k(r0, v0, r1, v1, span, s, r_out, v_out):
 
 
 @njit(cache=True, inline="always")
-def held_dipole_k(h, flags, dipole_b, m_res_b):
-    """Dipole row H_M of h: dipole_b (3,) [A m^2] (coils) plus the residual dipole m_res_b (3,)
-    when DIST_RESIDUAL_DIPOLE is in flags."""
+def held_dipole_k(h, flags, dipole_b, m_res_b, eddy_k=0.0):
+    """The spacecraft's rows of h: H_M = dipole_b (3,) [A m^2] (coils) plus the residual dipole
+    m_res_b (3,) when DIST_RESIDUAL_DIPOLE is in flags; H_K = the eddy-current coefficient
+    eddy_k [m^4/Ohm] when DIST_EDDY_CURRENT is (else 0)."""
     res = 1.0 if flags & DIST_RESIDUAL_DIPOLE else 0.0
     for j in range(3):
         h[H_M, j] = dipole_b[j] + res * m_res_b[j]
+    h[H_K, 0] = eddy_k if flags & DIST_EDDY_CURRENT else 0.0
+    h[H_K, 1] = 0.0
+    h[H_K, 2] = 0.0

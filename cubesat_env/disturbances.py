@@ -73,6 +73,7 @@ __all__ = [
     "DISTURBANCE_FLAGS",
     "DIST_AERO",
     "DIST_ALL",
+    "DIST_EDDY_CURRENT",
     "DIST_GRAVITY_GRADIENT",
     "DIST_RESIDUAL_DIPOLE",
     "DIST_SRP",
@@ -86,6 +87,8 @@ __all__ = [
     "disturbance_torque_force",
     "disturbance_torque_force_batch",
     "disturbance_torque_force_k",
+    "eddy_current_torque",
+    "eddy_current_torque_k",
     "gravity_gradient_torque",
     "gravity_gradient_torque_k",
     "panel_facets",
@@ -102,7 +105,9 @@ DIST_GRAVITY_GRADIENT = 1
 DIST_AERO = 2
 DIST_SRP = 4
 DIST_RESIDUAL_DIPOLE = 8
-DIST_ALL = DIST_GRAVITY_GRADIENT | DIST_AERO | DIST_SRP | DIST_RESIDUAL_DIPOLE
+DIST_EDDY_CURRENT = 16  # rate-dependent: coupled.stage_torque_k, simulator.environment_body
+DIST_ALL = (DIST_GRAVITY_GRADIENT | DIST_AERO | DIST_SRP | DIST_RESIDUAL_DIPOLE
+            | DIST_EDDY_CURRENT)
 
 #: Configuration names of the disturbance terms -> bit.
 DISTURBANCE_FLAGS = {
@@ -110,6 +115,7 @@ DISTURBANCE_FLAGS = {
     "aero": DIST_AERO,
     "srp": DIST_SRP,
     "residual_dipole": DIST_RESIDUAL_DIPOLE,
+    "eddy_current": DIST_EDDY_CURRENT,
 }
 
 #: Outer dimensions [m] of standard CubeSats (long axis along body z); 3U and 6U after the
@@ -241,6 +247,19 @@ def srp_force_torque_k(sun_hat_b, pressure_n_m2, area_m2, normal_b, cop_b, rho_s
 def residual_dipole_torque_k(m_res_b, mag_b, out):
     """Residual-dipole torque (3,) [N m] = m_res_b [A m^2] x mag_b [T]."""
     cross_k(m_res_b, mag_b, out)
+
+
+@njit(cache=True, inline="always")
+def eddy_current_torque_k(k_e, omega_b, mag_b, out):
+    """Eddy-current damping torque (3,) [N m] of a conducting structure turning at omega_b
+    (3,) [rad/s] in the field mag_b (3,) [T] (both body axes): k_e (omega x B) x B =
+    -k_e |B|^2 omega_perp, omega_perp the rate normal to B; k_e [m^4/Ohm] >= 0."""
+    wx = omega_b[1] * mag_b[2] - omega_b[2] * mag_b[1]
+    wy = omega_b[2] * mag_b[0] - omega_b[0] * mag_b[2]
+    wz = omega_b[0] * mag_b[1] - omega_b[1] * mag_b[0]
+    out[0] = k_e * (wy * mag_b[2] - wz * mag_b[1])
+    out[1] = k_e * (wz * mag_b[0] - wx * mag_b[2])
+    out[2] = k_e * (wx * mag_b[1] - wy * mag_b[0])
 
 
 @njit(cache=True, inline="always")
@@ -556,6 +575,18 @@ def disturbance_flags(names: int | str | Iterable[str]) -> int:
             raise ValueError(f"unknown disturbance {name!r}; known: "
                              f"{[*DISTURBANCE_FLAGS, 'all', 'none']}")
     return mask
+
+
+def eddy_current_torque(k_e_m4_ohm: ArrayLike, omega_bi_b: ArrayLike,
+                        mag_b: ArrayLike) -> NDArray[np.float64]:
+    """Eddy-current damping torque (..., 3) [N m] = k_e (omega x B) x B (body axes), for a
+    coefficient k_e_m4_ohm [m^4/Ohm] >= 0 (scalar or (...,)), rates omega_bi_b [rad/s] and
+    fields mag_b [T] (..., 3). Slow-rotation model: omega much below the structure's inverse
+    magnetic diffusion time (docs/environment.md)."""
+    k = _nonneg("k_e_m4_ohm", k_e_m4_ohm)
+    w = _vec("omega_bi_b", omega_bi_b)
+    b = _vec("mag_b", mag_b)
+    return k[..., None] * np.cross(np.cross(w, b), b)
 
 
 def gravity_gradient_torque(

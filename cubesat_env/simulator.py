@@ -36,7 +36,14 @@ from ._stack import stack_empty, stack_zeros
 from .atmosphere import ATMOSPHERE_MODELS, air_velocity_rel_i_k, density_k
 from .constants import DAY_S, MU_EARTH_M3_S2
 from .coupled import HELD_ROWS, coupled_step_k, held_dipole_k, held_fill_k, hermite_k
-from .disturbances import Facets, disturbance_flags, disturbance_torque_force_k, tile_facets
+from .disturbances import (
+    DIST_EDDY_CURRENT,
+    Facets,
+    disturbance_flags,
+    disturbance_torque_force_k,
+    eddy_current_torque_k,
+    tile_facets,
+)
 from .eclipse import SHADOW_MODELS, shadow_fraction_k
 from .ephemeris import moon_position_i_k, sun_position_i_k
 from .gravity import GRAVITY_MODELS
@@ -111,6 +118,7 @@ class SpacecraftParams(NamedTuple):
     cd: np.ndarray  # (N, F)
     rho_s: np.ndarray  # (N, F)
     rho_d: np.ndarray  # (N, F)
+    eddy_k_m4_ohm: np.ndarray  # (N,) eddy-current damping coefficient k_e [m^4/Ohm]
 
 
 class EnvOutputs(NamedTuple):
@@ -201,9 +209,13 @@ def make_state(epoch_jd_utc, r_i, v_i, mass_kg, q_bi, omega_bi_b, wheel_rate) ->
 
 
 def make_params(n: int, inertia_b, wheel_axis_b, wheel_inertia, dry_mass_kg, facets: Facets,
-                m_res_b=(0.0, 0.0, 0.0), inertia_rate_b=None) -> SpacecraftParams:
+                m_res_b=(0.0, 0.0, 0.0), inertia_rate_b=None,
+                eddy_k_m4_ohm=0.0) -> SpacecraftParams:
     """SpacecraftParams for n spacecraft sharing one design (tile per-spacecraft arrays
-    yourself for domain randomisation: every field is a plain array)."""
+    yourself for domain randomisation: every field is a plain array); eddy_k_m4_ohm >= 0 the
+    eddy-current damping coefficient (``disturbances.eddy_current_torque``)."""
+    if not (np.isfinite(eddy_k_m4_ohm) and eddy_k_m4_ohm >= 0.0):
+        raise ValueError(f"eddy_k_m4_ohm must be finite and >= 0 m^4/Ohm, got {eddy_k_m4_ohm}")
     axes = np.asarray(wheel_axis_b, dtype=np.float64).reshape(-1, 3)
     js = np.asarray(wheel_inertia, dtype=np.float64).reshape(-1)
     if axes.shape[0] != js.shape[0]:
@@ -223,7 +235,8 @@ def make_params(n: int, inertia_b, wheel_axis_b, wheel_inertia, dry_mass_kg, fac
     w = js.shape[0]
     return SpacecraftParams(tile(inertia, (n, 3, 3)), tile(jdot, (n, 3, 3)), tile(axes, (n, w, 3)),
                             tile(js, (n, w)), tile(dry_mass_kg, (n,)), tile(m_res_b, (n, 3)),
-                            f.area_m2, f.normal_b, f.cop_b, f.cd, f.rho_s, f.rho_d)
+                            f.area_m2, f.normal_b, f.cop_b, f.cd, f.rho_s, f.rho_d,
+                            tile(eddy_k_m4_ohm, (n,)))
 
 
 def make_env_outputs(n: int) -> EnvOutputs:
@@ -297,6 +310,11 @@ def environment_body(n, state, params, models, out, work):
                                params.area_m2[n], params.normal_b[n], params.cop_b[n],
                                params.cd[n], params.rho_s[n], params.rho_d[n],
                                out.torque_dist_b[n], out.force_dist_b[n])
+    k_e = params.eddy_k_m4_ohm[n]
+    if models.disturbances & DIST_EDDY_CURRENT and k_e > 0.0:  # needs the rate
+        eddy_current_torque_k(k_e, state.omega_bi_b[n], out.mag_b[n], s_rel)
+        for j in range(3):
+            out.torque_dist_b[n, j] += s_rel[j]
 
 
 @njit(cache=True)
@@ -523,7 +541,8 @@ def sim_held_inputs(n, a, k, n_sub, period, r1, v1, dipole, held, r_s, v_s):
                 tau)
     held_fill_k(held[2], r1, v1, sun_i, e[0:3], e[4], e[5], mu, tau)
     for st in range(3):
-        held_dipole_k(held[st], a.models.disturbances, dipole, a.params.m_res_b[n])
+        held_dipole_k(held[st], a.models.disturbances, dipole, a.params.m_res_b[n],
+                      a.params.eddy_k_m4_ohm[n])
 
 
 @njit(cache=True, inline="always")

@@ -28,9 +28,13 @@ def _sha(*arrays) -> str:
     return h.hexdigest()
 
 
-def sim_case(n: int, method: int, disturbances="all", steps: int = 200, dt_s: float = 2.0):
-    """(state, out) after ``steps`` of sim_step for n randomised spacecraft with control
-    torque, wheel torques, thrust and propellant flow (every input of sim_step in use)."""
+def sim_case(n: int, method: int, disturbances="all", steps: int = 200, propagate: int = 50,
+             dt_s: float = 2.0):
+    """(state, out, ok, inputs) after ``steps`` of sim_step and ``propagate`` steps of
+    sim_propagate for n randomised spacecraft with control torque, wheel torques, thrust and
+    propellant flow (every input of sim_step in use); inputs = (params, models, torque_ctrl_b,
+    wheel_torque, force_thrust_b, mdot_kg_s, dt_s, method): ``sim_step(state, *inputs, out,
+    ok)`` steps on."""
     from cubesat_env import orbit
     from cubesat_env import simulator as S
     from cubesat_env.constants import WGS84_A_M
@@ -60,10 +64,12 @@ def sim_case(n: int, method: int, disturbances="all", steps: int = 200, dt_s: fl
     wt = rng.normal(0, 1e-5, (n, 3))
     thrust = rng.normal(0, 1e-3, (n, 3))
     mdot = np.full(n, 1e-7)
+    inputs = (params, models, tau, wt, thrust, mdot, dt_s, method)
     for _ in range(steps):
-        S.sim_step(state, params, models, tau, wt, thrust, mdot, dt_s, method, out, ok)
-    S.sim_propagate(state, params, models, tau, wt, thrust, mdot, dt_s, method, 50, out, ok)
-    return state, out, ok
+        S.sim_step(state, *inputs, out, ok)
+    if propagate:
+        S.sim_propagate(state, *inputs, propagate, out, ok)
+    return state, out, ok, inputs
 
 
 def run() -> dict:
@@ -73,7 +79,7 @@ def run() -> dict:
     res: dict = {}
     for n, method, dist in ((1, dynamics.RK4, "all"), (40, dynamics.RK4, "all"),
                             (3, dynamics.RK4_EXACT_QUAT, "all"), (2, dynamics.RK4, "none")):
-        state, out, ok = sim_case(n, method, dist)
+        state, out, ok, _ = sim_case(n, method, dist)
         res[f"sim_n{n}_m{method}_{dist}"] = _sha(*state, *out, ok)
     scn = mc.acceptance_scenario(n_runs=6, duration_s=300.0, dt_s=1.0, seed=3)
     r = mc.run_monte_carlo(scn, [mc.FilterSpec("mekf", mc.USE_STAR_TRACKER | mc.USE_MAG),

@@ -453,7 +453,8 @@ def test_combined_equals_sum_of_enabled_terms_and_batch():
 
 def test_flag_names_and_input_validation():
     assert d.disturbance_flags(["gravity_gradient", "srp"]) == 5
-    assert d.disturbance_flags("all") == d.DIST_ALL == 15
+    assert d.disturbance_flags("all") == d.DIST_ALL == 31
+    assert d.disturbance_flags("eddy_current") == d.DIST_EDDY_CURRENT == 16
     assert d.disturbance_flags([]) == d.disturbance_flags("none") == 0
     with pytest.raises(ValueError, match="unknown disturbance"):
         d.disturbance_flags(["drag"])
@@ -472,3 +473,100 @@ def test_flag_names_and_input_validation():
         d.residual_dipole_torque([1.0, 0.0], [0.0, 1.0])
     with pytest.raises(ValueError, match="Facets"):
         d.aero_force_torque([7e3, 0, 0], 1e-12, {"area_m2": 1})
+
+
+# ------------------------------------------------------------------------------------------
+# eddy-current damping: k_e (omega x B) x B
+# ------------------------------------------------------------------------------------------
+
+
+def test_eddy_current_torque_opposes_the_rate_normal_to_the_field():
+    """(w x B) x B = -|B|^2 w_perp: the torque is -k_e |B|^2 times the rate's component
+    normal to B, zero for a rate along B; the compiled kernel equals the public function."""
+    from numba import njit
+
+    rng = np.random.default_rng(5)
+    w = rng.normal(size=(20, 3)) * 0.1
+    b = rng.normal(size=(20, 3)) * 3e-5
+    k = rng.uniform(0.0, 2.0, 20)
+    t = d.eddy_current_torque(k, w, b)
+    b_hat = b / np.linalg.norm(b, axis=1, keepdims=True)
+    w_perp = w - np.sum(w * b_hat, axis=1, keepdims=True) * b_hat
+    want = -k[:, None] * np.sum(b * b, axis=1, keepdims=True) * w_perp
+    np.testing.assert_allclose(t, want, rtol=0, atol=8 * EPS * np.abs(want).max())
+    along = d.eddy_current_torque(1.0, 0.3 * b_hat, b)
+    assert np.abs(along).max() <= 8 * EPS * 0.3 * np.max(np.sum(b * b, axis=1))
+
+    @njit
+    def kernel(k, w, b):
+        out = np.empty(3)
+        d.eddy_current_torque_k(k, w, b, out)
+        return out
+
+    for j in range(5):
+        np.testing.assert_allclose(kernel(k[j], w[j], b[j]), t[j], rtol=0,
+                                   atol=4 * EPS * np.abs(t[j]).max())
+    with pytest.raises(ValueError, match="k_e_m4_ohm must be >= 0"):
+        d.eddy_current_torque(-1.0, w[0], b[0])
+
+
+def test_eddy_current_damping_decays_the_normal_rate_as_the_analytic_exponential():
+    """A sphere (J = I 1) in a constant inertial field B under eddy-current damping alone,
+    through the coupled attitude step (the torque evaluated in each RK4 stage from that
+    stage's rate and attitude, coupled.stage_torque_k): dH/dt = k_e (w x B) x B gives
+    w_perp(t) = w_perp(0) exp(-k_e |B|^2 t / I) and w_par constant (both frame-invariant:
+    |w x B| / |B|, w . B / |B|). Tolerance: 10 x the bound on the accumulated error, n steps
+    of RK4's local truncation ((lambda dt)^5 + (|w| dt)^5) / 120 plus 10 eps rounding."""
+    from numba import njit
+
+    from cubesat_env.coupled import HELD_ROWS, coupled_step_k, held_dipole_k, held_fill_k
+    from cubesat_env.dynamics import RK4
+    from cubesat_env.rotations import quat_rotate
+
+    inertia, b_i = 0.01, np.array([1.0e-5, -3.0e-5, 2.0e-5])
+    lam = 2.0e-3  # 1/s
+    k_e = lam * inertia / (b_i @ b_i)
+    dt, n = 0.5, 3000
+    fac = d.box_facets("1U")
+    r_i = np.array([7.0e6, 0.0, 0.0])
+    v_i = np.array([0.0, 7.5e3, 0.0])
+
+    @njit
+    def run(x0, k_e, flags):
+        held = np.zeros((3, HELD_ROWS, 3))
+        for st in range(3):
+            held_fill_k(held[st], r_i, v_i, r_i, b_i, 0.0, 0.0, MU, np.zeros(3))
+            held_dipole_k(held[st], flags, np.zeros(3), np.zeros(3), k_e)
+        x, y, work = x0.copy(), np.empty(7), np.empty((5, 7))
+        out = np.empty((n + 1, 7))
+        out[0] = x
+        for k in range(n):
+            coupled_step_k(x, np.eye(3) * inertia, np.zeros((3, 3)), np.zeros((0, 3)),
+                           np.zeros(0), held, flags, fac.area_m2, fac.normal_b, fac.cop_b,
+                           fac.cd, fac.rho_s, fac.rho_d, np.zeros(0), dt, RK4, work, y)
+            x[:] = y
+            out[k + 1] = x
+        return out
+
+    q0 = np.array([0.9, 0.1, -0.3, 0.2])
+    q0 /= np.linalg.norm(q0)
+    w0 = np.array([0.006, -0.004, 0.007])
+    traj = run(np.concatenate([q0, w0]), k_e, d.DIST_EDDY_CURRENT)
+    t = dt * np.arange(n + 1)
+    b_b = quat_rotate(traj[:, :4] / np.linalg.norm(traj[:, :4], axis=1, keepdims=True), b_i)
+    bn = np.linalg.norm(b_i)
+    w_b = traj[:, 4:7]
+    w_perp = np.linalg.norm(np.cross(w_b, b_b), axis=1) / bn
+    w_par = np.sum(w_b * b_b, axis=1) / bn
+    wn = np.linalg.norm(w0)
+    tol = 10 * n * (((lam * dt) ** 5 + (wn * dt) ** 5) / 120 + 10 * EPS)
+    want = w_perp[0] * np.exp(-lam * t)
+    assert want[-1] < 0.06 * w_perp[0]  # three time constants: the decay is exercised
+    np.testing.assert_allclose(w_perp, want, rtol=0, atol=tol * wn)
+    np.testing.assert_allclose(w_par, w_par[0], rtol=0, atol=tol * wn)
+    # the bit off, or k_e = 0: no torque, and a torque-free sphere keeps its body rate (to
+    # the rounding of w x J w, eps |w| per step)
+    for flags, k in ((0, k_e), (d.DIST_EDDY_CURRENT, 0.0)):
+        still = run(np.concatenate([q0, w0]), k, flags)
+        np.testing.assert_allclose(still[:, 4:7], np.broadcast_to(w0, (n + 1, 3)), rtol=0,
+                                   atol=10 * n * EPS * wn)

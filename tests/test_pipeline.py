@@ -32,14 +32,76 @@ def test_template_has_every_stage_once_in_order():
     """One copy of the order: each stage call appears once in the template, in the declared
     order (orbit evaluated before the substeps, committed with the environment after)."""
     t = P.STEP_TEMPLATE
-    marks = ["{commands}(", "{actuators}(", "{attitude_inputs}(", "attitude_lane_step(",
-             "{actuators_end}(", "_commit_stage(", "{sensors}(", "{estimator}(", "{task}("]
+    marks = ["{constants}(", "{orbit}(", "{commands}(", "{actuators}(", "{attitude_inputs}(",
+             "{held}(", "attitude_lane_step(", "{actuators_end}(", "{commit}(", "{sensors}(",
+             "{estimator}(", "{task}("]
     pos = [t.index(m) for m in marks]
     assert pos == sorted(pos)
     assert all(t.count(m) == 1 for m in marks)
-    assert t.index("_orbit_stage(") < pos[0]
+    assert set(P.STAGE_FIELDS) == {m[1:-2] for m in marks if m.startswith("{")}
     assert P.STAGE_ORDER == ("actuators", "attitude", "orbit", "space environment", "sensors",
                              "estimator", "task")
+
+
+def _stage_calls(src: str, decl) -> list[str]:
+    """The declaration's stage function calls in src, in order (one name per call)."""
+    import re
+
+    names = {getattr(decl, f) for f in P.STAGE_FIELDS}
+    return [m.group(1) for m in re.finditer(r"\b(\w+)\(", src) if m.group(1) in names]
+
+
+def test_simulator_step_is_generated_from_the_template():
+    """simulator.sim_step runs the template's chunk function filled with the SIMULATOR
+    declaration (the generated block of simulator.py is current), whose stage calls come in
+    the template's order, the same as a task's: the step order exists once."""
+    import inspect
+
+    text = P.SIM_FILE.read_text()
+    assert P.generate_simulator() in text and text.count(P.SIM_BEGIN) == 1
+    assert P.pipeline_of("simulator") is P.SIMULATOR and not P.SIMULATOR.packed
+    assert P.stages_of(S.SimArrays) is P.SIMULATOR
+    with pytest.raises(TypeError, match="sim_step"):
+        P.step_kernels(S.SimArrays)
+    for f in P.STAGE_FIELDS:
+        assert callable(getattr(S, getattr(P.SIMULATOR, f))), f
+    by_pos = sorted(P.STAGE_FIELDS, key=lambda f: P.STEP_TEMPLATE.index("{" + f + "}("))
+    steps = P.STEPS_FILE.read_text()
+    for decl, src in ((P.SIMULATOR, inspect.getsource(S._simulator_lanes.py_func)),
+                      (P.POINTING, steps.split("def _pointing_lanes")[1].split("def ")[0])):
+        assert _stage_calls(src, decl) == [getattr(decl, f) for f in by_pos]
+    assert "_simulator_lanes(" in inspect.getsource(S.sim_step.py_func)
+
+
+def test_simulator_step_equals_the_hand_written_order_bit_for_bit():
+    """The generated sim_step against the hand-written loop it replaced
+    (tests/_sim_reference.py, the same per-lane functions in the old order), every input in
+    use (control torque, wheel torques, thrust, propellant flow, all disturbances), 37
+    spacecraft (two chunks), RK4 and RK4_EXACT_QUAT: states and environment bit-identical."""
+    from tests._sim_reference import sim_step_reference
+    from tests.sim_fingerprints import sim_case
+
+    for method in (dynamics.RK4, dynamics.RK4_EXACT_QUAT):
+        s1, o1, ok1, inputs = sim_case(37, method, steps=0, propagate=0)
+        s2, o2, ok2, _ = sim_case(37, method, steps=0, propagate=0)
+        for _ in range(25):
+            S.sim_step(s1, *inputs, o1, ok1)
+            sim_step_reference(s2, *inputs, o2, ok2)
+        assert ok1.all() and ok2.all()
+        for name, x1, x2 in zip(S.SimState._fields + S.EnvOutputs._fields, (*s1, *o1),
+                                (*s2, *o2)):
+            np.testing.assert_array_equal(x1, x2, err_msg=f"{name} (method {method})")
+
+
+def test_simulator_refuses_more_wheels_than_its_scratch():
+    """More wheels than MAX_WHEELS is refused by name (the step's scratch is on the stack)."""
+    from tests.sim_fingerprints import sim_case
+
+    st, out, ok, inputs = sim_case(1, dynamics.RK4, steps=0, propagate=0)
+    w = S.MAX_WHEELS + 1
+    st = st._replace(wheel_rate=np.zeros((1, w)))
+    with pytest.raises(ValueError, match="MAX_WHEELS"):
+        S.sim_step(st, *inputs[:3], np.zeros((1, w)), *inputs[4:], out, ok)
 
 
 @pytest.mark.parametrize("task", sorted(TASKS))
@@ -52,7 +114,7 @@ def test_every_task_is_its_declaration(task):
     assert P.stages_of(core._record) is decl
     serial, parallel = P.step_kernels(core._record)
     assert serial.__name__ == f"{task}_step" and parallel.__name__ == f"{task}_step_parallel"
-    for f in P.TaskStages._fields[1:]:
+    for f in (*P.STAGE_FIELDS, "first_samples"):
         assert callable(getattr(K, getattr(decl, f))), (task, f)
 
 

@@ -118,7 +118,8 @@ class BatchCore:
         axes = np.asarray(wheels.axes_b) if wheels is not None else np.zeros((0, 3))
         js = np.asarray(wheels.inertia_kgm2) if wheels is not None else np.zeros(0)
         self.params = S.make_params(n, sc.inertia_b, axes, js, sc.mass_kg, sc.facets,
-                                    sc.residual_dipole_am2)
+                                    sc.residual_dipole_am2,
+                                    eddy_k_m4_ohm=sc.eddy_current_k_m4_ohm)
         self.models = self._env_models()
         z = np.zeros
         self.state = S.SimState(z(n), z(n), z((n, 3)), z((n, 3)), np.full(n, sc.mass_kg),

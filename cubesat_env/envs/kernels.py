@@ -401,7 +401,8 @@ def _held_substep(n, k, n_sub, period, state, params, models, out, r1, v1, dipol
         held_fill_k(held[st], r_s, v_s, state.sun_i[n], out.mag_i[n], out.rho_kg_m3[n],
                     out.pressure_n_m2[n], mu, zero3)
     for st in range(3):
-        held_dipole_k(held[st], models.disturbances, dipole, params.m_res_b[n])
+        held_dipole_k(held[st], models.disturbances, dipole, params.m_res_b[n],
+                      params.eddy_k_m4_ohm[n])
 
 
 @njit(cache=True, inline="always")

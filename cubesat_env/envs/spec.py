@@ -72,6 +72,7 @@ class SpacecraftSpec:
     sensors: dict[str, Any]  # name -> sensor config dataclass (star_tracker: one or a tuple)
     power: PowerConfig | None = None  # the ``power:`` section (cubesat_env.power)
     faults: FaultConfig | None = None  # the ``faults:`` section (cubesat_env.faults)
+    eddy_current_k_m4_ohm: float = 0.0  # eddy-current damping k_e [m^4/Ohm] (disturbances.py)
 
 
 @dataclass(frozen=True)
@@ -155,6 +156,7 @@ def _spacecraft(data: dict, source: str) -> SpacecraftSpec:
     if rho_s + rho_d > 1.0:
         raise s.error("rho_d", f"rho_s + rho_d = {rho_s + rho_d} must be <= 1")
     m_res = s.vector("residual_dipole_am2", 3, (0.0, 0.0, 0.0))
+    eddy_k = s.number("eddy_current_k_m4_ohm", 0.0, lo=0.0, hi=100.0)
     mtq = component(s.sub("magnetorquers"), MagnetorquerConfig) if s.has("magnetorquers") else None
     rw = component(s.sub("reaction_wheels"), ReactionWheelConfig) if s.has(
         "reaction_wheels") else None
@@ -193,7 +195,7 @@ def _spacecraft(data: dict, source: str) -> SpacecraftSpec:
     s.finish()
     facets = box_facets(size, com, cd=cd, rho_s=rho_s, rho_d=rho_d)
     spec = SpacecraftSpec(name, mass, inertia, facets, m_res, mtq, rw, sensors, power,
-                          faults)
+                          faults, eddy_k)
     limits.check_spacecraft(spec, source)
     return spec
 
