@@ -18,6 +18,12 @@ One compiled step advances the whole batch:
    axes, disturbance torque and force) evaluated at it, so that sensors read the field, Sun
    and shadow of the state they measure and the next step's force uses the same numbers.
 
+This is the step pipeline's order (``envs/pipeline.py``'s STEP_TEMPLATE, the one the task steps
+run) with the simulator's own stages (declaration SIMULATOR: 1 is its orbit stage, 2 its
+held-inputs stage, 4 its commit stage), generated into the marked block at the end of this file
+(``python -m cubesat_env.envs.pipeline --write``); :func:`sim_step` drives it over chunks of
+CHUNK_LANES spacecraft.
+
 The Sun and Moon positions move slowly: each lane caches them and recomputes when its clock has
 moved more than ``sun_update_s`` (default 60 s: the Sun moves 0.0007 deg, the Moon 0.008 deg).
 

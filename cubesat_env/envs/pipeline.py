@@ -1,4 +1,4 @@
-"""The step pipeline: one copy of the step order, shared by every task.
+"""The step pipeline: one copy of the step order, shared by every task and the simulator.
 
 One control period of a chunk of lanes runs these named stages, in this order, for every task
 (:data:`STEP_TEMPLATE`); a task declares its stage functions (:class:`TaskStages`), everything
@@ -24,6 +24,10 @@ cubesat_env.envs.pipeline --write``; tests/test_pipeline.py checks the file is c
 every task gets its own specialised, cached kernel with every stage inlined, without a
 hand-written lane function, and no task is recognised from array shapes or flags: a task is
 its declaration in :data:`PIPELINES`, whose record class (``records.py``) the core builds.
+``simulator.sim_step`` runs the same template filled with :data:`SIMULATOR` (its record
+``simulator.SimArrays`` passed as the argument; no actuators, sensors or task; its own orbit
+stage with thrust, held inputs interpolated over the step and end-of-step environment),
+generated into a marked block of ``simulator.py``; ``estimation/montecarlo.py`` steps it.
 (Resolving the stage calls at compile time through numba overloads on the record class was
 tried first: the kernel compiled but left the clock, rate and orbit unmoved.)
 """

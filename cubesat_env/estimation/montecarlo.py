@@ -1,6 +1,7 @@
 """Compiled Monte Carlo consistency runs of the attitude filters on the coupled simulator.
 
-One compiled loop advances N spacecraft (runs) with :func:`cubesat_env.simulator.sim_step`,
+One compiled loop advances N spacecraft (runs) with :func:`cubesat_env.simulator.sim_step` (the
+step pipeline's order, ``envs/pipeline.py``, with the simulator's stages),
 samples the real sensor models (gyro, star tracker, magnetometer, fine sun sensor, horizon
 sensor) at the filter rate and runs F filters per spacecraft side by side on the *same*
 measurements (MEKF and/or USQUE, each with its own sensor set), accumulating the statistics of
