@@ -459,7 +459,7 @@ def test_flag_names_and_input_validation():
     with pytest.raises(ValueError, match="unknown disturbance"):
         d.disturbance_flags(["drag"])
     with pytest.raises(ValueError, match="mask"):
-        d.disturbance_flags(16)
+        d.disturbance_flags(d.DIST_ALL + 1)
     f = d.box_facets("1U")
     with pytest.raises(ValueError, match="symmetric"):
         d.gravity_gradient_torque([7e6, 0, 0], [[1, 0.1, 0], [0, 1, 0], [0, 0, 1]])
@@ -576,34 +576,44 @@ def test_eddy_current_key_damps_a_task_at_the_dissipation_rate_of_the_model():
     """The spacecraft key reaches a task step (envs/spec.py -> BatchCore -> the held row of
     each substep): Detumble with the coils off and eddy-current damping the only disturbance
     loses kinetic energy at dE/dt = omega . T = -k_e |omega x B_b|^2 (the gyroscopic term does
-    no work). Per control period the trapezoid of the rate's ends agrees to its error,
-    (|omega| T)^2 / 12 ~ 1e-3 here, plus the held field's change over a period (~1e-3 of
-    |B|^2): 1 % covers both. A bad key is refused by name."""
+    no work), beyond what the same start loses with k_e = 0 (RK4's own energy drift of the
+    torque-free tumble, ~5 % of the damping here). Per control period (0.5 s) the trapezoid of
+    the rate's ends agrees to its error, (|omega| T)^2 / 12 ~ 1e-3 here, plus the held field's
+    change over a period (~1e-3 of |B|^2): 1 % covers both. A bad key is refused by name."""
     from cubesat_env.config import ConfigError
     from cubesat_env.envs.core import BatchCore
     from cubesat_env.envs.spec import resolve
 
     k_e = 50.0
-    spec = resolve("detumble", overrides={
-        "spacecraft": {"eddy_current_k_m4_ohm": k_e},
-        "task": {"environment": {"disturbances": ["eddy_current"]}}})
-    assert spec.spacecraft.eddy_current_k_m4_ohm == k_e
-    core = BatchCore(spec, 1)
-    assert core.params.eddy_k_m4_ohm[0] == k_e
-    core.reset_lanes(np.arange(1), [4])
-    j = core.params.inertia_b[0]
+    cores = []
+    for k in (k_e, 0.0):
+        spec = resolve("detumble", overrides={
+            "spacecraft": {"eddy_current_k_m4_ohm": k},
+            "task": {"control_period_s": 0.5,
+                     "environment": {"disturbances": ["eddy_current"]}}})
+        assert spec.spacecraft.eddy_current_k_m4_ohm == k
+        core = BatchCore(spec, 1)
+        assert core.params.eddy_k_m4_ohm[0] == k
+        core.reset_lanes(np.arange(1), [4])
+        cores.append(core)
+    j = cores[0].params.inertia_b[0]
 
-    def state():
-        w, b = core.state.omega_bi_b[0].copy(), core.out.mag_b[0].copy()
-        return 0.5 * w @ j @ w, k_e * np.sum(np.cross(w, b) ** 2)
+    def energy(core):
+        w = core.state.omega_bi_b[0]
+        return 0.5 * w @ j @ w
 
-    e0, p0 = state()
+    def power(core):
+        return k_e * np.sum(np.cross(core.state.omega_bi_b[0], core.out.mag_b[0]) ** 2)
+
     period = spec.control_period_s
-    assert np.linalg.norm(core.state.omega_bi_b[0]) * period < 0.2
-    for _ in range(30):
-        core.step(np.zeros((1, core.act_dim)))
-        e1, p1 = state()
-        np.testing.assert_allclose(e1 - e0, -0.5 * (p0 + p1) * period, rtol=1e-2)
-        e0, p0 = e1, p1
+    assert np.linalg.norm(cores[0].state.omega_bi_b[0]) * period < 0.2
+    e0, f0, p0 = energy(cores[0]), energy(cores[1]), power(cores[0])
+    for _ in range(60):
+        for core in cores:
+            core.step(np.zeros((1, core.act_dim)))
+        e1, f1, p1 = energy(cores[0]), energy(cores[1]), power(cores[0])
+        np.testing.assert_allclose((e1 - e0) - (f1 - f0), -0.5 * (p0 + p1) * period,
+                                   rtol=1e-2)
+        e0, f0, p0 = e1, f1, p1
     with pytest.raises(ConfigError, match="eddy_current_k_m4_ohm"):
         resolve("detumble", overrides={"spacecraft": {"eddy_current_k_m4_ohm": -1.0}})
