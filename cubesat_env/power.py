@@ -118,7 +118,7 @@ def battery_step_k(energy_j, gen_w, load_w, dt_s, eta_c, eta_d, charge_max_w, di
 
 
 @njit(cache=True)
-def _solar_power_b(normal_b, area_eff_m2, sun_b, flux_w_m2, nu, out):
+def _solar_power_batch(normal_b, area_eff_m2, sun_b, flux_w_m2, nu, out):
     for n in range(sun_b.shape[0]):
         out[n] = solar_power_k(normal_b, area_eff_m2, sun_b[n], flux_w_m2[n], nu[n])
 
@@ -325,7 +325,7 @@ def solar_power(config: PowerConfig, sun_b: ArrayLike,
     nu_f = np.ascontiguousarray(np.broadcast_to(nu_a, shape)).reshape(-1)
     fl_f = np.ascontiguousarray(np.broadcast_to(flux, shape)).reshape(-1)
     out = np.empty(s_f.shape[0])
-    _solar_power_b(config.normal_b, config.area_eff_m2, s_f, fl_f, nu_f, out)
+    _solar_power_batch(config.normal_b, config.area_eff_m2, s_f, fl_f, nu_f, out)
     return out.reshape(shape)[()]
 
 
