@@ -86,25 +86,28 @@ HELD_ROWS = 8
 
 
 @njit(cache=True, inline="always")
+def _dcm_k(q):
+    """dcm_bi of q / |q| (rotations.quat_to_dcm_k) as 9 scalars, row by row, for a
+    quaternion q (4,) of any norm > 0 (RK4's stage quaternions are off unit by O(dt^2); the
+    1/|q|^2 scaling is exact for any q)."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    s = 1.0 / (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    s2 = 2.0 * s
+    return ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * s, (q1 * q2 + q0 * q3) * s2,
+            (q1 * q3 - q0 * q2) * s2, (q1 * q2 - q0 * q3) * s2,
+            (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * s, (q0 * q1 + q2 * q3) * s2,
+            (q0 * q2 + q1 * q3) * s2, (q2 * q3 - q0 * q1) * s2,
+            (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * s)
+
+
+@njit(cache=True, inline="always")
 def stage_torque_k(q, h, flags, inertia, area, normal, cop, cd, rho_s, rho_d, out):
     """Total external torque (3,) [N m] in the body frame of quaternion q (4,) (any norm > 0)
     from the inputs h (HELD_ROWS, 3) of this stage's time; flags: the DIST_* mask (the
     magnetic term is always on: h[H_M] holds whatever dipole is there). The eddy-current term
     (DIST_EDDY_CURRENT and h[H_K, 0] > 0) reads the stage's rate from q[4:7]: pass the packed
     state [q, omega, ...] as coupled_step_k does."""
-    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
-    s = 1.0 / (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-    s2 = 2.0 * s
-    # dcm_bi of q / |q| (rotations.quat_to_dcm_k)
-    d00 = (q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * s
-    d01 = (q1 * q2 + q0 * q3) * s2
-    d02 = (q1 * q3 - q0 * q2) * s2
-    d10 = (q1 * q2 - q0 * q3) * s2
-    d11 = (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * s
-    d12 = (q0 * q1 + q2 * q3) * s2
-    d20 = (q0 * q2 + q1 * q3) * s2
-    d21 = (q2 * q3 - q0 * q1) * s2
-    d22 = (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * s
+    d00, d01, d02, d10, d11, d12, d20, d21, d22 = _dcm_k(q)
     # magnetic: m x (R B)
     b = h[H_B]
     bx = d00 * b[0] + d01 * b[1] + d02 * b[2]
@@ -224,18 +227,7 @@ def facet_kinks_on_k(held, flags):
 def _to_body_k(q, v, w):
     """R(q) v and R(q) w (3,) each, R = dcm_bi of q / |q| (q any norm > 0): two directions
     (ECI) in the body frame of q, as 6 scalars."""
-    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
-    s = 1.0 / (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-    s2 = 2.0 * s
-    d00 = (q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * s
-    d01 = (q1 * q2 + q0 * q3) * s2
-    d02 = (q1 * q3 - q0 * q2) * s2
-    d10 = (q1 * q2 - q0 * q3) * s2
-    d11 = (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * s
-    d12 = (q0 * q1 + q2 * q3) * s2
-    d20 = (q0 * q2 + q1 * q3) * s2
-    d21 = (q2 * q3 - q0 * q1) * s2
-    d22 = (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * s
+    d00, d01, d02, d10, d11, d12, d20, d21, d22 = _dcm_k(q)
     return (d00 * v[0] + d01 * v[1] + d02 * v[2], d10 * v[0] + d11 * v[1] + d12 * v[2],
             d20 * v[0] + d21 * v[1] + d22 * v[2], d00 * w[0] + d01 * w[1] + d02 * w[2],
             d10 * w[0] + d11 * w[1] + d12 * w[2], d20 * w[0] + d21 * w[1] + d22 * w[2])

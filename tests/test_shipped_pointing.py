@@ -5,9 +5,6 @@ the first evaluation seeds (the benchmark loop, deterministic policy)."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +13,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from cubesat_env.tasks import ENV_ID  # noqa: E402
+from tests._shipped import acts_in_fresh_process  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "pointing_ppo"
@@ -39,13 +37,7 @@ print("acted")
 
 
 def test_shipped_pointing_agent_loads_and_acts_in_a_fresh_process():
-    assert sorted(p.name for p in MODEL.iterdir()) == ["config.yaml", "metrics.json",
-                                                       "model.zip", "vecnormalize.pkl"]
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_WAIT_POLICY": "PASSIVE"}
-    out = subprocess.run([sys.executable, "-c", CHILD.format(path=str(MODEL))], cwd=ROOT,
-                         env=env, capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.strip().endswith("acted")
+    acts_in_fresh_process(MODEL, CHILD)
 
 
 @pytest.mark.slow
