@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from cubesat_env.tasks import by_env_id
+from cubesat_env.tasks import ENV_ID, by_env_id
 
 from .benchmark import make_agent, run_episodes, summarize
 
@@ -29,8 +29,6 @@ def task_front_end(env_id: str) -> type:
     """The native vector env class of ``env_id``."""
     return by_env_id(env_id).front_end(vector=True)
 
-ENV_IDS = {"detumble": "CubeSat/Detumble-v0", "pointing": "CubeSat/Pointing-v0",
-           "mission": "CubeSat/Mission-v0"}
 AGENTS = {"detumble": "bdot", "pointing": "pd", "mission": "mode"}
 
 #: task -> {case: faults section}; onsets early enough to act on every episode
@@ -143,7 +141,7 @@ def run(task: str, episodes: int, seed: int, progress: bool,
         raise ValueError(f"--cases: {unknown} are not cases of {task} (its cases: "
                          f"{list(CASES[task])})")
     cols = COLUMNS[task]
-    lines = [f"{ENV_IDS[task]}, {AGENTS[task]}, {episodes} episodes (seeds {seed}.."
+    lines = [f"{ENV_ID[task]}, {AGENTS[task]}, {episodes} episodes (seeds {seed}.."
              f"{seed + episodes - 1}):", "",
              "| fault | success | failed | " + " | ".join(h for _, h in cols) + " | "
              + ESTIMATOR[task][1] + " |",
@@ -152,7 +150,7 @@ def run(task: str, episodes: int, seed: int, progress: bool,
         if cases and case not in cases:
             continue
         kw = {} if faults is None else {"overrides": {"spacecraft": {"faults": faults}}}
-        env_id = ENV_IDS[task]
+        env_id = ENV_ID[task]
         venv = _Recording(task_front_end(env_id)(num_envs=episodes, **kw), ESTIMATOR[task][0])
         agent = make_agent(AGENTS[task], env_id, venv.core.spec)[1]
         res = run_episodes(env_id, agent, episodes, seed, kw, progress=progress, desc=case,

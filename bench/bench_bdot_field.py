@@ -29,9 +29,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from agents.baselines import BDotAgent  # noqa: E402
+from cubesat_env import tasks  # noqa: E402
 from cubesat_env.envs.kernels import MAG_SCALE_T  # noqa: E402
 
-ENV_ID = "CubeSat/Detumble-v0"
+ENV_ID = tasks.ENV_ID["detumble"]
 
 
 class FieldWeightedBDot(BDotAgent):

@@ -43,7 +43,9 @@ from pathlib import Path  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-ENV_ID = "CubeSat/Detumble-v0"
+from cubesat_env import tasks  # noqa: E402
+
+ENV_ID = tasks.ENV_ID["detumble"]
 #: the Detumble entry of configs/hyperparams/ppo.yaml before this benchmark (commit 8fa5345)
 V1 = {"n_envs": 128, "n_timesteps": 3000000, "n_steps": 256, "batch_size": 4096, "n_epochs": 5,
       "learning_rate": 3.0e-4, "gamma": 0.995, "gae_lambda": 0.98, "clip_range": 0.2,
