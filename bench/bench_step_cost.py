@@ -9,6 +9,12 @@ medians and the median of the per-round ratios, so a shared machine's load, whic
 from round to round, cancels out in each ratio.
 
     python bench/bench_step_cost.py --baseline /path/to/other/checkout [--repeats 5]
+                                    [--front core|single|vector]
+
+``--front single`` times the Gymnasium env instead (``gym.make(env id)``, one lane, Python
+front end included: what a plain Gymnasium user sees), ``--front vector`` the native vector env
+(``gym.make_vec(env id, num_envs=--lanes, vectorization_mode="vector_entry_point")``); the env
+id comes from this tree's task registry, the kernel runs on one thread in every mode.
 
 The other checkout must have the same ``BatchCore`` / ``resolve`` API (``cubesat_env.envs``)
 and its kernels compiled (``python -m cubesat_env.compile`` there), or its first round
@@ -51,12 +57,46 @@ for _ in range(5):
 print(json.dumps({"pkg": cubesat_env.__file__, "cpu_us": min(cpu), "wall_us": min(wall)}))
 """
 
+#: the same timing through a Gymnasium front end: argv = front, env id, lanes, reps
+_CHILD_FRONT = """
+import json, sys, time
+import numpy as np
+import gymnasium as gym
+import cubesat_env
+front, env_id, n, reps = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+if front == "single":
+    env, n = gym.make(env_id), 1
+else:
+    env = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+env.reset(seed=0)
+a = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+def step():
+    out = env.step(a)
+    if front == "single" and (out[2] or out[3]):
+        env.reset()
+step()
+cpu, wall = [], []
+for _ in range(5):
+    t0, w0 = time.process_time(), time.perf_counter()
+    for _ in range(reps):
+        step()
+    cpu.append((time.process_time() - t0) / reps / n * 1e6)
+    wall.append((time.perf_counter() - w0) / reps / n * 1e6)
+print(json.dumps({"pkg": cubesat_env.__file__, "cpu_us": min(cpu), "wall_us": min(wall)}))
+"""
 
-def time_tree(tree: Path, task: str, lanes: int, reps: int) -> dict:
-    """One timing of tree's step in a fresh process (that tree on PYTHONPATH, one thread)."""
+
+def time_tree(tree: Path, task: str, lanes: int, reps: int, front: str = "core") -> dict:
+    """One timing of tree's step in a fresh process (that tree on PYTHONPATH, one thread);
+    front: "core" (BatchCore.step), "single" or "vector" (the Gymnasium front ends)."""
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
     env.update(PYTHONPATH=str(tree), NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    r = subprocess.run([sys.executable, "-c", _CHILD, task, str(lanes), str(reps)], cwd=tree,
+    if front == "core":
+        cmd = [sys.executable, "-c", _CHILD, task, str(lanes), str(reps)]
+    else:
+        from cubesat_env.tasks import ENV_ID
+        cmd = [sys.executable, "-c", _CHILD_FRONT, front, ENV_ID[task], str(lanes), str(reps)]
+    r = subprocess.run(cmd, cwd=tree,
                        capture_output=True, text=True, env=env, timeout=3600)
     if r.returncode != 0:
         raise SystemExit(f"{tree}: the timing failed:\n{r.stderr[-2000:]}")
@@ -67,15 +107,15 @@ def time_tree(tree: Path, task: str, lanes: int, reps: int) -> dict:
 
 
 def measure(baseline: Path, tasks: list[str], lanes: int, reps: int, repeats: int,
-            progress) -> dict:
+            progress, front: str = "core") -> dict:
     out: dict = {"baseline": str(baseline), "this": str(HERE), "lanes": lanes, "reps": reps,
-                 "repeats": repeats, "load_before": os.getloadavg()[0], "tasks": {}}
+                 "repeats": repeats, "front": front, "load_before": os.getloadavg()[0], "tasks": {}}
     for task in tasks:
         rows = []
         for k in range(repeats):
             progress(f"{task}: round {k + 1}/{repeats}")
-            base = time_tree(baseline, task, lanes, reps)
-            this = time_tree(HERE, task, lanes, reps)
+            base = time_tree(baseline, task, lanes, reps, front)
+            this = time_tree(HERE, task, lanes, reps, front)
             rows.append({"base": base, "this": this, "load": os.getloadavg()[0]})
         med = statistics.median
         out["tasks"][task] = {
@@ -92,7 +132,11 @@ def measure(baseline: Path, tasks: list[str], lanes: int, reps: int, repeats: in
 
 
 def report(res: dict) -> str:
-    lines = [f"step cost per lane and control period (serial, {res['lanes']} lanes, best of 5 x "
+    what = {"core": f"BatchCore.step, serial, {res['lanes']} lanes",
+            "single": "gym.make single env, 1 lane, Python front end included",
+            "vector": f"native vector env, {res['lanes']} lanes, one kernel thread"}
+    lines = [f"step cost per lane and control period ({what[res.get('front', 'core')]}, "
+             f"best of 5 x "
              f"{res['reps']} steps per process, median of {res['repeats']} alternating rounds; "
              f"load {res['load_before']:.1f} -> {res['load_after']:.1f})",
              f"  this:     {res['this']}", f"  baseline: {res['baseline']}",
@@ -116,13 +160,16 @@ def main(argv=None) -> int:
     ap.add_argument("--lanes", type=int, default=256, help="lanes per step")
     ap.add_argument("--reps", type=int, default=100, help="steps per timing block")
     ap.add_argument("--repeats", type=int, default=5, help="alternating rounds")
+    ap.add_argument("--front", choices=["core", "single", "vector"], default="core",
+                    help="what is timed: the compiled core (default), the Gymnasium single env "
+                         "(--lanes ignored) or the native vector env")
     ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     add_json_option(ap)
     args = ap.parse_args(argv)
     if not (args.baseline / "cubesat_env" / "__init__.py").is_file():
         raise SystemExit(f"--baseline {args.baseline}: no cubesat_env package there")
     res = measure(args.baseline, args.tasks, args.lanes, args.reps, args.repeats,
-                  progress_printer(not args.quiet))
+                  progress_printer(not args.quiet), args.front)
     return emit(res, report, args.json)
 
 

@@ -149,3 +149,40 @@ def test_error_term_keys_are_validated(key, value):
     name = "reward.log_error" if key == "reward_log_error_weight" else key
     with pytest.raises(ConfigError, match=name):
         PointingEnv(overrides={"task": {key: value}})
+
+
+def test_compiled_passes_equal_the_numpy_functions_bit_for_bit():
+    """BatchCore's per-step passes (observation_with_features_k, add_log_error_k) against the
+    numpy definitions (error_features, log_error_term) on random rows, saturating values, a
+    NaN and a lane whose physics failed (its term 0)."""
+    from cubesat_env.envs import error_terms as et
+
+    rng = np.random.default_rng(5)
+    n, d = 9, 13
+    raw = rng.normal(0.0, 0.01, (n, d)).astype(np.float32)
+    raw[0, 1:7] = [0.5, -0.5, 1e-6, 2.0, -3.0, 0.0]  # saturated both ways, tiny, zero
+    raw[1, 2] = np.nan
+    g_q, g_w, scale = 200.0, 10.0, 0.7
+    want = np.empty((n, 6), dtype=np.float32)
+    et.error_features(raw, g_q, g_w, scale, want)
+    obs = np.full((n, d + 6 + 2), 7.0, dtype=np.float32)  # two columns after: untouched
+    et.observation_with_features_k(raw, np.float32(g_q), np.float32(g_w * scale), obs)
+    np.testing.assert_array_equal(obs[:, :d], raw)
+    np.testing.assert_array_equal(obs[:, d:d + 6], want)  # NaN == NaN here
+    assert np.all(obs[:, d + 6:] == 7.0)
+
+    err = np.abs(rng.normal(0.0, 0.01, n))
+    err[2] = 0.0
+    ok = np.ones(n, dtype=np.bool_)
+    ok[3] = False
+    w, floor, period = 0.02, 0.005, 0.5
+    want_term = np.empty(n)
+    et.log_error_term(err, w, floor, period, want_term)
+    want_term[~ok] = 0.0
+    reward, stats = rng.normal(size=n), rng.normal(size=(n, 2))
+    want_reward, want_ret = reward + want_term, stats[:, 0] + want_term
+    out = np.empty(n)
+    et.add_log_error_k(err, ok, -w * period / 10.0, floor, out, reward, stats)
+    np.testing.assert_array_equal(out, want_term)
+    np.testing.assert_array_equal(reward, want_reward)
+    np.testing.assert_array_equal(stats[:, 0], want_ret)

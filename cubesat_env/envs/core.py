@@ -633,18 +633,19 @@ class BatchCore:
         p = self.spec.params
         if lanes is None:
             w = self.spec.reward_weights.get("log_error", 0.0)  # task.reward.log_error
-            if w != 0.0:  # weight 0: log_error stays 0
-                error_terms.log_error_term(self.err_rad, w,
-                                           p["reward_log_error_floor_deg"],
-                                           self.spec.control_period_s, self.log_error)
-                if self.n_failed:  # non-finite physics: the term is undefined (as the kernel's)
-                    self.log_error[~self.ok] = 0.0
-                self.reward += self.log_error
-                self.stats[:, 0] += self.log_error
+            if w != 0.0:  # weight 0: log_error stays 0; a lane with non-finite physics: 0
+                error_terms.add_log_error_k(self.err_rad, self.ok,
+                                            -w * self.spec.control_period_s / 10.0,
+                                            p["reward_log_error_floor_deg"], self.log_error,
+                                            self.reward, self.stats)
         else:
             self.log_error[lanes] = 0.0
-        if self.n_features:
-            kd, sl = self.obs_kernel_dim, slice(None) if lanes is None else lanes
+        if self.n_features and lanes is None:  # after a step: every lane, one compiled pass
+            error_terms.observation_with_features_k(
+                self.obs_raw, np.float32(p["obs_attitude_error_gain"]),
+                np.float32(p["obs_rate_error_gain_s_deg"] * p["rate_scale_deg_s"]), self.obs)
+        elif self.n_features:
+            kd, sl = self.obs_kernel_dim, lanes
             raw = self.obs_raw[sl]
             feats = np.empty((raw.shape[0], self.n_features), dtype=np.float32)
             error_terms.error_features(raw, p["obs_attitude_error_gain"],

@@ -11,7 +11,10 @@ both visible (issue 18's pilot: 31 of 32 seeds settled with both, 0 with the fea
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 #: Observation fields the error features add: clipped amplified q_v (3), then rate error (3).
 N_FEATURES = 6
@@ -46,3 +49,34 @@ def error_features(obs_raw: np.ndarray, attitude_gain: float, rate_gain_s_deg: f
     np.clip(obs_raw[:, 1:4] * np.float32(attitude_gain), -1.0, 1.0, out=out[:, 0:3])
     np.clip(obs_raw[:, 4:7] * np.float32(rate_gain_s_deg * rate_scale_deg_s), -1.0, 1.0,
             out=out[:, 3:6])
+
+
+@njit(cache=True, nogil=True)
+def observation_with_features_k(obs_raw, attitude_gain, rate_gain, obs):
+    """Every lane's observation row obs (N, >= D + 6) float32: the kernel's row obs_raw
+    (N, D) float32 copied into its first D columns, the error features after it, as
+    :func:`error_features` computes them with rate_gain = rate_gain_s_deg x rate_scale_deg_s
+    (attitude_gain, rate_gain float32; the same float32 products and clips, bit for bit). One
+    compiled pass: at one lane the seven numpy calls of the other path cost ~15 us a step."""
+    n, d = obs_raw.shape
+    for i in range(n):
+        for j in range(d):
+            obs[i, j] = obs_raw[i, j]
+        for j in range(3):
+            a = obs_raw[i, 1 + j] * attitude_gain
+            obs[i, d + j] = -1.0 if a < -1.0 else (1.0 if a > 1.0 else a)
+            w = obs_raw[i, 4 + j] * rate_gain
+            obs[i, d + 3 + j] = -1.0 if w < -1.0 else (1.0 if w > 1.0 else w)
+
+
+@njit(cache=True, nogil=True)
+def add_log_error_k(err_rad, ok, scale, floor_deg, out, reward, stats):
+    """The log-error term of every lane after a step, as :func:`log_error_term` computes it
+    with scale = -weight x period_s / 10 (0 where ok is False: non-finite physics), into out
+    (N,), added to reward (N,) and to the episode return stats[:, 0]; err_rad (N,) [rad]. One
+    compiled pass (degrees as x (180 / pi), numpy's np.degrees; log10 the C library's)."""
+    for i in range(err_rad.shape[0]):
+        v = math.log10(err_rad[i] * (180.0 / math.pi) + floor_deg) * scale if ok[i] else 0.0
+        out[i] = v
+        reward[i] += v
+        stats[i, 0] += v
