@@ -72,10 +72,10 @@ OBS_BOUND = 1.0e4
 #: compiled entry point and its packed table, and views rebuilt from other arrays.
 _NOT_LANE_STATE = frozenset({
     "spec", "n", "parallel", "is_mission", "is_pointing", "is_ground", "n_wheels", "n_heads",
-    "act_dim", "obs_dim", "obs_kernel_dim", "n_features", "models", "tp", "np_random",
-    "n_failed", "_noise0", "_info", "_ground_cols", "_entry", "_args", "_packed_args",
-    "_record", "episode_return",
-    "episode_steps", "_reset_kernels_loaded"}) | power_faults.SHARED
+    "act_dim", "obs_dim", "obs_kernel_dim", "n_features", "n_last_action", "models", "tp",
+    "np_random", "n_failed", "_noise0", "_info", "_ground_cols", "_entry", "_args",
+    "_packed_args", "_record", "episode_return", "episode_steps",
+    "_reset_kernels_loaded"}) | power_faults.SHARED
 #: Per-lane state with one row per star-tracker head (row k H + h: head h of lane k).
 _HEAD_MAJOR = frozenset({"st_p", "st_s", "st_out", "st_valid", "st_cov"})
 #: Derived, never copied or pickled: the compiled entry point (a closure), the packed table
@@ -164,7 +164,10 @@ class BatchCore:
                 K.GROUND_OBS if self.is_ground else 0)
             self.n_features = (error_terms.N_FEATURES
                                if spec.params.get("obs_error_features", False) else 0)
-            self.obs_dim = self.obs_kernel_dim + self.n_features
+            # the previous action after them (task key obs_last_action, pointing): written from
+            # the task state the commands stage keeps (kernels.T_PREV_ACTION)
+            self.n_last_action = self.act_dim if spec.params.get("obs_last_action", False) else 0
+            self.obs_dim = self.obs_kernel_dim + self.n_features + self.n_last_action
             # ground target: the site's geodetic latitude, longitude [rad] and height [m]
             if self.is_ground:
                 self.site_lla = z((n, 3))
@@ -181,7 +184,7 @@ class BatchCore:
             self.m_coil, self.current_a = z((n, k)), z((n, k))
             self.dipole_b, self.torque_b = z((n, 3)), z((n, 3))
             self.act_dim, self.obs_dim = k, 9
-            self.obs_kernel_dim, self.n_features = 9, 0
+            self.obs_kernel_dim, self.n_features, self.n_last_action = 9, 0, 0
         # the power fields after everything else (task.power.observe: envs/power_faults.py)
         self.n_power_obs = power_faults.n_obs_fields(spec)
         self.obs_dim += self.n_power_obs
@@ -368,6 +371,7 @@ class BatchCore:
         w = s.reward_weights  # the task's reward terms (cubesat_env.tasks): state, effort, terminal
         tp[K.TP_W_STATE], tp[K.TP_EFFORT], tp[K.TP_W_TERMINAL] = (w["state"], w["effort"],
                                                                   w["terminal"])
+        tp[K.TP_W_ACTION_CHANGE] = w.get("action_change", 0.0)  # the pointing family's
         tp[K.TP_RATE_SCALE] = np.radians(p["rate_scale_deg_s"])
         tp[K.TP_SAT_FAIL] = p.get("failure_wheel_saturated_s", np.inf)
         tp[K.TP_END_ON_SUCCESS] = 1.0 if s.task_def.end_on_success else 0.0
@@ -643,8 +647,8 @@ class BatchCore:
                 self.stats[:, 0] += self.log_error
         else:
             self.log_error[lanes] = 0.0
+        kd, sl = self.obs_kernel_dim, slice(None) if lanes is None else lanes
         if self.n_features:
-            kd, sl = self.obs_kernel_dim, slice(None) if lanes is None else lanes
             raw = self.obs_raw[sl]
             feats = np.empty((raw.shape[0], self.n_features), dtype=np.float32)
             error_terms.error_features(raw, p["obs_attitude_error_gain"],
@@ -652,6 +656,12 @@ class BatchCore:
                                        feats)
             self.obs[sl, :kd] = raw
             self.obs[sl, kd:kd + self.n_features] = feats
+        if self.n_last_action:  # the previous clipped action (zero after a reset)
+            if not self.n_features:
+                self.obs[sl, :kd] = self.obs_raw[sl]
+            i = kd + self.n_features
+            self.obs[sl, i:i + self.n_last_action] = self.task[
+                sl, K.T_PREV_ACTION:K.T_PREV_ACTION + self.n_last_action]
 
     def _numerical_failure(self) -> None:
         """Lanes whose physics went non-finite this step (``ok`` False): the kernel kept their
@@ -728,6 +738,7 @@ class BatchCore:
                                                     lla[2]])
         if self.is_pointing:
             d["reward_terms"]["log_error"] = float(self.log_error[k])
+            d["reward_terms"]["action_change"] = float(self.task[k, K.T_ACTION_CHANGE_TERM])
             d["att_err_deg"] = v[i_a]  # I_ATT_ERR, I_ST_VALID, I_EST_ERR
             d["target"] = TARGET_KIND_CODES[int(self.task[k, K.T_KIND])]
             d["wheel_torque_saturated"] = self.tsat[k].copy()  # = the row's flags, as bool
@@ -782,6 +793,7 @@ class BatchCore:
                                                            np.degrees(lla[:, 1]), lla[:, 2]])
         if self.is_pointing:
             d["reward_terms"]["log_error"] = self.log_error.copy()
+            d["reward_terms"]["action_change"] = self.task[:, K.T_ACTION_CHANGE_TERM].copy()
             d["att_err_deg"] = rows[:, i_a]
             d["target"] = np.array(TARGET_KIND_CODES, dtype=object)[
                 self.task[:, K.T_KIND].astype(np.int64)]

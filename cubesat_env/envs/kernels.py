@@ -98,7 +98,12 @@ T_AXIS_B = 24  # 24..26 instrument axis (body, unit)
 T_SECONDARY_B = 27  # 27..29 secondary body axis (unit, not parallel to the instrument axis)
 T_A_REF = 30  # 30..32 target acceleration alpha_ri, ECI axes [rad/s^2]
 T_GEO = 33  # 33..35 elevation seen from the site [rad], range [m], time to closest approach [s]
-TASK_SIZE = 36
+# the action-change reward term (pointing family): the previous step's clipped action (wheels,
+# then coils; zero after a reset), this step's mean squared change of it, and the weighted term
+T_PREV_ACTION = 36  # 36..36 + MAX_WHEELS + MAX_COILS - 1
+T_ACTION_CHANGE = T_PREV_ACTION + MAX_WHEELS + MAX_COILS  # mean((a_t - a_{t-1})^2) [-]
+T_ACTION_CHANGE_TERM = T_ACTION_CHANGE + 1  # the weighted reward term of the last step
+TASK_SIZE = T_ACTION_CHANGE_TERM + 1
 
 # task parameters
 TP_DT = 0  # physics step [s]
@@ -117,7 +122,8 @@ TP_W_STATE = 12  # weight of the state reward term (task key reward.state)
 TP_W_TERMINAL = 13  # weight of the terminal reward term (task key reward.terminal)
 TP_MIN_ELEV = 14  # ground target: visible at elevations >= this [rad]
 TP_HIDDEN_W = 15  # ground target: factor of the state term while the site is not visible
-TP_SIZE = 16
+TP_W_ACTION_CHANGE = 16  # weight of the action-change reward term (task key reward.action_change)
+TP_SIZE = 17
 SRC_SENSORS, SRC_TRUTH, SRC_ESTIMATE = 0.0, 1.0, 2.0
 
 # per-lane info rows (N, info_size(task, W)): what ``info`` carries, written by the kernels
@@ -803,17 +809,29 @@ def _vector_sensors_lane(n, a, t, dipole_b):
 def pointing_commands(n, a, action, cmd, u_cmd):
     """Stage "actuators", commands of lane n from action[n] = [wheels (W), coils (K)]
     (normalised, clipped): wheel motor torques into u_cmd (W,) [N m], coil dipoles into cmd
-    (K,) (K = 0 without coils); returns the effort (mean squared command)."""
+    (K,) (K = 0 without coils); returns the effort (mean squared command). The clipped
+    action's mean squared change from the previous step's (task[n, T_PREV_ACTION:], zero
+    after a reset) goes into task[n, T_ACTION_CHANGE] (the action-change reward term), this
+    action into task[n, T_PREV_ACTION:]."""
     nw = u_cmd.shape[0]
     k_coils = cmd.shape[0]
+    task = a.task
     e = 0.0
+    d = 0.0
     for j in range(nw):
         u_a = min(1.0, max(-1.0, action[n, j]))
         u_cmd[j] = u_a * a.rw.max_torque_nm[n, j]
         e += u_a * u_a
+        c = u_a - task[n, T_PREV_ACTION + j]
+        d += c * c
+        task[n, T_PREV_ACTION + j] = u_a
     for j in range(k_coils):
         cmd[j] = min(1.0, max(-1.0, action[n, nw + j]))
         e += cmd[j] * cmd[j]
+        c = cmd[j] - task[n, T_PREV_ACTION + nw + j]
+        d += c * c
+        task[n, T_PREV_ACTION + nw + j] = cmd[j]
+    task[n, T_ACTION_CHANGE] = d / (nw + k_coils)
     return e / (nw + k_coils)
 
 
@@ -964,6 +982,10 @@ def _pointing_task(lo, hi, a, effort, variant):
             terms[n, 0] *= tp[TP_HIDDEN_W]
         terms[n, 1] = -tp[TP_EFFORT] * effort[i] * period / 10.0
         terms[n, 2] = 0.0
+        # smooth torque: -w mean((a_t - a_{t-1})^2) period / 10 (weight 0: -0.0, which adds
+        # nothing to the reward, bit for bit)
+        change = -tp[TP_W_ACTION_CHANGE] * task[n, T_ACTION_CHANGE] * period / 10.0
+        task[n, T_ACTION_CHANGE_TERM] = change
         if err_rad[n] < tp[TP_SUCCESS] and in_view:
             task[n, T_TIMER] += period
         else:
@@ -990,7 +1012,7 @@ def _pointing_task(lo, hi, a, effort, variant):
             terminated[n] = True
             terms[n, 2] = tp[TP_W_TERMINAL]
         truncated[n] = (not terminated[n]) and state.t_s[n] >= tp[TP_MAX_T] - 1e-9
-        reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2]
+        reward[n] = terms[n, 0] + terms[n, 1] + terms[n, 2] + change
         stats[n, 0] += reward[n]
         stats[n, 1] += 1.0
         _pointing_info_lane(n, state, out, rw.max_speed_rad_s, tsat, ssat, st_valid, q_hat,

@@ -27,7 +27,9 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
     the observation is the first 10 + W): ``clip(obs_attitude_error_gain x q_v, -1, 1)`` (3;
     gain 200: saturates at ~0.57 deg) and ``clip(obs_rate_error_gain_s_deg x rate error [deg/s],
     -1, 1)`` (3; gain 10 s/deg: saturates at 0.1 deg/s), both of the observed error
-    (:mod:`cubesat_env.envs.error_terms`). ``observation_source="estimate"`` (default): the
+    (:mod:`cubesat_env.envs.error_terms`); then, with ``obs_last_action`` (default false), the
+    previous step's clipped action (W; zero after a reset). ``observation_source="estimate"``
+    (default): the
     MEKF's attitude and bias-corrected rate (gyro propagation, updates from every star-tracker
     head with a fix, the magnetometer and the fine sun sensor at the control rate, the
     simulator's field and Sun models as onboard references; it starts from the first fix, or,
@@ -45,6 +47,8 @@ _DOC = """Point a CubeSat at a target attitude with reaction wheels.
     log-error term ``- reward.log_error x log10(err_deg + reward_log_error_floor_deg) x
     period / 10`` (``"log_error"``: sharp near zero error, weight 0.02 and floor 0.005 deg by
     default, i.e. -0.001 log10(err_deg + 0.005) per 0.5-s step; weight 0 removes it exactly);
+    the action-change term ``- reward.action_change x mean((a_t - a_{t-1})^2) x period / 10``
+    (``"action_change"``: a the clipped action, a_{t-1} zero after a reset; default weight 0);
     the weighted terms are in ``info["reward_terms"]``.
 
     ## Starting State

@@ -116,6 +116,7 @@ class TaskConfig:
     def obs_switches(self) -> dict[str, bool]:
         """The optional observation groups' keys (``TaskDef.obs_groups``) -> on."""
         return {"obs_error_features": bool(self.params.get("obs_error_features", False)),
+                "obs_last_action": bool(self.params.get("obs_last_action", False)),
                 "power.observe": bool(self.power.get("observe", False))}
 
     @property

@@ -34,8 +34,9 @@ NUMBERS: dict[str, tuple[float, float, float]] = {
     "obs_attitude_error_gain": (200.0, *ERROR_TERM_RANGES["obs_attitude_error_gain"]),
     "obs_rate_error_gain_s_deg": (10.0, *ERROR_TERM_RANGES["obs_rate_error_gain_s_deg"]),
 }
-#: task flags: name -> default (the error features; the mission's default is false)
-FLAGS: dict[str, bool] = {"obs_error_features": True}
+#: task flags: name -> default (the error features, the mission's default false; the previous
+#: action, off)
+FLAGS: dict[str, bool] = {"obs_error_features": True, "obs_last_action": False}
 #: the inertial target's roll about body +z (cubesat_env/control/target_roll.py):
 #: "star_tracker_clear" turns a drawn target whose heads are all in the Sun/Moon/Earth exclusion
 #: until one is clear over the episode; "random" keeps the uniformly drawn roll
@@ -63,6 +64,16 @@ ERROR_FEATURES = (
              "clip(obs_rate_error_gain_s_deg x rate error [deg/s], -1, 1)"),
 )
 
+#: the previous action after them (task key obs_last_action, default off): what the policy
+#: needs to see the action-change reward term's cost of its next action
+LAST_ACTION = (
+    ObsField("last_action", PER_WHEEL, "1", "-",
+             "the previous step's clipped action a_{t-1} in [-1, 1] (zero after a reset)"),
+)
+#: the action-change term's largest weight: at 10 a full reversal (a change of 2 on every
+#: wheel) costs 2 per 0.5-s step, twice the task's failure
+ACTION_CHANGE_MAX_WEIGHT = 10.0
+
 REWARD = (
     RewardTerm("state", 1.0, "-err / pi x period / 10 (err: true pointing error [rad])"),
     RewardTerm("effort", 0.01, "-mean(a^2) x period / 10 (a: the action in [-1, 1])"),
@@ -72,6 +83,9 @@ REWARD = (
                "(sharp near zero error; envs/error_terms.py; old key reward_log_error_weight)",
                ERROR_TERM_RANGES["reward_log_error_weight"][1]),
     DEPLETION,
+    RewardTerm("action_change", 0.0, "-mean((a_t - a_{t-1})^2) x period / 10 (a_{t-1}: the "
+               "previous step's clipped action, zero after a reset; smooth rather than small "
+               "torque; off by default)", ACTION_CHANGE_MAX_WEIGHT),
 )
 #: the reward with the log-error term off (weight 0): the mission's and the ground task's
 REWARD_NO_LOG_ERROR = tuple(RewardTerm(r.name, 0.0, r.doc, r.max_weight)
@@ -89,7 +103,8 @@ TASK = TaskDef(
     sensors=("gyro", "star_tracker"),
     targets=True,
     obs=OBS,
-    obs_optional=(ObsGroup("obs_error_features", FLAGS["obs_error_features"], ERROR_FEATURES),),
+    obs_optional=(ObsGroup("obs_error_features", FLAGS["obs_error_features"], ERROR_FEATURES),
+                  ObsGroup("obs_last_action", FLAGS["obs_last_action"], LAST_ACTION)),
     reward=REWARD,
     rules=(
         Rule("settled", "success", ("success_error_deg", "success_dwell_s"),
