@@ -8,8 +8,14 @@ else the ``configs/`` directory of the source checkout.
 numba's kernel cache (``cache=True``; :func:`configure_numba_cache`, before numba is imported):
 
 - Source checkout (editable install or PYTHONPATH, ``pyproject.toml`` beside the package):
-  ``<checkout>/.numba_cache/main`` (:func:`checkout_cache_dir`; the test session seeds each
-  pytest-xdist worker's own cache from it, tests/conftest.py).
+  ``<checkout>/.numba_cache/src-<hash of every .py>`` (:func:`checkout_cache_dir`; the test
+  session seeds each pytest-xdist worker's own cache from it, tests/conftest.py). Keyed on the
+  source for the reason below: numba keys a cached function on its own file only, so after an
+  edit of a function that others inline (the task steps inline most of the physics) a cache
+  shared across edits hands the callers their old machine code. Any edit of a package ``.py``
+  therefore compiles the kernels anew on first use (minutes); the newest
+  :data:`CHECKOUT_CACHES_KEPT` folders are kept (switching branches back is free), older ones
+  are deleted.
 - Installed package, a checkout that is not writable, or ``CUBESAT_ENV_NUMBA_CACHE=user``
   (what ``agents._ray`` sets on a cluster's workers): a per-user folder keyed on the package's
   source, :func:`tree_cache_dir` (``<user cache>/src-<hash of every .py>``), so nothing is
@@ -64,9 +70,42 @@ def is_source_checkout(package_dir: Path = PACKAGE_DIR) -> bool:
     return (package_dir.parent / "pyproject.toml").is_file()
 
 
+#: source-keyed kernel caches a checkout keeps (:func:`prune_checkout_caches`)
+CHECKOUT_CACHES_KEPT = 3
+
+
 def checkout_cache_dir(package_dir: Path = PACKAGE_DIR) -> Path:
-    """The kernel cache of a source checkout: ``<checkout>/.numba_cache/main``."""
-    return package_dir.parent / ".numba_cache" / "main"
+    """The kernel cache of a source checkout for its current source:
+    ``<checkout>/.numba_cache/src-<source_key>``."""
+    return package_dir.parent / ".numba_cache" / f"src-{source_key(package_dir)}"
+
+
+def prune_checkout_caches(current: Path, keep: int = CHECKOUT_CACHES_KEPT) -> list[Path]:
+    """Delete the checkout's kernel caches of other sources (``src-*`` folders beside
+    ``current`` and their pytest-xdist copies ``src-*-gw<k>``) but the ``keep`` - 1 most
+    recently used; returns the folders deleted. A folder that cannot be deleted is left."""
+    import shutil
+
+    root = current.parent
+    if not root.is_dir():
+        return []
+    groups: dict[str, list[Path]] = {}
+    for d in root.glob("src-*"):
+        if d.is_dir():
+            groups.setdefault(d.name.split("-")[1], []).append(d)
+    mine = current.name.split("-")[1]
+
+    def used(key: str) -> float:
+        return max(d.stat().st_mtime for d in groups[key])
+
+    others = sorted((k for k in groups if k != mine), key=used, reverse=True)
+    gone = []
+    for key in others[max(keep - 1, 0):]:
+        for d in groups[key]:
+            shutil.rmtree(d, ignore_errors=True)
+            if not d.exists():
+                gone.append(d)
+    return gone
 
 
 def source_key(package_dir: Path = PACKAGE_DIR) -> str:
@@ -109,6 +148,8 @@ def configure_numba_cache(package_dir: Path = PACKAGE_DIR, environ=None) -> str 
     if (mode == "auto" and is_source_checkout(package_dir)
             and os.access(package_dir.parent, os.W_OK)):
         path = checkout_cache_dir(package_dir)
+        if not path.is_dir():  # a new source: the caches of old ones go (but the newest)
+            prune_checkout_caches(path)
     else:
         path = tree_cache_dir(package_dir, env)
         env.setdefault("NUMBA_CACHE_LOCATOR_CLASSES", LOCATORS)

@@ -102,7 +102,9 @@ def test_configure_rules(tmp_path):
     (checkout / "pyproject.toml").write_text("")
     env = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
     configure = _layout.configure_numba_cache
-    assert configure(checkout / "cubesat_env", env) == str(checkout / ".numba_cache" / "main")
+    key0 = _layout.source_key(checkout / "cubesat_env")
+    assert configure(checkout / "cubesat_env", env) == str(checkout / ".numba_cache"
+                                                          / f"src-{key0}")
     env = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
     site = tmp_path / "site"
     (site / "cubesat_env").mkdir(parents=True)
@@ -119,6 +121,39 @@ def test_configure_rules(tmp_path):
     env = {"CUBESAT_ENV_NUMBA_CACHE": "users"}
     with pytest.raises(ValueError, match="CUBESAT_ENV_NUMBA_CACHE='users'"):
         configure(checkout / "cubesat_env", env)
+
+
+def test_checkout_cache_follows_every_source_edit(tmp_path):
+    """numba keys a cached function on its own file: a kernel that inlines a callee from
+    another file loaded its old machine code after that file was edited, while the checkout's
+    cache was one folder (.numba_cache/main, before). Now an edit of any package file gives a
+    new cache folder, and the folders of old sources are pruned to the newest
+    CHECKOUT_CACHES_KEPT."""
+    checkout = tmp_path / "repo"
+    pkg = checkout / "cubesat_env"
+    (pkg / "envs").mkdir(parents=True)
+    (checkout / "pyproject.toml").write_text("")
+    (pkg / "envs" / "kernels.py").write_text("def step(): return callee()\n")
+    (pkg / "rotations.py").write_text("def callee(): return 1\n")
+    dirs = []
+    for k in range(5):
+        env = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
+        dirs.append(Path(_layout.configure_numba_cache(pkg, env)))
+        assert env["NUMBA_CACHE_DIR"] == str(dirs[-1])
+        (dirs[-1] / "cubesat_env").mkdir(parents=True)  # what numba writes there
+        dirs[-1].with_name(dirs[-1].name + "-gw0").mkdir()  # a test worker's copy
+        for d in (dirs[-1], dirs[-1].with_name(dirs[-1].name + "-gw0")):
+            os.utime(d, (1e9 + k, 1e9 + k))  # used in this order
+        (pkg / "rotations.py").write_text(f"def callee(): return {k + 2}\n")  # the callee only
+    assert len(set(dirs)) == 5 and all(d.parent == checkout / ".numba_cache" for d in dirs)
+    env = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    now = Path(_layout.configure_numba_cache(pkg, env))  # a 6th source: keeps it + 2 newest
+    kept = sorted(p.name for p in (checkout / ".numba_cache").iterdir())
+    assert kept == sorted([dirs[3].name, dirs[3].name + "-gw0", dirs[4].name,
+                           dirs[4].name + "-gw0"]), kept
+    assert not now.exists()  # numba creates it on its first write
+    (pkg / "rotations.py").write_text("def callee(): return 4\n")  # back to dirs[3]'s source
+    assert _layout.configure_numba_cache(pkg, {}) == str(dirs[3])
 
 
 def test_source_key_follows_the_content_not_the_path(tmp_path):
