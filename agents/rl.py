@@ -436,11 +436,26 @@ def load_hyperparams_file(algo: str, path: str | Path | None = None) -> tuple[di
     return out, source
 
 
-def merge(base: dict, top: dict) -> dict:
-    """top over base; the mapping-valued keys (policy_kwargs, normalize, env_kwargs) merge."""
+def _deep_merge(base: dict, top: dict) -> dict:
+    """top over base, nested mappings merged key by key (anything else in top replaces)."""
     out = copy.deepcopy(base)
     for k, v in top.items():
-        if k in _MERGED and isinstance(out.get(k), dict) and isinstance(v, dict):
+        if isinstance(out.get(k), dict) and isinstance(v, dict):
+            out[k] = _deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def merge(base: dict, top: dict) -> dict:
+    """top over base; the mapping-valued keys merge: policy_kwargs and normalize key by key,
+    env_kwargs at every depth (``--env-kwargs overrides.task.reward.effort=0.1`` keeps an
+    entry's ``overrides.task.reward.terminal``; it replaced the whole ``overrides`` before)."""
+    out = copy.deepcopy(base)
+    for k, v in top.items():
+        if k == "env_kwargs" and isinstance(out.get(k), dict) and isinstance(v, dict):
+            out[k] = _deep_merge(out[k], v)
+        elif k in _MERGED and isinstance(out.get(k), dict) and isinstance(v, dict):
             out[k] = {**out[k], **copy.deepcopy(v)}
         else:
             out[k] = copy.deepcopy(v)

@@ -218,3 +218,20 @@ def test_zoo_and_train_py_resolve_the_same_other_forms(algo, text, tmp_path):
     path.write_text(text)
     hp = _assert_same(algo, ENV_ID["pointing"], tmp_path, path)
     assert isinstance(hp["learning_rate"], str)  # a schedule reached both
+
+
+def test_env_kwargs_overrides_merge_at_every_depth():
+    """--env-kwargs overrides.task.reward.<term>=... over the Pointing entry's
+    env_kwargs {overrides: {task: {reward: {terminal: 10}}}}: both weights survive (before,
+    the one-level merge replaced the entry's whole 'overrides', dropping terminal: 10)."""
+    pt = ENV_ID["pointing"]
+    base, _ = resolve_hyperparams("ppo", pt)
+    assert base["env_kwargs"]["overrides"]["task"]["reward"]["terminal"] == 10.0
+    hp, _ = resolve_hyperparams("ppo", pt, {"env_kwargs": {
+        "overrides": {"task": {"reward": {"effort": 0.1}}}, "spacecraft": "6U"}})
+    reward = hp["env_kwargs"]["overrides"]["task"]["reward"]
+    assert reward == {"terminal": 10.0, "effort": 0.1}
+    assert hp["env_kwargs"]["spacecraft"] == "6U"
+    hp, _ = resolve_hyperparams("ppo", pt, {"env_kwargs": {
+        "overrides": {"task": {"reward": {"terminal": 1.0}}}}})  # a leaf still replaces
+    assert hp["env_kwargs"]["overrides"]["task"]["reward"] == {"terminal": 1.0}
