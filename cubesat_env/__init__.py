@@ -4,8 +4,8 @@ Importing the package registers every task of :mod:`cubesat_env.tasks` (the regi
 module per task, each declaring its env id) with Gymnasium (single and native vector entry
 points); the simulator is imported on first use.
 Compiled kernels are cached in ``.numba_cache/src-<hash of the sources>`` of a source checkout,
-in a per-user folder for an installed package (:mod:`cubesat_env._layout`); ``python -m cubesat_env.compile``
-(``cubesat-compile``) compiles them all ahead.
+in a per-user folder for an installed package (:mod:`cubesat_env._layout`);
+``python -m cubesat_env.compile`` (``cubesat-compile``) compiles them all ahead.
 
 It also sets ``OMP_WAIT_POLICY=PASSIVE`` unless the variable is already set: numba's OpenMP
 workers otherwise spin after every parallel step, and on busy cores the spinning takes the
