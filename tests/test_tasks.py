@@ -246,7 +246,7 @@ def test_effort_weight_is_the_alias_of_reward_effort():
     b = resolve("pointing", overrides={"task": {"reward": {"effort": 0.5}}})
     assert a.reward_weights == b.reward_weights == {"state": 1.0, "effort": 0.5,
                                                     "terminal": 1.0, "log_error": 0.02,
-                                                    "depletion": 0.0}
+                                                    "depletion": 0.0, "action_change": 0.0}
     c = resolve("pointing", overrides={"task": {"reward_log_error_weight": 0.5}})
     assert c.reward_weights["log_error"] == 0.5  # the log-error weight's old key, likewise
     assert resolve("mission").reward_weights["log_error"] == 0.0
