@@ -44,6 +44,7 @@ of single-env rollouts of the first --examples seeds.
 from __future__ import annotations
 
 import argparse
+import copy
 import csv
 import json
 import math
@@ -194,6 +195,28 @@ def make_agent(name_or_path: Any, env_id: str, spec: TaskConfig,
     label = str(getattr(agent, "name", Path(name).stem))
     _check_env_id(agent, env_id, label)
     return label, agent
+
+
+def agent_env_kwargs(agent: Any, env_kwargs: dict | None) -> dict:
+    """The env kwargs an agent is evaluated with: the benchmark's, plus what a trained run's
+    policy needs to observe what it was trained on (its ``env_kwargs``' observation source
+    and its ``overrides.task.obs_*`` switches, e.g. ``obs_last_action``) where the benchmark
+    does not set them. Everything else of the run's env (spacecraft, orbit, reward weights)
+    is not taken: every agent flies the benchmark's spacecraft on the same seeds, and the
+    metrics are of the true state, not the reward."""
+    out = copy.deepcopy(env_kwargs or {})
+    own = getattr(agent, "env_kwargs", None)
+    if not isinstance(own, dict):
+        return out
+    if "observation_source" in own and "observation_source" not in out:
+        out["observation_source"] = own["observation_source"]
+    task = ((own.get("overrides") or {}).get("task") or {})
+    switches = {k: v for k, v in task.items() if k.startswith("obs_")}
+    if switches:
+        mine = out.setdefault("overrides", {}).setdefault("task", {})
+        for k, v in switches.items():
+            mine.setdefault(k, v)
+    return out
 
 
 def _check_env_id(agent: Any, env_id: str, label: str) -> None:
@@ -610,7 +633,7 @@ def record_rerun(env_id: str, agents: dict[str, Any], seeds: Sequence[int], path
     rollouts, names = [], []
     for name, agent in agents.items():
         for s in seeds:
-            env = single_cls(**(env_kwargs or {}))
+            env = single_cls(**agent_env_kwargs(agent, env_kwargs))
             rollouts.append(collect_episode(env, agent, int(s), agent_name=name))
             names.append(re.sub(r"[^A-Za-z0-9_-]", "_", f"{name}_seed{int(s)}"))
     record(rollouts, path=path, spawn=spawn, names=names)
@@ -647,9 +670,11 @@ def benchmark(env_id: str, agents: Sequence[Any] | None = None, episodes: int = 
     built = dict(zip(labels, (ag for _, ag in made)))
     results, rows = {}, {}
     for i, (name, agent) in enumerate(built.items()):
-        v = venv if i == 0 else vec_cls(num_envs=int(episodes), **(env_kwargs or {}))
-        results[name] = run_episodes(env_id, agent, episodes, seed, env_kwargs,
-                                     progress=progress, desc=name, venv=v)
+        kw = agent_env_kwargs(agent, env_kwargs)  # a run's observation switches
+        v = (venv if i == 0 and kw == (env_kwargs or {})
+             else vec_cls(num_envs=int(episodes), **kw))
+        results[name] = run_episodes(env_id, agent, episodes, seed, kw, progress=progress,
+                                     desc=name, venv=v)
         rows[name] = summarize(results[name])
     if front_from is not None:
         fr = front_of(load_front_points(front_from, env_id, episodes, seed, env_kwargs), rows,

@@ -307,3 +307,41 @@ def test_bdot_front_members_cover_every_swept_saturation_form(tmp_path):
     labels = [lab for lab, _ in family_members("detumble", tuned)]
     assert labels == ["bdot x1 clip", "bdot x2 clip", "bdot x4 clip",
                       "bdot x1 scale", "bdot x2 scale", "bdot x4 scale", "bdot sign"]
+
+
+class _RunLike:
+    """A trained run's stand-in: its env kwargs switch the previous-action fields on, and its
+    predict refuses an observation without them (as a policy's input layer would)."""
+
+    env_id = PNT
+    name = "obs_switch_run"
+    env_kwargs = {"observation_source": "truth", "spacecraft": "6U",
+                  "overrides": {"task": {"obs_last_action": True,
+                                         "reward": {"action_change": 0.05}}}}
+
+    def __init__(self, obs_dim):
+        self.obs_dim = obs_dim
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        assert obs.shape[1] == self.obs_dim, obs.shape
+        return np.zeros((obs.shape[0], 3)), state
+
+
+def test_a_run_is_benchmarked_with_its_own_observation_switches():
+    """Before: every agent got the benchmark's env, so a run trained with obs_last_action
+    (3 more fields) saw an observation of the wrong width beside the PD. Now its obs_*
+    switches and observation source come with it; its spacecraft and reward do not."""
+    plain = PointingVectorEnv(num_envs=1, **PNT_KW).single_observation_space.shape[0]
+    kw = B.agent_env_kwargs(_RunLike(plain + 3), PNT_KW)
+    assert kw["overrides"]["task"] == {"max_episode_s": 200.0, "obs_last_action": True}
+    assert "spacecraft" not in kw and kw["observation_source"] == "truth"
+    assert PNT_KW == {"observation_source": "truth",  # not modified in place
+                      "overrides": {"task": {"max_episode_s": 200.0}}}
+    set_by_benchmark = {**PNT_KW, "overrides": {"task": {"obs_last_action": False}}}
+    assert B.agent_env_kwargs(_RunLike(0), set_by_benchmark)["overrides"]["task"] == {
+        "obs_last_action": False}  # the benchmark's own choice wins
+    out = B.benchmark(PNT, ["pd", _RunLike(plain + 3)], 2, seed=3, env_kwargs=PNT_KW,
+                      progress=False)
+    assert set(out["rows"]) == {"pd", "obs_switch_run"}
+    pd_alone = B.benchmark(PNT, ["pd"], 2, seed=3, env_kwargs=PNT_KW, progress=False)
+    assert out["rows"]["pd"] == pd_alone["rows"]["pd"]
