@@ -230,8 +230,10 @@ def test_env_kwargs_overrides_merge_at_every_depth():
     hp, _ = resolve_hyperparams("ppo", pt, {"env_kwargs": {
         "overrides": {"task": {"reward": {"effort": 0.1}}}, "spacecraft": "6U"}})
     reward = hp["env_kwargs"]["overrides"]["task"]["reward"]
-    assert reward == {"terminal": 10.0, "effort": 0.1}
+    assert reward == {**base["env_kwargs"]["overrides"]["task"]["reward"], "effort": 0.1}
+    assert reward["terminal"] == 10.0
     assert hp["env_kwargs"]["spacecraft"] == "6U"
     hp, _ = resolve_hyperparams("ppo", pt, {"env_kwargs": {
         "overrides": {"task": {"reward": {"terminal": 1.0}}}}})  # a leaf still replaces
-    assert hp["env_kwargs"]["overrides"]["task"]["reward"] == {"terminal": 1.0}
+    assert hp["env_kwargs"]["overrides"]["task"]["reward"] == {
+        **base["env_kwargs"]["overrides"]["task"]["reward"], "terminal": 1.0}

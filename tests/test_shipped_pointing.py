@@ -23,7 +23,7 @@ import numpy as np
 from agents.rl import load_agent
 from cubesat_env.envs import PointingEnv
 agent = load_agent({path!r})
-env = PointingEnv()
+env = PointingEnv(**agent.env_kwargs)  # its observation switches (obs_last_action)
 obs, _ = env.reset(seed=1000)
 from cubesat_env.tasks import ENV_ID
 assert agent.env_id == ENV_ID["pointing"] and obs.shape == (agent.obs_dim,)

@@ -53,7 +53,13 @@ CubeSat/Pointing-v0:
   # cost little more than the error of the slew it cut short, and the policy spun up in 2-5 %
   # of episodes (45-72 deg slews); at 10: 0-1 % (docs/training.md, "Pointing, PPO with the
   # failure weight")
-  env_kwargs: {overrides: {task: {reward: {terminal: 10.0}}}}
+  # log-error weight 0.3 (the task's 0.02) and an action-change penalty 0.05 with the previous
+  # action observed: the chattering policy's torque had degraded its own MEKF knowledge; with
+  # both, 3 seeds settle 98 % each, 22-24 s, steady state 0.0214-0.0261 deg, all below the
+  # tuned PD's 0.0272 (it was 0.0263-0.0344 with the failure weight alone; docs/training.md,
+  # "Pointing, PPO with a sharper log-error term and the action-change term")
+  env_kwargs: {overrides: {task: {reward: {terminal: 10.0, log_error: 0.3, action_change: 0.05},
+                                  obs_last_action: true}}}
   # initial action noise 0.37 of full torque (log_std_init 0 keeps rollouts above 0.1 deg)
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.0)"
   n_steps: 128

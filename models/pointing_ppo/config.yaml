@@ -34,28 +34,31 @@ hyperparams:
     overrides:
       task:
         reward:
-          terminal: 10
+          terminal: 10.0
+          log_error: 0.3
+          action_change: 0.05
+        obs_last_action: true
 env_kwargs: *id001
 hyperparams_sources:
-  file: /work/wt/rlpt/configs/hyperparams/ppo.yaml
+  file: /work/main/configs/hyperparams/ppo.yaml
   entries:
   - CubeSat/Pointing-v0
   - 'train.py: default'
   - 'train.py: CubeSat/Pointing-v0'
   overrides:
-    learning_rate: lin_4e-4
-    n_timesteps: 6000000.0
     env_kwargs:
       overrides:
         task:
           reward:
-            terminal: 10
+            log_error: 0.3
+            action_change: 0.05
+          obs_last_action: true
 env_spec:
   task: pointing
   observation_source: estimate
   control_period_s: 0.5
   max_episode_s: 600.0
   sources:
-    spacecraft: /work/wt/rlpt/configs/spacecraft/3U.yaml
-    orbit: /work/wt/rlpt/configs/orbits/leo_500.yaml
-    task: /work/wt/rlpt/configs/tasks/pointing.yaml
+    spacecraft: /work/main/configs/spacecraft/3U.yaml
+    orbit: /work/main/configs/orbits/leo_500.yaml
+    task: /work/main/configs/tasks/pointing.yaml
