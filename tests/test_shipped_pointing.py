@@ -13,27 +13,12 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from cubesat_env.tasks import ENV_ID  # noqa: E402
-from tests._shipped import acts_in_fresh_process  # noqa: E402
+from tests._shipped import acts_in_fresh_process, pointing_child  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "pointing_ppo"
 
-CHILD = """
-import numpy as np
-from agents.rl import load_agent
-from cubesat_env.envs import PointingEnv
-agent = load_agent({path!r})
-env = PointingEnv(**agent.env_kwargs)  # its observation switches (obs_last_action)
-obs, _ = env.reset(seed=1000)
-from cubesat_env.tasks import ENV_ID
-assert agent.env_id == ENV_ID["pointing"] and obs.shape == (agent.obs_dim,)
-for _ in range(4):
-    a, _ = agent.predict(obs)
-    assert a.shape == env.action_space.shape and a.dtype == np.float32
-    assert np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1)
-    obs, *_ = env.step(a)
-print("acted")
-"""
+CHILD = pointing_child()
 
 
 def test_shipped_pointing_agent_loads_and_acts_in_a_fresh_process():

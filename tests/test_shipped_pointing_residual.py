@@ -15,27 +15,14 @@ import yaml
 pytest.importorskip("stable_baselines3")
 
 from cubesat_env.tasks import ENV_ID  # noqa: E402
-from tests._shipped import acts_in_fresh_process  # noqa: E402
+from tests._shipped import acts_in_fresh_process, pointing_child  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "pointing_residual_ppo"
 F32 = np.finfo(np.float32).eps
 
-CHILD = """
-import numpy as np
-from agents.rl import load_agent
-from cubesat_env.envs import PointingEnv
-agent = load_agent({path!r})
-assert agent.kind == "residual_ppo" and type(agent.base).__name__ == "QuaternionPDAgent"
-env = PointingEnv()
-obs, _ = env.reset(seed=1000)
-for _ in range(4):
-    a, _ = agent.predict(obs)
-    assert a.shape == env.action_space.shape and a.dtype == np.float32
-    assert np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1)
-    obs, *_ = env.step(a)
-print("acted")
-"""
+CHILD = pointing_child(
+    'assert agent.kind == "residual_ppo" and type(agent.base).__name__ == "QuaternionPDAgent"')
 
 
 def test_shipped_residual_agent_loads_and_acts_in_a_fresh_process():
