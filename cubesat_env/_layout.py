@@ -83,7 +83,8 @@ def checkout_cache_dir(package_dir: Path = PACKAGE_DIR) -> Path:
 def prune_checkout_caches(current: Path, keep: int = CHECKOUT_CACHES_KEPT) -> list[Path]:
     """Delete the checkout's kernel caches of other sources (``src-*`` folders beside
     ``current`` and their pytest-xdist copies ``src-*-gw<k>``) but the ``keep`` - 1 most
-    recently used; returns the folders deleted. A folder that cannot be deleted is left."""
+    recently used; returns the folders deleted. A folder that cannot be deleted is left; one
+    that another process deleted meanwhile is no error (this runs at import)."""
     import shutil
 
     root = current.parent
@@ -95,8 +96,14 @@ def prune_checkout_caches(current: Path, keep: int = CHECKOUT_CACHES_KEPT) -> li
             groups.setdefault(d.name.split("-")[1], []).append(d)
     mine = current.name.split("-")[1]
 
-    def used(key: str) -> float:
-        return max(d.stat().st_mtime for d in groups[key])
+    def used(key: str) -> float:  # 0 for a folder another process deleted meanwhile
+        times = []
+        for d in groups[key]:
+            try:
+                times.append(d.stat().st_mtime)
+            except OSError:
+                times.append(0.0)
+        return max(times)
 
     others = sorted((k for k in groups if k != mine), key=used, reverse=True)
     gone = []

@@ -8,6 +8,7 @@ them (the wheel itself is tested by `make test-wheel`, .ci/test-wheel).
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -154,6 +155,25 @@ def test_checkout_cache_follows_every_source_edit(tmp_path):
     assert not now.exists()  # numba creates it on its first write
     (pkg / "rotations.py").write_text("def callee(): return 4\n")  # back to dirs[3]'s source
     assert _layout.configure_numba_cache(pkg, {}) == str(dirs[3])
+
+
+def test_pruning_survives_a_folder_deleted_by_another_process(tmp_path, monkeypatch):
+    root = tmp_path / ".numba_cache"
+    for name in ("src-aaaa", "src-bbbb", "src-cccc", "src-dddd"):
+        (root / name).mkdir(parents=True)
+    real_stat, seen = Path.stat, []
+
+    def stat(self, *a, **k):  # src-bbbb vanishes after the listing, before its mtime is read
+        if self.name == "src-bbbb":
+            seen.append(self)
+            if len(seen) > 1:
+                raise FileNotFoundError(errno.ENOENT, "deleted meanwhile", str(self))
+        return real_stat(self, *a, **k)
+
+    monkeypatch.setattr(Path, "stat", stat)
+    gone = _layout.prune_checkout_caches(root / "src-eeee")
+    assert len(seen) > 1 and root / "src-bbbb" in gone  # ranked oldest, deleted
+    assert len(list(root.iterdir())) == _layout.CHECKOUT_CACHES_KEPT - 1
 
 
 def test_source_key_follows_the_content_not_the_path(tmp_path):
