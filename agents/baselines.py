@@ -61,9 +61,21 @@ class BDotAgent:
       "clip": linear, each coil clipped to its limit (at high gain the per-coil sign law);
       "sign": bang-bang, m_j = m_max_j sign((omega x B)_j), every coil at its limit
         whenever its component is non-zero (the gain plays no part).
-    Every form keeps omega . tau <= 0 (docstring of cubesat_env.control.bdot)."""
+    Every form keeps omega . tau <= 0 (docstring of cubesat_env.control.bdot).
 
-    def __init__(self, spec: TaskConfig, gain_scale: float = 1.0, saturation: str = "scale"):
+    inertia_weight p (default 0, the plain law): the rate is weighted by the inverse inertia
+    first, omega -> W omega with W = (J_max J^-1)^p (J the principal-axis power of the body
+    inertia; W = I at p = 0, the low-inertia axes weighted up to J_max / J_min at p = 1).
+    Plain B-dot greedily removes kinetic energy (its torque part of dE/dt is <= 0); at p = 1
+    the torque part of d|omega|^2/dt = 2 omega . J^-1 tau is <= 0 instead, in every
+    saturation form, so the law spends its dipole on the rate the detumble criterion
+    measures. Between 0 and 1 neither is guaranteed. Measured gains in
+    docs/agents_benchmark.md ("Inertia-weighted B-dot")."""
+
+    def __init__(self, spec: TaskConfig, gain_scale: float = 1.0, saturation: str = "scale",
+                 inertia_weight: float = 0.0):
+        if not (np.isfinite(inertia_weight) and 0.0 <= inertia_weight <= 2.0):
+            raise ValueError(f"inertia_weight must be in [0, 2], got {inertia_weight!r}")
         if saturation not in BDOT_SATURATIONS:
             raise ValueError(f"saturation must be one of {BDOT_SATURATIONS}, got {saturation!r}")
         if not (np.isfinite(gain_scale) and gain_scale > 0):
@@ -76,12 +88,19 @@ class BDotAgent:
         self.limit = np.asarray(sc.magnetorquers.dipole_limit_am2, dtype=np.float64)
         self.rate_scale = np.radians(spec.params["rate_scale_deg_s"])
         self.cols = obs_fields(spec, ("mag_b", "omega_bi_b"))
+        self.inertia_weight = float(inertia_weight)
+        lam, vec = np.linalg.eigh(np.asarray(sc.inertia_b, dtype=np.float64))
+        #: (3, 3) rate weight (J_max J^-1)^p, symmetric; None at p = 0 (the plain law)
+        self.rate_weight = (None if self.inertia_weight == 0.0 else
+                            (vec * (lam[-1] / lam) ** self.inertia_weight) @ vec.T)
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True
                 ) -> tuple[np.ndarray, Any]:
         obs = np.asarray(obs, dtype=np.float64)
         c = self.cols
         omega, mag = obs[..., c["omega_bi_b"]] * self.rate_scale, obs[..., c["mag_b"]] * MAG_SCALE_T
+        if self.rate_weight is not None:
+            omega = omega @ self.rate_weight  # symmetric: (W omega) row-wise
         if self.saturation == "sign":
             return np.sign(np.cross(omega, mag)).astype(np.float32), state
         m = bdot_rate(omega, mag, self.gain, max_dipole_am2=self.limit,

@@ -418,18 +418,25 @@ def family_members(task: str, tuned: str | Path | None = None) -> list[tuple[str
     best = tuned_params(family, tuned)
     points = load_tuned(tuned)[family].get("tuning", {}).get("points", [])
     if family == "bdot":
-        sats = [best["saturation"]] + sorted({p["saturation"] for p in points} - {"sign"}
-                                             - {best["saturation"]})
+        def weight(p):  # the inertia weight of a point (absent: the plain law)
+            return float(p.get("inertia_weight", 0.0))
+
+        def member(g, sat, w):
+            params = {"gain_scale": g, "saturation": sat}
+            label = f"bdot x{g:g} {sat}" if sat != "sign" else "bdot sign"
+            return ((label, params) if w == 0.0 else
+                    (f"{label} J^-{w:g}", {**params, "inertia_weight": w}))
+
+        forms = {(p["saturation"], weight(p)) for p in points}
+        first = (best["saturation"], weight(best))
         out = []
-        for sat in sats:
+        for sat, w in [first] + sorted(forms - {first}):
             if sat == "sign":
                 continue
             gains = sorted({float(p["gain_scale"]) for p in points
-                            if p["saturation"] == sat} | {1.0})
-            out += [(f"bdot x{g:g} {sat}", {"gain_scale": g, "saturation": sat})
-                    for g in gains]
-        if any(p["saturation"] == "sign" for p in points) and best["saturation"] != "sign":
-            out.append(("bdot sign", {"gain_scale": 1.0, "saturation": "sign"}))
+                            if (p["saturation"], weight(p)) == (sat, w)} | {1.0})
+            out += [member(g, sat, w) for g in gains]
+        out += [member(1.0, sat, w) for sat, w in sorted(forms) if sat == "sign"]
         return out
     wns = sorted({float(p["wn_rad_s"]) for p in points} | {float(best["wn_rad_s"])})
     return [(f"pd wn {w:g}", {**best, "wn_rad_s": w}) for w in wns]

@@ -6,7 +6,8 @@
 
 B-dot (the detumble task): the gain (a multiple of the optimal gain of Avanzini & Giulietti
 2012) and the saturation form ("scale", "clip", "sign": agents.baselines.BDotAgent), for the
-minimum median detumble time. Quaternion PD (the pointing task, the env's default MEKF
+minimum median detumble time; with --inertia-weights (or --full) also the rate's inverse-inertia
+weight p (BDotAgent's inertia_weight). Quaternion PD (the pointing task, the env's default MEKF
 "estimate" observation source unless --env-kwargs says otherwise): the bandwidth wn [rad/s],
 the damping zeta and the slew-rate limit [deg/s], one coordinate at a time (wn, then zeta at
 the best wn, then the rate limit), for the minimum median settle time.
@@ -45,6 +46,9 @@ BDOT_GAINS = ((1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 7.0, 10.0, 15.0, 25.0, 50.0),
               (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0, 10.0, 13.0, 16.0, 20.0, 25.0, 35.0, 50.0,
                100.0))
 BDOT_SATS = (("scale", "clip", "sign"), ("scale", "clip", "sign"))
+#: B-dot's inertia weight p (BDotAgent: the rate weighted by (J_max J^-1)^p): the default
+#: grid is the plain law only (the tuned baseline of the issue: gain and saturation form)
+BDOT_WEIGHTS = ((0.0,), (0.0, 0.5, 1.0))
 PD_WN = ((0.04, 0.06, 0.08, 0.11, 0.15, 0.2, 0.3),
          (0.03, 0.04, 0.05, 0.06, 0.08, 0.10, 0.12, 0.15, 0.2, 0.25, 0.3, 0.4))
 PD_ZETA = ((0.7, 0.9, 1.2), (0.5, 0.7, 0.8, 0.9, 1.0, 1.2, 1.5))
@@ -123,18 +127,27 @@ def _params(p: dict[str, Any], keys: Iterable[str]) -> dict[str, Any]:
     return {k: p[k] for k in keys}
 
 
+def _weighted(params: dict[str, Any], w: float) -> dict[str, Any]:
+    """B-dot parameters with inertia_weight w, the key left out at w = 0 (the plain law)."""
+    return {**params, "inertia_weight": float(w)} if w else params
+
+
 def tune_bdot(gains: Sequence[float] = BDOT_GAINS[0], saturations: Sequence[str] = BDOT_SATS[0],
               seed: int = 0, episodes: int = 32, env_kwargs: dict | None = None,
-              success_tol: float = 0.05, progress: bool = True) -> dict[str, Any]:
-    """Sweep B-dot's gain_scale x saturation ("sign" ignores the gain: run once). Returns
-    {"params", "points", ...}: the tuned parameters and every point's summary."""
-    grid = [{"gain_scale": float(g), "saturation": s} for s in saturations if s != "sign"
-            for g in gains]
+              success_tol: float = 0.05, progress: bool = True,
+              inertia_weights: Sequence[float] = BDOT_WEIGHTS[0]) -> dict[str, Any]:
+    """Sweep B-dot's gain_scale x saturation x inertia_weight ("sign" ignores the gain: run
+    once per weight). Returns {"params", "points", ...}: the tuned parameters and every
+    point's summary."""
+    grid = [_weighted({"gain_scale": float(g), "saturation": s}, w) for w in inertia_weights
+            for s in saturations if s != "sign" for g in gains]
     if "sign" in saturations:
-        grid.append({"gain_scale": 1.0, "saturation": "sign"})
+        grid += [_weighted({"gain_scale": 1.0, "saturation": "sign"}, w) for w in inertia_weights]
     points = [evaluate_point("bdot", g, seed, episodes, env_kwargs, progress) for g in grid]
     best = best_point(points, "bdot", success_tol)
-    return {"params": _params(best, ("gain_scale", "saturation")), "points": points}
+    keys = ("gain_scale", "saturation") + (("inertia_weight",) if "inertia_weight" in best
+                                            else ())
+    return {"params": _params(best, keys), "points": points}
 
 
 def tune_pd(wn: Sequence[float] = PD_WN[0], zeta: Sequence[float] = PD_ZETA[0],
@@ -230,6 +243,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--saturations", default=None,
                     help=f"B-dot saturation forms, comma-separated: "
                          f"{baselines.BDOT_SATURATIONS}")
+    ap.add_argument("--inertia-weights", default=None,
+                    help="B-dot inertia weights p in [0, 2], comma-separated (default 0: the "
+                         "plain law; --full: 0,0.5,1)")
     ap.add_argument("--wn", default=None, help="PD bandwidths [rad/s], comma-separated")
     ap.add_argument("--zeta", default=None, help="PD dampings, comma-separated")
     ap.add_argument("--max-rate", default=None, help="PD slew-rate limits [deg/s], comma-sep.")
@@ -254,7 +270,12 @@ def main(argv: list[str] | None = None) -> None:
         common = dict(seed=a.seed, episodes=a.episodes, env_kwargs=kw,
                       success_tol=a.success_tol, progress=not a.no_progress)
         if a.family in ("bdot", "both"):
-            results["bdot"] = tune_bdot(_floats(a.gains, BDOT_GAINS[g]), sats, **common)
+            weights = _floats(a.inertia_weights, BDOT_WEIGHTS[g])
+            bad_w = [w for w in weights if not 0.0 <= w <= 2.0]
+            if bad_w:
+                raise ValueError(f"--inertia-weights: {bad_w} not in [0, 2]")
+            results["bdot"] = tune_bdot(_floats(a.gains, BDOT_GAINS[g]), sats, **common,
+                                        inertia_weights=weights)
             print("bdot:", results["bdot"]["params"], flush=True)
         if a.family in ("pd", "both"):
             results["pd"] = tune_pd(_floats(a.wn, PD_WN[g]), _floats(a.zeta, PD_ZETA[g]),

@@ -307,6 +307,17 @@ def test_bdot_front_members_cover_every_swept_saturation_form(tmp_path):
     labels = [lab for lab, _ in family_members("detumble", tuned)]
     assert labels == ["bdot x1 clip", "bdot x2 clip", "bdot x4 clip",
                       "bdot x1 scale", "bdot x2 scale", "bdot x4 scale", "bdot sign"]
+    # inertia-weighted points form their own members (their weight kept in the params)
+    pts_w = pts + [{"gain_scale": 4.0, "saturation": "clip", "inertia_weight": 0.5}]
+    tuned.write_text(yaml.safe_dump({"bdot": {
+        "params": {"gain_scale": 4.0, "saturation": "clip", "inertia_weight": 0.5},
+        "tuning": {"points": pts_w}}}))
+    members = family_members("detumble", tuned)
+    assert [lab for lab, _ in members] == [
+        "bdot x1 clip J^-0.5", "bdot x4 clip J^-0.5", "bdot x1 clip", "bdot x2 clip",
+        "bdot x4 clip", "bdot x1 scale", "bdot x2 scale", "bdot x4 scale"]
+    assert members[1][1] == {"gain_scale": 4.0, "saturation": "clip", "inertia_weight": 0.5}
+    assert "inertia_weight" not in members[2][1]
 
 
 class _RunLike:

@@ -74,6 +74,49 @@ def test_bdot_forms_agree_with_their_definitions():
         BDotAgent(spec, gain_scale=0.0)
 
 
+def test_inertia_weighted_bdot_damps_the_rate_norm_in_every_form():
+    """BDotAgent(inertia_weight=p) weights the rate by (J_max J^-1)^p: p = 0 is the plain law
+    to the bit; at p = 1 the weight is J_max J^-1 (against numpy's inverse) and the torque part
+    of d|omega|^2/dt, 2 omega . J^-1 (m x B), is <= 0 in every saturation form, where the plain
+    law only guarantees omega . tau <= 0 (kinetic energy)."""
+    spec = DetumbleVectorEnv(1).task_spec
+    j = np.asarray(spec.spacecraft.inertia_b, dtype=np.float64)
+    rng = np.random.default_rng(1)
+    obs = rng.uniform(-1, 1, (256, 6))
+    for sat in ("scale", "clip", "sign"):
+        plain = BDotAgent(spec, gain_scale=3.0, saturation=sat).predict(obs)[0]
+        zero = BDotAgent(spec, gain_scale=3.0, saturation=sat, inertia_weight=0.0)
+        np.testing.assert_array_equal(zero.predict(obs)[0], plain)
+        w1 = BDotAgent(spec, gain_scale=3.0, saturation=sat, inertia_weight=1.0)
+        j_max = np.linalg.eigvalsh(j)[-1]
+        np.testing.assert_allclose(w1.rate_weight, j_max * np.linalg.inv(j),
+                                   rtol=0, atol=64 * np.finfo(float).eps * np.linalg.cond(j))
+        m = w1.predict(obs)[0].astype(np.float64) * w1.limit
+        mag, omega = obs[:, :3], obs[:, 3:6]
+        tau = np.cross(m, mag)
+        assert np.all(np.einsum("ni,ni->n", omega @ np.linalg.inv(j), tau) <= 1e-12)
+        assert not np.array_equal(m / w1.limit, plain)  # the weight changes the command
+    half = BDotAgent(spec, inertia_weight=0.5)
+    np.testing.assert_allclose(half.rate_weight @ half.rate_weight, w1.rate_weight,
+                               rtol=1e-12, atol=1e-12)  # W(1/2)^2 = W(1)
+    for bad in (-0.1, 2.5, float("nan")):
+        with pytest.raises(ValueError, match="inertia_weight"):
+            BDotAgent(spec, inertia_weight=bad)
+
+
+def test_sweep_over_inertia_weights_keeps_the_plain_points_unweighted(tmp_path):
+    res = T.tune_bdot(gains=(4.0,), saturations=("clip",), seed=2000, episodes=2,
+                      env_kwargs=DET_KW, progress=False, inertia_weights=(0.0, 1.0))
+    assert [p.get("inertia_weight") for p in res["points"]] == [None, 1.0]
+    assert set(res["params"]) <= {"gain_scale", "saturation", "inertia_weight"}
+    for p in res["points"]:  # each point is the benchmark of that agent
+        agent = BDotAgent(DetumbleVectorEnv(1, **DET_KW).task_spec,
+                          **{k: p[k] for k in ("gain_scale", "saturation", "inertia_weight")
+                             if k in p})
+        r = B.run_episodes(ENV_ID["detumble"], agent, 2, 2000, DET_KW)
+        assert float(np.median(r["mtq_energy_j"])) == p["mtq_energy_j_median"]
+
+
 def test_tiny_sweep_equals_the_benchmark_and_feeds_the_tuned_agent(tmp_path):
     res = T.tune_bdot(gains=(1.0, 10.0), saturations=("scale",), seed=2000, episodes=3,
                       env_kwargs=DET_KW, progress=False)
