@@ -32,6 +32,10 @@ default: &default
 # (3 seeds) but stalls below the median there (seed 0 solves at 2.62M against 3.01M), so it is
 # not the default. Nor are [64] with lr 1e-3, 10 epochs of 1,024, or 32 lanes: each plateaus
 # at 41-44 % of the tuning episodes by 1M steps (docs/training.md, third round).
+# Against the re-tuned target (clip x7: 0.279 orbits on seeds 0-31) nothing tried solves: this
+# entry (3 seeds) and [64] / lr 1e-3 / gamma 0.98 with terminal weight 10 (3 seeds), 1 or effort
+# 0 end their 3M steps at 31-41 % of the tuning episodes; terminal 10 / 50, gamma 0.99 / 0.998,
+# effort 0 (1M steps each) learn no faster (docs/training.md, fourth round).
 CubeSat/Detumble-v0:
   <<: *default
   n_envs: 128             # lanes of the batched core
