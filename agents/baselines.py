@@ -208,18 +208,28 @@ class ModeManagerAgent:
         (rate damping only in eclipse), coils dumping wheel momentum;
       pointing: the QuaternionPDAgent law on the wheels, coils dumping wheel momentum.
     The mode state lives in this agent, one row per batch row, and restarts at detumble where
-    ``episode_start`` is true (SB3's predict signature). ``modes`` holds the last modes."""
+    ``episode_start`` is true (SB3's predict signature). ``modes`` holds the last modes.
+    bdot_gain_scale, bdot_saturation: the detumble mode's B-dot gain (a multiple of the
+    optimal gain) and saturation form ("scale" or "clip", BDotAgent's); the defaults are the
+    energy-optimal law."""
 
     def __init__(self, spec: TaskConfig, dump_gain_1_s: float = 0.01,
                  omega_detumbled_deg_s: float = 0.5, omega_tumbling_deg_s: float = 2.0,
-                 sun_acquired_deg: float = 10.0, dwell_s: float = 60.0):
+                 sun_acquired_deg: float = 10.0, dwell_s: float = 60.0,
+                 bdot_gain_scale: float = 1.0, bdot_saturation: str = "scale"):
         if spec.task != "mission":
             raise ValueError(f"ModeManagerAgent acts on the mission task, not {spec.task!r}")
+        if bdot_saturation not in ("scale", "clip"):
+            raise ValueError(f"bdot_saturation must be 'scale' or 'clip', got {bdot_saturation!r}")
+        if not (np.isfinite(bdot_gain_scale) and bdot_gain_scale > 0):
+            raise ValueError(f"bdot_gain_scale must be finite and > 0, got {bdot_gain_scale!r}")
+        self.bdot_saturation = bdot_saturation
         sc, o = spec.spacecraft, spec.orbit
         self.pd = QuaternionPDAgent(spec)
         n = np.sqrt(MU_EARTH_M3_S2 / (WGS84_A_M + o.alt_km * 1e3) ** 3)
         j_min = float(np.linalg.eigvalsh(sc.inertia_b)[0])
-        self.bdot_gain = float(bdot_gain_optimal(n, np.radians(o.inc_deg), j_min))
+        self.bdot_gain = float(bdot_gain_scale) * float(bdot_gain_optimal(n, np.radians(o.inc_deg),
+                                                                          j_min))
         self.m_max = np.asarray(sc.magnetorquers.dipole_limit_am2, dtype=np.float64)
         self.n_w = self.pd.axes.shape[0]
         self.rate_scale = np.radians(spec.params["rate_scale_deg_s"])
@@ -262,7 +272,8 @@ class ModeManagerAgent:
         sun_wheels = _fraction_of_limit(wheel_torque_from_body_torque(tau, self.pd.axes),
                                         self.pd.u_max)
         # coils: B-dot while detumbling, momentum dumping otherwise
-        dipole = bdot_rate(omega, mag_b, self.bdot_gain, max_dipole_am2=self.m_max)
+        dipole = bdot_rate(omega, mag_b, self.bdot_gain, max_dipole_am2=self.m_max,
+                           saturation=self.bdot_saturation)
         h_w = (batch[:, c["wheel_rate"]] * self.pd.w_max * self.pd.js) @ self.pd.axes
         dump = momentum_dump(mag_b, h_w, self.dump_gain, max_dipole_am2=self.m_max)
         det = (self.modes == MODE_DETUMBLE)[:, None]

@@ -75,7 +75,10 @@ def combine(base_action: np.ndarray, policy_action: np.ndarray, scale: float) ->
 class ResidualVecEnv(VecEnvWrapper):
     """A VecEnv (raw observations, e.g. the SB3 adapter) whose action is the policy's
     correction: step(a) sends combine(base(obs), a, scale) to the wrapped env, obs being the
-    last observation it returned (after an autoreset: the next episode's first)."""
+    last observation it returned (after an autoreset: the next episode's first). The base's
+    predict gets ``episode_start`` (True on every lane after reset, then the lanes whose
+    episode ended at the previous step), so a stateful base (the mission's mode manager, which
+    keeps its mode per lane) restarts with each lane's episode."""
 
     def __init__(self, venv, residual: dict):
         super().__init__(venv)
@@ -83,18 +86,21 @@ class ResidualVecEnv(VecEnvWrapper):
         self.scale = float(residual["scale"])
         self.base = build_base(residual, venv.unwrapped.core.spec)
         self._obs: np.ndarray | None = None
+        self._starts = np.ones(self.num_envs, dtype=bool)
 
     def reset(self):
         self._obs = self.venv.reset()
+        self._starts = np.ones(self.num_envs, dtype=bool)
         return self._obs
 
     def step_async(self, actions: np.ndarray) -> None:
         if self._obs is None:
             raise RuntimeError("ResidualVecEnv: step before reset")
-        base, _ = self.base.predict(self._obs)
+        base, _ = self.base.predict(self._obs, episode_start=self._starts)
         self.venv.step_async(combine(base, actions, self.scale))
 
     def step_wait(self):
         obs, reward, done, infos = self.venv.step_wait()
         self._obs = obs
+        self._starts = np.asarray(done, dtype=bool).copy()
         return obs, reward, done, infos

@@ -636,7 +636,9 @@ class RLAgent:
             action, state = self.model.predict(x, state, episode_start, deterministic)
         if self.base is not None:
             from .residual import combine
-            action = combine(self.base.predict(obs)[0], action, self.residual["scale"])
+            # episode_start reaches a stateful base (the mission's mode manager restarts there)
+            base = self.base.predict(obs, episode_start=episode_start)[0]
+            action = combine(base, action, self.residual["scale"])
         return np.asarray(action, dtype=np.float32), state
 
     def __repr__(self) -> str:

@@ -10,7 +10,10 @@ minimum median detumble time; with --inertia-weights (or --full) also the rate's
 weight p (BDotAgent's inertia_weight). Quaternion PD (the pointing task, the env's default MEKF
 "estimate" observation source unless --env-kwargs says otherwise): the bandwidth wn [rad/s],
 the damping zeta and the slew-rate limit [deg/s], one coordinate at a time (wn, then zeta at
-the best wn, then the rate limit), for the minimum median settle time.
+the best wn, then the rate limit), for the minimum median settle time. The mission's mode
+manager (--family mode or all; not in the default "both": a mission episode is ~16,000 control
+steps): the detumble mode's B-dot gain and saturation form, for the minimum median time to the
+settled pointing (the agent mode_tuned).
 
 A point is eligible when its success rate is within --success-tol of the best success rate of
 the sweep; the winner is the eligible point of least median time (ties: less median energy).
@@ -54,7 +57,11 @@ PD_WN = ((0.04, 0.06, 0.08, 0.11, 0.15, 0.2, 0.3),
 PD_ZETA = ((0.7, 0.9, 1.2), (0.5, 0.7, 0.8, 0.9, 1.0, 1.2, 1.5))
 PD_RATE = ((0.5, 0.8, 1.0, 1.3), (0.3, 0.5, 0.65, 0.8, 0.9, 1.0, 1.15, 1.3, 1.6))
 
-DETUMBLE, POINTING = ENV_ID["detumble"], ENV_ID["pointing"]
+#: the mission mode manager's detumble-mode B-dot: gain scale x saturation form
+MODE_GAINS = ((1.0, 2.0, 3.0, 4.0, 5.0, 7.0), (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 7.0, 10.0))
+MODE_SATS = (("scale", "clip"), ("scale", "clip"))
+
+DETUMBLE, POINTING, MISSION = ENV_ID["detumble"], ENV_ID["pointing"], ENV_ID["mission"]
 
 
 def check_disjoint(seed: int, episodes: int, eval_seed: int, eval_episodes: int) -> None:
@@ -107,6 +114,8 @@ FAMILIES = {
     # the wheels' energy over a 600 s pointing episode is almost all idle power (~180 J for any
     # gain), so the PD's effort is its commanded torque impulse [N m s]
     "pd": (POINTING, baselines.QuaternionPDAgent, "settle_s", "torque_impulse_nms"),
+    # the mission: time to the settled pointing; its energy is the wheels' and coils'
+    "mode": (MISSION, baselines.ModeManagerAgent, "settle_s", "wheel_energy_j"),
 }
 
 
@@ -148,6 +157,19 @@ def tune_bdot(gains: Sequence[float] = BDOT_GAINS[0], saturations: Sequence[str]
     keys = ("gain_scale", "saturation") + (("inertia_weight",) if "inertia_weight" in best
                                             else ())
     return {"params": _params(best, keys), "points": points}
+
+
+def tune_mode(gains: Sequence[float] = MODE_GAINS[0], saturations: Sequence[str] = MODE_SATS[0],
+              seed: int = 0, episodes: int = 32, env_kwargs: dict | None = None,
+              success_tol: float = 0.05, progress: bool = True) -> dict[str, Any]:
+    """Sweep the mission mode manager's detumble-mode B-dot (bdot_gain_scale x
+    bdot_saturation; the pointing and sun-acquisition laws keep their defaults) for the
+    minimum median time to the settled pointing. Returns {"params", "points"}."""
+    grid = [{"bdot_gain_scale": float(g), "bdot_saturation": s} for s in saturations
+            for g in gains]
+    points = [evaluate_point("mode", g, seed, episodes, env_kwargs, progress) for g in grid]
+    best = best_point(points, "mode", success_tol)
+    return {"params": _params(best, ("bdot_gain_scale", "bdot_saturation")), "points": points}
 
 
 def tune_pd(wn: Sequence[float] = PD_WN[0], zeta: Sequence[float] = PD_ZETA[0],
@@ -192,8 +214,9 @@ def write_tuned(path: str | Path, results: dict[str, dict[str, Any]], meta: dict
     path.parent.mkdir(parents=True, exist_ok=True)
     head = ("# Tuned classical baselines, written by `python -m agents.tune` "
             "(docs/agents_benchmark.md).\n"
-            "# params: the agents bdot_tuned / pd_tuned of agents.benchmark; tuning.points:\n"
-            "# the sweep on the tuning seeds (median/p95 time, median energy [J]).\n")
+            "# params: the agents bdot_tuned / pd_tuned / mode_tuned of agents.benchmark;\n"
+            "# tuning.points:"
+            " the sweep on the tuning seeds (median/p95 time, median energy [J]).\n")
     path.write_text(head + yaml.safe_dump(json.loads(json.dumps(data)), sort_keys=False))
     return path
 
@@ -232,7 +255,9 @@ def _floats(text: str | None, default: Sequence[float]) -> tuple[float, ...]:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="python -m agents.tune", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--family", choices=("bdot", "pd", "both"), default="both")
+    ap.add_argument("--family", choices=("bdot", "pd", "mode", "both", "all"), default="both",
+                    help="bdot, pd, mode (the mission's mode manager: its detumble B-dot), both "
+                         "(bdot and pd, the default) or all three")
     ap.add_argument("--seed", type=int, default=0, help="first tuning seed (default 0)")
     ap.add_argument("--episodes", type=int, default=32, help="tuning episodes (default 32)")
     ap.add_argument("--eval-seed", type=int, default=1000,
@@ -269,7 +294,7 @@ def main(argv: list[str] | None = None) -> None:
         results = {}
         common = dict(seed=a.seed, episodes=a.episodes, env_kwargs=kw,
                       success_tol=a.success_tol, progress=not a.no_progress)
-        if a.family in ("bdot", "both"):
+        if a.family in ("bdot", "both", "all"):
             weights = _floats(a.inertia_weights, BDOT_WEIGHTS[g])
             bad_w = [w for w in weights if not 0.0 <= w <= 2.0]
             if bad_w:
@@ -281,6 +306,10 @@ def main(argv: list[str] | None = None) -> None:
             results["pd"] = tune_pd(_floats(a.wn, PD_WN[g]), _floats(a.zeta, PD_ZETA[g]),
                                     _floats(a.max_rate, PD_RATE[g]), **common)
             print("pd:", results["pd"]["params"], flush=True)
+        if a.family in ("mode", "all"):
+            mode_sats = tuple(s for s in sats if s != "sign") if a.saturations else MODE_SATS[g]
+            results["mode"] = tune_mode(_floats(a.gains, MODE_GAINS[g]), mode_sats, **common)
+            print("mode:", results["mode"]["params"], flush=True)
     except ValueError as e:
         sys.exit(f"error: {e}")
     meta = {"seeds": [a.seed, a.seed + a.episodes - 1], "env_kwargs": kw,

@@ -76,3 +76,35 @@ def test_mode_manager_flies_the_mission_detumble_sun_pointing():
     assert success.all()
     for modes in seen:
         assert modes == [0, 1, 2], modes
+
+
+def test_mode_manager_detumble_gain_is_the_bdot_law():
+    """The mode manager's detumble-mode coils are BDotAgent's law at the given gain scale and
+    saturation form (the default: the energy-optimal gain, scale form, as before); bad
+    parameters raise ValueError naming them."""
+    import pytest
+
+    from cubesat_env.control import bdot_rate
+    from cubesat_env.envs.kernels import MAG_SCALE_T
+
+    venv = MissionVectorEnv(num_envs=4)
+    spec = venv.task_spec
+    obs, _ = venv.reset(seed=3)  # tumbling: every lane starts in the detumble mode
+    lim = np.asarray(spec.spacecraft.magnetorquers.dipole_limit_am2, dtype=np.float64)
+    default = ModeManagerAgent(spec)
+    for g, sat in ((1.0, "scale"), (5.0, "clip")):
+        agent = ModeManagerAgent(spec, bdot_gain_scale=g, bdot_saturation=sat)
+        act, _ = agent.predict(obs, episode_start=np.ones(4, dtype=bool))
+        assert (agent.modes == 0).all()
+        c = agent.cols
+        omega = (obs[:, c["omega_br_b"]] + obs[:, c["omega_ri_b"]]).astype(np.float64) * (
+            agent.rate_scale)
+        mag = obs[:, c["mag_b"]].astype(np.float64) * MAG_SCALE_T
+        ref = bdot_rate(omega, mag, g * default.bdot_gain, max_dipole_am2=lim, saturation=sat)
+        np.testing.assert_allclose(act[:, agent.n_w:], (ref / lim).astype(np.float32), rtol=1e-6,
+                                   atol=1e-7)
+        assert np.all(act[:, :agent.n_w] == 0.0)  # wheels idle while detumbling
+    for kw, key in (({"bdot_saturation": "sign"}, "bdot_saturation"),
+                    ({"bdot_gain_scale": 0.0}, "bdot_gain_scale")):
+        with pytest.raises(ValueError, match=key):
+            ModeManagerAgent(spec, **kw)

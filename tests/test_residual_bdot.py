@@ -49,7 +49,8 @@ def test_residual_on_bdot_with_zero_policy_is_the_bdot():
 
 def test_residual_params_refused_naming_the_flag():
     with pytest.raises(ConfigError, match=r"--residual-params: 'gain' is not a parameter of "
-                       r"bdot_tuned \(BDotAgent\); valid: \['gain_scale', 'saturation'\]"):
+                       r"bdot_tuned \(BDotAgent\); valid: \['gain_scale', 'saturation', "
+                       r"'inertia_weight'\]"):
         resolve_base("bdot_tuned", DET, 0.5, params={"gain": 3.0})
     with pytest.raises(ConfigError, match=r"--residual-params: gain_scale: a number"):
         resolve_base("bdot_tuned", DET, 0.5, params={"gain_scale": [3.0]})
@@ -73,3 +74,43 @@ def test_residual_bdot_run_freezes_the_front_gain(tmp_path):
     with pytest.raises(ConfigError, match=r"--residual-params"):
         train.main(["--resume", str(run), "--total-steps", "384",
                     "--residual-params", "gain_scale=2"])
+
+
+
+def test_residual_on_the_stateful_mode_manager_restarts_it_with_each_episode():
+    """The mission's mode manager keeps its mode per lane: ResidualVecEnv hands it the lanes'
+    episode starts, so with a zero correction it follows a ModeManagerAgent driven with
+    episode_start through autoresets, bit for bit; without the starts the carried-over mode
+    acts differently after the first autoreset (checked, so the test can fail)."""
+    from agents.baselines import ModeManagerAgent
+
+    mission = ENV_ID["mission"]
+    kw = {"observation_source": "truth", "overrides": {"task": {
+        "max_episode_s": 20.0, "initial_rate_min_deg_s": 0.1, "initial_rate_max_deg_s": 0.3}}}
+    entry = resolve_base("mode", mission, 0.5, params={"dwell_s": 2.0})
+    env = ResidualVecEnv(CubeSatSB3VecEnv(mission, num_envs=2, seed=3, **kw), entry)
+    plain = CubeSatSB3VecEnv(mission, num_envs=2, seed=3, **kw)
+    ref = ModeManagerAgent(plain.core.spec, dwell_s=2.0)
+    o1, o2 = env.reset(), plain.reset()
+    act_dim = plain.action_space.shape[0]
+    starts, acts, modes_seen = np.ones(2, bool), [], set()
+    for _ in range(70):  # 40 steps per episode: one autoreset of each lane
+        np.testing.assert_array_equal(o1, o2)
+        a = ref.predict(o2, episode_start=starts)[0]
+        acts.append(a)
+        modes_seen |= set(ref.modes.tolist())
+        o1, r1, d1, _ = env.step(np.zeros((2, act_dim), np.float32))
+        o2, r2, d2, _ = plain.step(a)
+        np.testing.assert_array_equal(r1, r2)
+        np.testing.assert_array_equal(d1, d2)
+        starts = d2.copy()
+    assert len(modes_seen) >= 2  # the mode changed inside an episode
+    stale = CubeSatSB3VecEnv(mission, num_envs=2, seed=3, **kw)
+    carry = ModeManagerAgent(stale.core.spec, dwell_s=2.0)
+    o3 = stale.reset()
+    same = []
+    for a in acts:
+        c = carry.predict(o3)[0]  # no episode_start: the mode carries over the autoreset
+        same.append(np.array_equal(c, a))
+        o3 = stale.step(c)[0]
+    assert all(same[:40]) and not all(same[40:])

@@ -144,3 +144,24 @@ def test_tiny_sweep_equals_the_benchmark_and_feeds_the_tuned_agent(tmp_path):
 
 def _eq(a, b):
     return (np.isnan(a) and np.isnan(b)) or a == b
+
+
+def test_mode_manager_sweep_feeds_mode_tuned(tmp_path):
+    """tune_mode sweeps the mission mode manager's detumble B-dot; its winner is the agent
+    mode_tuned of the benchmark (the same seeded episodes give the same median settle time),
+    and the mission's reference baseline once the tuned YAML holds it."""
+    kw = {"observation_source": "truth", "overrides": {"task": {
+        "max_episode_s": 4000.0, "initial_rate_min_deg_s": 1.0, "initial_rate_max_deg_s": 2.0}}}
+    res = T.tune_mode(gains=(1.0, 5.0), saturations=("clip",), seed=2000, episodes=2,
+                      env_kwargs=kw, progress=False)
+    assert [(p["bdot_gain_scale"], p["bdot_saturation"]) for p in res["points"]] == [
+        (1.0, "clip"), (5.0, "clip")]
+    path = tmp_path / "tuned.yaml"
+    T.write_tuned(path, {"mode": res}, {"seeds": [2000, 2001]})
+    mission = ENV_ID["mission"]
+    assert B.reference_baseline("mission", path) == "mode_tuned"
+    out = B.benchmark(mission, ["mode_tuned"], 2, seed=2000, env_kwargs=kw, progress=False,
+                      tuned=path, examples=0)
+    best = next(p for p in res["points"]
+                if p["bdot_gain_scale"] == res["params"]["bdot_gain_scale"])
+    assert _eq(out["rows"]["mode_tuned"]["settle_s_median"], best["settle_s_median"])

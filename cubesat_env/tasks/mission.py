@@ -49,7 +49,8 @@ TASK = TaskDef(
         *(r for r in pointing.TASK.rules if r.kind != "success"),
     ),
     info=pointing.TASK.info + ("dipole_b_am2",),
-    baselines={"mode": "agents.baselines:ModeManagerAgent"},
+    baselines={"mode": "agents.baselines:ModeManagerAgent",
+               "mode_tuned": "agents.baselines:ModeManagerAgent"},  # configs/baselines/tuned.yaml
     env_class="cubesat_env.envs.mission:MissionEnv",
     vector_env_class="cubesat_env.envs.mission:MissionVectorEnv",
     start="tumbling",
