@@ -283,7 +283,7 @@ def test_reference_baseline_is_the_tuned_one_where_tuned(tmp_path):
     from agents.benchmark import reference_baseline
     assert reference_baseline("detumble") == "bdot_tuned"
     assert reference_baseline("pointing") == "pd_tuned"
-    assert reference_baseline("mission") == "mode"
+    assert reference_baseline("mission") == "mode_tuned"  # configs/baselines/tuned.yaml has mode
     only_bdot = tmp_path / "tuned.yaml"
     only_bdot.write_text("bdot:\n  params: {gain_scale: 2.0, saturation: scale}\n")
     assert reference_baseline("pointing", only_bdot) == "pd"

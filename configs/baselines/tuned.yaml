@@ -1,6 +1,6 @@
 # Tuned classical baselines, written by `python -m agents.tune` (docs/agents_benchmark.md).
-# params: the agents bdot_tuned / pd_tuned of agents.benchmark; tuning.points:
-# the sweep on the tuning seeds (median/p95 time, median energy [J]).
+# params: the agents bdot_tuned / pd_tuned / mode_tuned of agents.benchmark;
+# tuning.points: the sweep on the tuning seeds (median/p95 time, median energy [J]).
 bdot:
   params:
     gain_scale: 7.0
@@ -299,3 +299,86 @@ pd:
       settle_s_p95: 109.34999999999995
       torque_impulse_nms_median: 0.0047684524332218025
       energy_j_median: 180.37734173465935
+mode:
+  params:
+    bdot_gain_scale: 5.0
+    bdot_saturation: scale
+  tuning:
+    seeds:
+    - 0
+    - 31
+    env_kwargs: {}
+    success_tol: 0.05
+    commit: 148408d
+    date: 2026-12-18 17:52 UTC
+    points:
+    - bdot_gain_scale: 1.0
+      bdot_saturation: scale
+      success_rate: 1.0
+      settle_s_median: 8042.75
+      settle_s_p95: 10483.425
+      wheel_energy_j_median: 2581.4006980686436
+      energy_j_median: 2581.4006980686436
+    - bdot_gain_scale: 3.0
+      bdot_saturation: scale
+      success_rate: 1.0
+      settle_s_median: 4043.75
+      settle_s_p95: 5549.325
+      wheel_energy_j_median: 1511.3394779120254
+      energy_j_median: 1511.3394779120254
+    - bdot_gain_scale: 4.0
+      bdot_saturation: scale
+      success_rate: 1.0
+      settle_s_median: 3828.5
+      settle_s_p95: 5367.925
+      wheel_energy_j_median: 1550.6559127477105
+      energy_j_median: 1550.6559127477105
+    - bdot_gain_scale: 5.0
+      bdot_saturation: scale
+      success_rate: 1.0
+      settle_s_median: 3539.25
+      settle_s_p95: 5151.15
+      wheel_energy_j_median: 1559.9690620327099
+      energy_j_median: 1559.9690620327099
+    - bdot_gain_scale: 7.0
+      bdot_saturation: scale
+      success_rate: 1.0
+      settle_s_median: 3930.5
+      settle_s_p95: 5462.375
+      wheel_energy_j_median: 1637.4381634169897
+      energy_j_median: 1637.4381634169897
+    - bdot_gain_scale: 1.0
+      bdot_saturation: clip
+      success_rate: 1.0
+      settle_s_median: 8042.75
+      settle_s_p95: 10446.025
+      wheel_energy_j_median: 2578.7880040793953
+      energy_j_median: 2578.7880040793953
+    - bdot_gain_scale: 3.0
+      bdot_saturation: clip
+      success_rate: 1.0
+      settle_s_median: 3893.75
+      settle_s_p95: 5771.55
+      wheel_energy_j_median: 1530.5679353777064
+      energy_j_median: 1530.5679353777064
+    - bdot_gain_scale: 4.0
+      bdot_saturation: clip
+      success_rate: 1.0
+      settle_s_median: 3822.75
+      settle_s_p95: 5271.575
+      wheel_energy_j_median: 1598.3836098017969
+      energy_j_median: 1598.3836098017969
+    - bdot_gain_scale: 5.0
+      bdot_saturation: clip
+      success_rate: 1.0
+      settle_s_median: 3546.75
+      settle_s_p95: 5285.675
+      wheel_energy_j_median: 1501.0220668793268
+      energy_j_median: 1501.0220668793268
+    - bdot_gain_scale: 7.0
+      bdot_saturation: clip
+      success_rate: 1.0
+      settle_s_median: 3700.25
+      settle_s_p95: 5708.5
+      wheel_energy_j_median: 1694.6484044900865
+      energy_j_median: 1694.6484044900865
