@@ -70,6 +70,11 @@ CubeSat/Pointing-v0:
 
 CubeSat/Mission-v0:
   <<: *default
+  # a failure costs 10, not the task's 1: with 1, the state cost over the discounted horizon
+  # (~0.035 x 100 at gamma 0.99) outweighs it and PPO learns to fail within ~25 s (residual
+  # pilot on mode_tuned, docs/training.md, "Mission-v0"); 10 removes that incentive (it has not
+  # yet produced an agent that settles)
+  env_kwargs: {overrides: {task: {reward: {terminal: 10.0}}}}
 
 # Settings only train.py reads (rl-zoo3 looks up only the env id or "default" and ignores this
 # entry): the env id's settings merged over "default", key by key.
