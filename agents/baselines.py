@@ -49,6 +49,23 @@ def obs_fields(spec: TaskConfig, names: tuple[str, ...]) -> dict[str, slice]:
 
 #: B-dot saturation forms of :class:`BDotAgent`
 BDOT_SATURATIONS = ("scale", "clip", "sign")
+#: the range of BDotAgent's inertia_weight p
+INERTIA_WEIGHT_RANGE = (0.0, 2.0)
+
+
+def check_bdot_params(gain_scale: float, saturation: str, inertia_weight: float = 0.0,
+                      saturations: tuple[str, ...] = BDOT_SATURATIONS, prefix: str = "") -> None:
+    """ValueError naming the parameter (``prefix`` + its name) for a B-dot gain scale that is
+    not finite and > 0, a saturation form not in ``saturations`` or an inertia weight outside
+    INERTIA_WEIGHT_RANGE."""
+    if saturation not in saturations:
+        raise ValueError(f"{prefix}saturation must be one of {saturations}, got {saturation!r}")
+    if not (np.isfinite(gain_scale) and gain_scale > 0):
+        raise ValueError(f"{prefix}gain_scale must be finite and > 0, got {gain_scale!r}")
+    lo, hi = INERTIA_WEIGHT_RANGE
+    if not (np.isfinite(inertia_weight) and lo <= inertia_weight <= hi):
+        raise ValueError(f"{prefix}inertia_weight must be in [{lo:g}, {hi:g}], got "
+                         f"{inertia_weight!r}")
 
 
 class BDotAgent:
@@ -74,12 +91,7 @@ class BDotAgent:
 
     def __init__(self, spec: TaskConfig, gain_scale: float = 1.0, saturation: str = "scale",
                  inertia_weight: float = 0.0):
-        if not (np.isfinite(inertia_weight) and 0.0 <= inertia_weight <= 2.0):
-            raise ValueError(f"inertia_weight must be in [0, 2], got {inertia_weight!r}")
-        if saturation not in BDOT_SATURATIONS:
-            raise ValueError(f"saturation must be one of {BDOT_SATURATIONS}, got {saturation!r}")
-        if not (np.isfinite(gain_scale) and gain_scale > 0):
-            raise ValueError(f"gain_scale must be finite and > 0, got {gain_scale!r}")
+        check_bdot_params(gain_scale, saturation, inertia_weight)
         sc, o = spec.spacecraft, spec.orbit
         n = np.sqrt(MU_EARTH_M3_S2 / (WGS84_A_M + o.alt_km * 1e3) ** 3)
         j_min = float(np.linalg.eigvalsh(sc.inertia_b)[0])
@@ -199,6 +211,10 @@ class GroundTrackPD(QuaternionPDAgent):
         return self._command(obs, tau_ff).astype(np.float32), state
 
 
+#: the saturation forms of the mode manager's detumble B-dot (``control.bdot_rate``'s)
+MODE_BDOT_SATURATIONS = ("scale", "clip")
+
+
 class ModeManagerAgent:
     """The classical flight software on the mission task: the mode manager of
     ``cubesat_env.control.modes`` (detumble -> sun acquisition -> pointing, thresholds with
@@ -219,10 +235,8 @@ class ModeManagerAgent:
                  bdot_gain_scale: float = 1.0, bdot_saturation: str = "scale"):
         if spec.task != "mission":
             raise ValueError(f"ModeManagerAgent acts on the mission task, not {spec.task!r}")
-        if bdot_saturation not in ("scale", "clip"):
-            raise ValueError(f"bdot_saturation must be 'scale' or 'clip', got {bdot_saturation!r}")
-        if not (np.isfinite(bdot_gain_scale) and bdot_gain_scale > 0):
-            raise ValueError(f"bdot_gain_scale must be finite and > 0, got {bdot_gain_scale!r}")
+        check_bdot_params(bdot_gain_scale, bdot_saturation, saturations=MODE_BDOT_SATURATIONS,
+                          prefix="bdot_")
         self.bdot_saturation = bdot_saturation
         sc, o = spec.spacecraft, spec.orbit
         self.pd = QuaternionPDAgent(spec)

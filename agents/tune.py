@@ -59,7 +59,7 @@ PD_RATE = ((0.5, 0.8, 1.0, 1.3), (0.3, 0.5, 0.65, 0.8, 0.9, 1.0, 1.15, 1.3, 1.6)
 
 #: the mission mode manager's detumble-mode B-dot: gain scale x saturation form
 MODE_GAINS = ((1.0, 2.0, 3.0, 4.0, 5.0, 7.0), (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 7.0, 10.0))
-MODE_SATS = (("scale", "clip"), ("scale", "clip"))
+MODE_SATS = (baselines.MODE_BDOT_SATURATIONS, baselines.MODE_BDOT_SATURATIONS)
 
 DETUMBLE, POINTING, MISSION = ENV_ID["detumble"], ENV_ID["pointing"], ENV_ID["mission"]
 
@@ -215,8 +215,8 @@ def write_tuned(path: str | Path, results: dict[str, dict[str, Any]], meta: dict
     head = ("# Tuned classical baselines, written by `python -m agents.tune` "
             "(docs/agents_benchmark.md).\n"
             "# params: the agents bdot_tuned / pd_tuned / mode_tuned of agents.benchmark;\n"
-            "# tuning.points:"
-            " the sweep on the tuning seeds (median/p95 time, median energy [J]).\n")
+            "# tuning.points: the sweep on the tuning seeds (median/p95 time, median energy "
+            "[J]).\n")
     path.write_text(head + yaml.safe_dump(json.loads(json.dumps(data)), sort_keys=False))
     return path
 
@@ -296,9 +296,10 @@ def main(argv: list[str] | None = None) -> None:
                       success_tol=a.success_tol, progress=not a.no_progress)
         if a.family in ("bdot", "both", "all"):
             weights = _floats(a.inertia_weights, BDOT_WEIGHTS[g])
-            bad_w = [w for w in weights if not 0.0 <= w <= 2.0]
+            lo, hi = baselines.INERTIA_WEIGHT_RANGE
+            bad_w = [w for w in weights if not lo <= w <= hi]
             if bad_w:
-                raise ValueError(f"--inertia-weights: {bad_w} not in [0, 2]")
+                raise ValueError(f"--inertia-weights: {bad_w} not in [{lo:g}, {hi:g}]")
             results["bdot"] = tune_bdot(_floats(a.gains, BDOT_GAINS[g]), sats, **common,
                                         inertia_weights=weights)
             print("bdot:", results["bdot"]["params"], flush=True)
@@ -307,7 +308,12 @@ def main(argv: list[str] | None = None) -> None:
                                     _floats(a.max_rate, PD_RATE[g]), **common)
             print("pd:", results["pd"]["params"], flush=True)
         if a.family in ("mode", "all"):
-            mode_sats = tuple(s for s in sats if s != "sign") if a.saturations else MODE_SATS[g]
+            mode_sats = MODE_SATS[g]
+            if a.saturations:
+                mode_sats = tuple(s for s in sats if s in baselines.MODE_BDOT_SATURATIONS)
+                if not mode_sats:
+                    raise ValueError(f"--saturations: the mode manager's B-dot takes "
+                                     f"{baselines.MODE_BDOT_SATURATIONS}, got {list(sats)}")
             results["mode"] = tune_mode(_floats(a.gains, MODE_GAINS[g]), mode_sats, **common)
             print("mode:", results["mode"]["params"], flush=True)
     except ValueError as e:

@@ -94,11 +94,16 @@ def test_inertia_weighted_bdot_damps_the_rate_norm_in_every_form():
         m = w1.predict(obs)[0].astype(np.float64) * w1.limit
         mag, omega = obs[:, :3], obs[:, 3:6]
         tau = np.cross(m, mag)
-        assert np.all(np.einsum("ni,ni->n", omega @ np.linalg.inv(j), tau) <= 1e-12)
+        w_tau = np.einsum("ni,ni->n", omega @ np.linalg.inv(j), tau)
+        # <= 0 up to the rounding of the products summed (16 eps of their magnitudes)
+        bound = 16 * np.finfo(float).eps * np.einsum("ni,ni->n", np.abs(omega @ np.linalg.inv(j)),
+                                                     np.abs(tau))
+        assert np.all(w_tau <= bound)
         assert not np.array_equal(m / w1.limit, plain)  # the weight changes the command
     half = BDotAgent(spec, inertia_weight=0.5)
-    np.testing.assert_allclose(half.rate_weight @ half.rate_weight, w1.rate_weight,
-                               rtol=1e-12, atol=1e-12)  # W(1/2)^2 = W(1)
+    np.testing.assert_allclose(half.rate_weight @ half.rate_weight, w1.rate_weight, rtol=0,
+                               atol=64 * np.finfo(float).eps * np.linalg.cond(j)
+                               * np.abs(w1.rate_weight).max())  # W(1/2)^2 = W(1)
     for bad in (-0.1, 2.5, float("nan")):
         with pytest.raises(ValueError, match="inertia_weight"):
             BDotAgent(spec, inertia_weight=bad)
@@ -165,3 +170,13 @@ def test_mode_manager_sweep_feeds_mode_tuned(tmp_path):
     best = next(p for p in res["points"]
                 if p["bdot_gain_scale"] == res["params"]["bdot_gain_scale"])
     assert _eq(out["rows"]["mode_tuned"]["settle_s_median"], best["settle_s_median"])
+
+
+def test_mode_sweep_refuses_saturations_it_cannot_fly(tmp_path):
+    """--family mode with only forms the mode manager's B-dot lacks (sign) is refused naming
+    the flag, before any episode runs (it was a bare max() of an empty sweep)."""
+    with pytest.raises(SystemExit) as e:
+        T.main(["--family", "mode", "--saturations", "sign", "--out", str(tmp_path / "t.yaml"),
+                "--no-progress"])
+    assert "--saturations: the mode manager's B-dot takes ('scale', 'clip')" in str(e.value.code)
+    assert not (tmp_path / "t.yaml").exists()
